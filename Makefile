@@ -1,0 +1,75 @@
+# dual_arm_htn: `make demo` and `make test` do every missing set-up step themselves (Debian packages,
+# the venv, the catkin build) and are idempotent: a second run installs nothing and rebuilds only what
+# changed. Run as root on Debian 12 (or with sudo available).
+SHELL := /bin/bash
+.SHELLFLAGS := -eo pipefail -c
+ROOT := $(abspath .)
+WS ?= $(ROOT)/build/ws
+VENV := $(ROOT)/.venv
+STAMPS := $(ROOT)/build/stamps
+OUT ?= $(ROOT)/out
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+JOBS ?= 2
+# Every ROS command runs with the workspace sourced and the venv's python3 first on PATH.
+RUN := source $(WS)/devel/setup.bash && export PATH=$(VENV)/bin:$$PATH ROS_HOME=$(ROOT)/build/ros_home \
+       PYTHONDONTWRITEBYTECODE=1 &&
+
+.PHONY: all setup build test test-unit test-gtest test-rostest demo bench-sim bench-motion \
+        bench-perception bench-plan urdf clean
+
+all: build
+
+$(STAMPS)/debian: requirements-debian.txt
+	@missing=$$(for p in $$(grep -v '^#' $< ); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ]; then echo "installing Debian packages:" $$missing; \
+	  $(SUDO) apt-get update -q && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -q \
+	    --no-install-recommends $$missing; fi
+	@mkdir -p $(STAMPS) && touch $@
+
+$(STAMPS)/venv: requirements.txt $(STAMPS)/debian
+	@[ -x $(VENV)/bin/python3 ] || /usr/bin/python3 -m venv --system-site-packages $(VENV)
+	$(VENV)/bin/pip install -q --disable-pip-version-check -r requirements.txt
+	@touch $@
+
+setup: $(STAMPS)/venv
+
+build: setup
+	@mkdir -p $(WS)/src && touch $(ROOT)/build/CATKIN_IGNORE $(ROOT)/build/rospack_nosubdirs
+	@[ -L $(WS)/src/dual_arm_htn ] || ln -s $(ROOT) $(WS)/src/dual_arm_htn
+	cd $(WS) && catkin_make -j$(JOBS) -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON \
+	  -DCMAKE_BUILD_TYPE=Release > $(ROOT)/build/catkin_make.log 2>&1 || { tail -40 $(ROOT)/build/catkin_make.log; exit 1; }
+	cd $(WS) && catkin_make -j$(JOBS) tests >> $(ROOT)/build/catkin_make.log 2>&1 || { tail -40 $(ROOT)/build/catkin_make.log; exit 1; }
+	@echo "built: $(WS)"
+
+test: build
+	$(RUN) python3 test/run_tests.py --ws $(WS) --results $(ROOT)/build/test-results
+
+test-unit: build
+	$(RUN) python3 test/run_tests.py --ws $(WS) --results $(ROOT)/build/test-results --only unit
+
+test-gtest: build
+	$(RUN) python3 test/run_tests.py --ws $(WS) --results $(ROOT)/build/test-results --only gtest
+
+test-rostest: build
+	$(RUN) python3 test/run_tests.py --ws $(WS) --results $(ROOT)/build/test-results --only rostest
+
+demo: build
+	$(RUN) python3 scripts/demo --out $(OUT)/demo
+
+bench-sim: build
+	$(RUN) python3 -m dual_arm_htn.benchmark.sim --out $(OUT)/bench
+
+bench-motion: build
+	$(RUN) python3 -m dual_arm_htn.benchmark.motion --ws $(WS) --out $(OUT)/bench
+
+bench-perception: build
+	$(RUN) python3 -m dual_arm_htn.benchmark.perception --out $(OUT)/bench
+
+bench-plan: build
+	$(RUN) python3 -m dual_arm_htn.benchmark.plan --out $(OUT)/bench
+
+urdf: setup
+	PYTHONPATH=$(ROOT)/src $(VENV)/bin/python3 scripts/generate_urdf
+
+clean:
+	rm -rf build out

@@ -1,0 +1,9 @@
+# One segmented blob of the ceiling view.
+int32 id                     # blob id, stable for one piece between observations of one run
+string colour                # colour name from config/puzzle.yaml
+geometry_msgs/Point position # base centre of the piece in the world frame (m)
+float64 yaw                  # in-plane orientation of the best matching footprint (rad, about world z)
+float64 area                 # footprint area in the world (m^2)
+float64 isolation            # distance to the nearest other blob's outline (m)
+string[] shapes              # the shapes of its colour that are still available
+float64[] similarity         # S row over `shapes`, each in [0, 1]

@@ -1,0 +1,1 @@
+"""The simulated world: the URDF model, scenarios and the PyBullet set-up."""
