@@ -41,14 +41,19 @@ include_directories(include ${catkin_INCLUDE_DIRS} ${orocos_kdl_INCLUDE_DIRS} ${
                     ${EIGEN3_INCLUDE_DIR} ${FCL_INCLUDE_DIRS})
 
 # --- motion planner (C++): the OMPL/KDL/FCL core as a ROS-free library, and the node ---
-include(src/motion_planner/motion_planner.cmake OPTIONAL)
+option(BUILD_MOTION_PLANNER "build the C++ motion planner (off: interfaces and Python only)" ON)
+if(BUILD_MOTION_PLANNER)
+  include(src/motion_planner/motion_planner.cmake OPTIONAL)
+endif()
 
 ################################################################################
 ## Testing ##
 ################################################################################
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  include(test/gtest/gtest.cmake OPTIONAL)
+  if(BUILD_MOTION_PLANNER)
+    include(test/gtest/gtest.cmake OPTIONAL)
+  endif()
 endif()
 
 ################################################################################

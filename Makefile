@@ -10,6 +10,8 @@ STAMPS := $(ROOT)/build/stamps
 OUT ?= $(ROOT)/out
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 JOBS ?= 2
+# Extra CMake flags, e.g. CMAKE_ARGS=-DBUILD_MOTION_PLANNER=OFF for a Python-only workspace.
+CMAKE_ARGS ?=
 # Every ROS command runs with the workspace sourced and the venv's python3 first on PATH.
 RUN := source $(WS)/devel/setup.bash && export PATH=$(VENV)/bin:$$PATH ROS_HOME=$(ROOT)/build/ros_home \
        PYTHONDONTWRITEBYTECODE=1 &&
@@ -34,11 +36,11 @@ $(STAMPS)/venv: requirements.txt $(STAMPS)/debian
 setup: $(STAMPS)/venv
 
 build: setup
-	@mkdir -p $(WS)/src && touch $(ROOT)/build/CATKIN_IGNORE $(ROOT)/build/rospack_nosubdirs
+	@mkdir -p $(WS)/src $(ROOT)/build && touch $(ROOT)/build/CATKIN_IGNORE $(ROOT)/build/rospack_nosubdirs
 	@[ -L $(WS)/src/dual_arm_htn ] || ln -s $(ROOT) $(WS)/src/dual_arm_htn
 	cd $(WS) && catkin_make -j$(JOBS) -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON \
-	  -DCMAKE_BUILD_TYPE=Release > $(ROOT)/build/catkin_make.log 2>&1 || { tail -40 $(ROOT)/build/catkin_make.log; exit 1; }
-	cd $(WS) && catkin_make -j$(JOBS) tests >> $(ROOT)/build/catkin_make.log 2>&1 || { tail -40 $(ROOT)/build/catkin_make.log; exit 1; }
+	  -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS) > $(WS)/catkin_make.log 2>&1 || { tail -40 $(WS)/catkin_make.log; exit 1; }
+	cd $(WS) && catkin_make -j$(JOBS) tests >> $(WS)/catkin_make.log 2>&1 || { tail -40 $(WS)/catkin_make.log; exit 1; }
 	@echo "built: $(WS)"
 
 test: build
