@@ -1,0 +1,383 @@
+"""The belief over blob -> shape assignments (paper §IV): the similarity matrix S, its Sinkhorn-Knopp
+scaling P, the normalised entropy of a row, and the deletion of an inserted blob's row and shape's
+column followed by a rescale.
+
+This is the ONE implementation shared by the perception node and the HTN planner; it has no ROS in it.
+
+S is blob x shape with values in [0, 1]. Shapes of different colours never compete (each colour has
+its own disjoint set of shapes), so S is block-structured: a blob's row is zero outside its colour's
+shapes. The perception keeps every in-colour entry strictly positive (a floor), so that every block is
+a fully positive matrix and the scaling exists (total support).
+
+P is obtained by alternately normalising rows and columns. For a square matrix this converges to the
+doubly stochastic matrix with the same zero pattern when S has *total support* (every positive entry
+lies on a perfect matching of the positive entries). When a colour block is not square (a piece was
+not seen, or an extra blob appeared), no doubly stochastic matrix exists; every row (a blob is exactly
+one shape) is then scaled to 1 and the columns of that block share the rows' total equally (c columns,
+r rows: each column sums to r / c). For square blocks this is exactly the doubly stochastic case.
+
+Example::
+
+    >>> S = np.array([[0.9, 0.2], [0.3, 0.8]])
+    >>> P = sinkhorn(S)
+    >>> bool(np.allclose(P.sum(axis=0), 1) and np.allclose(P.sum(axis=1), 1))
+    True
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Dict, Hashable, Iterable, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+#: Tolerance on row and column sums (absolute), as the issue asks.
+DEFAULT_TOL = 1e-9
+#: Bound on the alternating normalisations; a fully positive 10x10 matrix needs a few dozen.
+DEFAULT_MAX_ITER = 20000
+#: Floor kept on every in-colour similarity so that the blocks are fully positive (total support).
+DEFAULT_FLOOR = 1e-3
+
+
+class ScalingError(ValueError):
+    """The matrix cannot be scaled to the requested row and column sums.
+
+    :ivar reason: ``"no_support"`` (no assignment of the positive entries exists, e.g. a zero row),
+        ``"no_total_support"`` (some positive entry lies on no assignment: the scaling would only
+        converge in the limit, driving it to 0), ``"not_converged"`` (iteration bound reached) or
+        ``"invalid"`` (negative, NaN or wrongly shaped input).
+    """
+
+    def __init__(self, reason: str, message: str):
+        super().__init__(message)
+        self.reason = reason
+
+
+def _components(support: np.ndarray) -> List[Tuple[np.ndarray, np.ndarray]]:
+    """Connected components of the bipartite graph of the positive entries: (rows, cols) pairs.
+
+    Rows or columns with no positive entry form components of their own (with an empty other side).
+    """
+    n, m = support.shape
+    row_seen = np.zeros(n, bool)
+    col_seen = np.zeros(m, bool)
+    comps = []
+    for start in range(n):
+        if row_seen[start]:
+            continue
+        rows = np.zeros(n, bool)
+        rows[start] = True
+        cols = np.zeros(m, bool)
+        while True:
+            new_cols = support[rows].any(axis=0) & ~cols
+            cols |= new_cols
+            new_rows = support[:, cols].any(axis=1) & ~rows
+            if not new_rows.any() and not new_cols.any():
+                break
+            rows |= new_rows
+        row_seen |= rows
+        col_seen |= cols
+        comps.append((np.flatnonzero(rows), np.flatnonzero(cols)))
+    for c in np.flatnonzero(~col_seen):
+        comps.append((np.zeros(0, int), np.array([c])))
+    return comps
+
+
+def _perfect_matching(support: np.ndarray) -> Optional[np.ndarray]:
+    """A perfect matching of a square boolean matrix (Kuhn's augmenting paths): ``match[row] = col``,
+    or ``None`` when there is none."""
+    n = support.shape[0]
+    col_owner = -np.ones(n, int)
+
+    def augment(r: int, seen: np.ndarray) -> bool:
+        for c in np.flatnonzero(support[r]):
+            if seen[c]:
+                continue
+            seen[c] = True
+            if col_owner[c] < 0 or augment(col_owner[c], seen):
+                col_owner[c] = r
+                return True
+        return False
+
+    for r in range(n):
+        if not augment(r, np.zeros(n, bool)):
+            return None
+    match = np.empty(n, int)
+    match[col_owner] = np.arange(n)
+    return match
+
+
+def _check_total_support(support: np.ndarray) -> None:
+    """Raise :class:`ScalingError` unless the square boolean ``support`` has total support.
+
+    Given one perfect matching M, an entry (i, j) with j = M(k) lies on some perfect matching iff i == k
+    or row k reaches row i in the graph "row a -> row b when a can take b's matched column" (the swap
+    along that cycle is another perfect matching that uses (i, j)).
+    """
+    if support.all():
+        return
+    match = _perfect_matching(support)
+    if match is None:
+        raise ScalingError(
+            "no_support",
+            "S cannot be scaled: no one-to-one assignment of blobs to shapes uses only positive "
+            "similarities (a blob with no candidate shape, or more blobs than shapes of a colour)",
+        )
+    n = support.shape[0]
+    owner = np.empty(n, int)
+    owner[match] = np.arange(n)
+    # adj[a, b]: row a can take the column matched to row b.
+    adj = support[:, match]
+    reach = adj | np.eye(n, dtype=bool)
+    for _ in range(max(1, math.ceil(math.log2(max(n, 2))))):
+        reach = (reach.astype(np.int64) @ reach.astype(np.int64)) > 0
+    i, j = np.nonzero(support)
+    k = owner[j]
+    bad = ~reach[k, i]
+    if bad.any():
+        pairs = ", ".join(f"({a}, {b})" for a, b in zip(i[bad][:5], j[bad][:5]))
+        raise ScalingError(
+            "no_total_support",
+            f"S has no total support: positive entries {pairs} lie on no one-to-one assignment; "
+            "floor every in-colour similarity to keep the blocks fully positive",
+        )
+
+
+def sinkhorn(
+    S: np.ndarray, tol: float = DEFAULT_TOL, max_iter: int = DEFAULT_MAX_ITER
+) -> np.ndarray:
+    """Sinkhorn-Knopp scaling of a non-negative matrix: P = D1 S D2 with every row summing to 1 and
+    every column of a block (connected component of the positive entries) with r rows and c columns
+    summing to r / c (1 for square blocks: P is doubly stochastic).
+
+    :param S: (n, m) non-negative similarities; zeros are structural (other colour).
+    :param tol: largest absolute deviation of any row or column sum from its target.
+    :param max_iter: bound on row/column normalisation sweeps.
+    :returns: P, same shape as S, zero where S is zero.
+    :raises ScalingError: invalid input, no (total) support, or no convergence within ``max_iter``.
+
+    Scaling invariance: ``sinkhorn(diag(a) @ S @ diag(b)) == sinkhorn(S)`` for positive a, b.
+    """
+    S = np.asarray(S, dtype=float)
+    if S.ndim != 2:
+        raise ScalingError("invalid", f"S must be a matrix, got shape {S.shape}")
+    if not np.all(np.isfinite(S)) or (S < 0).any():
+        raise ScalingError("invalid", "S must hold finite non-negative values")
+    if not (tol > 0 and max_iter >= 1):
+        raise ScalingError("invalid", f"need tol > 0 and max_iter >= 1 (got {tol}, {max_iter})")
+    P = np.zeros_like(S)
+    if S.size == 0:
+        return P
+    support = S > 0
+    for rows, cols in _components(support):
+        if len(rows) == 0 or len(cols) == 0 or not support[np.ix_(rows, cols)].any():
+            what = f"row {rows[0]}" if len(rows) else f"column {cols[0]}"
+            if len(rows) == 0:
+                # A shape that no blob resembles: its column stays zero (nothing to scale). This is
+                # allowed: the piece of that shape may be out of view.
+                continue
+            raise ScalingError("no_support", f"S cannot be scaled: {what} has no positive entry")
+        block = S[np.ix_(rows, cols)]
+        P[np.ix_(rows, cols)] = _scale_block(block, len(rows) / len(cols), tol, max_iter)
+    return P
+
+
+def _scale_block(A: np.ndarray, col_target: float, tol: float, max_iter: int) -> np.ndarray:
+    """Scale one connected block: rows to 1, columns to ``col_target``."""
+    n, m = A.shape
+    if n == m:
+        _check_total_support(A > 0)
+    # Normalise the scale first so that the tolerance means the same for any input magnitude.
+    A = A / A.max()
+    r = np.ones(n)
+    c = np.ones(m)
+    for _ in range(max_iter):
+        # Column step, then row step; after the row step rows are exact, check the columns.
+        c = col_target / (A.T @ r)
+        r = 1.0 / (A @ c)
+        col_sums = c * (A.T @ r)
+        if np.max(np.abs(col_sums - col_target)) <= tol:
+            P = A * r[:, None] * c[None, :]
+            return P
+    raise ScalingError(
+        "not_converged",
+        f"Sinkhorn did not reach tolerance {tol} within {max_iter} iterations "
+        f"(column error {np.max(np.abs(col_sums - col_target)):.3g}); S is probably close to "
+        "lacking total support",
+    )
+
+
+def normalized_entropy(row: Sequence[float], support: Optional[Sequence[bool]] = None) -> float:
+    """Normalised Shannon entropy H(p) / log(n) of one row of P over its colour block.
+
+    :param row: probabilities (need not sum exactly to 1: renormalised over the block).
+    :param support: which entries belong to the block (default: the positive entries, which are the
+        in-colour shapes since perception floors them); n = number of entries in the block.
+    :returns: value in [0, 1]; 0 when n = 1 (a colour with a single available shape is certain).
+    :raises ValueError: empty block or all-zero row.
+    """
+    p = np.asarray(row, dtype=float)
+    mask = p > 0 if support is None else np.asarray(support, dtype=bool)
+    p = p[mask]
+    n = p.size
+    if n == 0 or p.sum() <= 0 or not np.all(np.isfinite(p)):
+        raise ValueError("normalized_entropy: the row has no positive entry in its block")
+    if n == 1:
+        return 0.0
+    p = p / p.sum()
+    nz = p[p > 0]
+    h = -float(np.sum(nz * np.log(nz)))
+    return min(1.0, max(0.0, h / math.log(n)))
+
+
+def floor_in_colour(row: Sequence[float], in_colour: Sequence[bool], floor: float = DEFAULT_FLOOR):
+    """A similarity row with in-colour entries clipped to [floor, 1] and other entries 0.
+
+    :param row: raw similarities.
+    :param in_colour: mask of the shapes of the blob's colour.
+    :param floor: smallest in-colour value kept (keeps the block fully positive, total support).
+    """
+    row = np.asarray(row, dtype=float)
+    mask = np.asarray(in_colour, dtype=bool)
+    return np.where(mask, np.clip(row, floor, 1.0), 0.0)
+
+
+def delete_and_rescale(
+    S: np.ndarray,
+    row_labels: Sequence[Hashable],
+    col_labels: Sequence[Hashable],
+    row: Optional[Hashable] = None,
+    col: Optional[Hashable] = None,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = DEFAULT_MAX_ITER,
+) -> Tuple[np.ndarray, np.ndarray, List[Hashable], List[Hashable]]:
+    """Delete one blob's row and/or one shape's column of S (after an insertion) and rescale.
+
+    :param S: (n, m) similarity matrix.
+    :param row_labels: n blob labels; ``row`` is looked up among them (None: delete no row).
+    :param col_labels: m shape labels; ``col`` is looked up among them (None: delete no column).
+    :returns: (S', P', row_labels', col_labels'), P' = :func:`sinkhorn` (S').
+    :raises KeyError: unknown row or column label.
+    :raises ScalingError: S' cannot be scaled.
+    """
+    S = np.asarray(S, dtype=float)
+    rows = list(row_labels)
+    cols = list(col_labels)
+    if S.shape != (len(rows), len(cols)):
+        raise ValueError(f"S is {S.shape} but there are {len(rows)} row and {len(cols)} col labels")
+    keep_r = np.ones(len(rows), bool)
+    keep_c = np.ones(len(cols), bool)
+    if row is not None:
+        if row not in rows:
+            raise KeyError(f"unknown row {row!r}; rows: {rows}")
+        keep_r[rows.index(row)] = False
+    if col is not None:
+        if col not in cols:
+            raise KeyError(f"unknown column {col!r}; columns: {cols}")
+        keep_c[cols.index(col)] = False
+    S2 = S[np.ix_(keep_r, keep_c)]
+    P2 = sinkhorn(S2, tol, max_iter)
+    return (
+        S2,
+        P2,
+        [r for r, k in zip(rows, keep_r) if k],
+        [c for c, k in zip(cols, keep_c) if k],
+    )
+
+
+@dataclass(frozen=True)
+class Belief:
+    """Labelled S and P (immutable: every change returns a new Belief, so planner branches may share
+    one safely).
+
+    :param rows: blob labels (e.g. blob ids as strings), one per row.
+    :param cols: shape names, one per column (the available shapes, in the planner's order).
+    :param S: (len(rows), len(cols)) similarities.
+    :param P: its scaling; computed by :meth:`from_similarity`.
+    """
+
+    rows: Tuple[Hashable, ...]
+    cols: Tuple[Hashable, ...]
+    S: np.ndarray
+    P: np.ndarray
+
+    @classmethod
+    def from_similarity(
+        cls,
+        rows: Iterable[Hashable],
+        cols: Iterable[Hashable],
+        S: np.ndarray,
+        tol: float = DEFAULT_TOL,
+        max_iter: int = DEFAULT_MAX_ITER,
+    ) -> "Belief":
+        """Build from labels and S, computing P by :func:`sinkhorn`.
+
+        :raises ValueError: labels and S disagree in size, or duplicate labels.
+        :raises ScalingError: S cannot be scaled.
+        """
+        rows, cols = tuple(rows), tuple(cols)
+        S = np.array(S, dtype=float)
+        if S.shape != (len(rows), len(cols)):
+            raise ValueError(f"S is {S.shape} but there are {len(rows)} rows and {len(cols)} cols")
+        if len(set(rows)) != len(rows) or len(set(cols)) != len(cols):
+            raise ValueError("row and column labels must be unique")
+        P = sinkhorn(S, tol, max_iter)
+        S.setflags(write=False)
+        P.setflags(write=False)
+        return cls(rows, cols, S, P)
+
+    def _r(self, row: Hashable) -> int:
+        try:
+            return self.rows.index(row)
+        except ValueError:
+            raise KeyError(f"unknown blob {row!r}; blobs: {list(self.rows)}") from None
+
+    def _c(self, col: Hashable) -> int:
+        try:
+            return self.cols.index(col)
+        except ValueError:
+            raise KeyError(f"unknown shape {col!r}; shapes: {list(self.cols)}") from None
+
+    def s(self, row: Hashable, col: Hashable) -> float:
+        """S[row, col] by labels."""
+        return float(self.S[self._r(row), self._c(col)])
+
+    def p(self, row: Hashable, col: Hashable) -> float:
+        """P[row, col] by labels."""
+        return float(self.P[self._r(row), self._c(col)])
+
+    def p_row(self, row: Hashable) -> Dict[Hashable, float]:
+        """P's row of one blob over its colour block (shape -> probability)."""
+        i = self._r(row)
+        return {c: float(self.P[i, j]) for j, c in enumerate(self.cols) if self.S[i, j] > 0}
+
+    def entropy(self, row: Hashable) -> float:
+        """Normalised entropy of the blob's P row over its colour block (positive entries of S)."""
+        i = self._r(row)
+        return normalized_entropy(self.P[i], self.S[i] > 0)
+
+    def best(self, row: Hashable) -> Hashable:
+        """The most probable shape of the blob (argmax of its P row)."""
+        return self.cols[int(np.argmax(self.P[self._r(row)]))]
+
+    def delete(self, row: Optional[Hashable] = None, col: Optional[Hashable] = None) -> "Belief":
+        """A new Belief without the blob's row and/or the shape's column, rescaled."""
+        S2, P2, r2, c2 = delete_and_rescale(self.S, self.rows, self.cols, row, col)
+        S2.setflags(write=False)
+        P2.setflags(write=False)
+        return Belief(tuple(r2), tuple(c2), S2, P2)
+
+    def with_row(self, row: Hashable, similarity: Dict[Hashable, float]) -> "Belief":
+        """A new Belief with the blob's S row replaced (e.g. by the close look), rescaled.
+
+        :param similarity: shape -> value; shapes not given get 0 (other colours).
+        :raises KeyError: unknown blob or shape.
+        """
+        i = self._r(row)
+        new = np.zeros(len(self.cols))
+        for shape, v in similarity.items():
+            new[self._c(shape)] = float(v)
+        S = np.array(self.S)
+        S[i] = new
+        return Belief.from_similarity(self.rows, self.cols, S)
