@@ -77,12 +77,12 @@
   <joint name="picker_joint_7" type="revolute"><parent link="picker_link_6"/><child link="picker_link_7"/><origin xyz="0 -0.06 0" rpy="1.570796 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" velocity="1" effort="2"/><dynamics damping="0.5"/></joint>
   <link name="picker_gripper_link">
     <inertial><mass value="0.5"/><origin xyz="0 0 0" rpy="0 0 0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0 0 0.025" rpy="0 0 0"/><geometry><box size="0.09 0.05 0.05"/></geometry><material name="dark"/></visual>
-    <collision><origin xyz="0 0 0.025" rpy="0 0 0"/><geometry><box size="0.09 0.05 0.05"/></geometry></collision>
-    <visual><origin xyz="0.034 0 0.085" rpy="0 0 0"/><geometry><box size="0.012 0.02 0.07"/></geometry><material name="dark"/></visual>
-    <collision><origin xyz="0.034 0 0.085" rpy="0 0 0"/><geometry><box size="0.012 0.02 0.07"/></geometry></collision>
-    <visual><origin xyz="-0.034 0 0.085" rpy="0 0 0"/><geometry><box size="0.012 0.02 0.07"/></geometry><material name="dark"/></visual>
-    <collision><origin xyz="-0.034 0 0.085" rpy="0 0 0"/><geometry><box size="0.012 0.02 0.07"/></geometry></collision>
+    <visual><origin xyz="0 0 0.025" rpy="0 0 0"/><geometry><box size="0.116 0.05 0.05"/></geometry><material name="dark"/></visual>
+    <collision><origin xyz="0 0 0.025" rpy="0 0 0"/><geometry><box size="0.116 0.05 0.05"/></geometry></collision>
+    <visual><origin xyz="0.046 0 0.085" rpy="0 0 0"/><geometry><box size="0.012 0.02 0.07"/></geometry><material name="dark"/></visual>
+    <collision><origin xyz="0.046 0 0.085" rpy="0 0 0"/><geometry><box size="0.012 0.02 0.07"/></geometry></collision>
+    <visual><origin xyz="-0.046 0 0.085" rpy="0 0 0"/><geometry><box size="0.012 0.02 0.07"/></geometry><material name="dark"/></visual>
+    <collision><origin xyz="-0.046 0 0.085" rpy="0 0 0"/><geometry><box size="0.012 0.02 0.07"/></geometry></collision>
   </link>
   <joint name="picker_gripper_joint" type="fixed"><parent link="picker_link_7"/><child link="picker_gripper_link"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>
   <link name="picker_tool"/>

@@ -131,14 +131,18 @@ def _arm(arm: str, cfg: dict, world: dict) -> List[str]:
         prev = link
     tool = float(cfg["tool_offset"])
     if arm == "picker":
-        # A parallel gripper: palm and two fingers (closed state; grasping is a fixed constraint).
+        # A parallel gripper: palm and two fingers, modelled open (the grasp itself is a fixed
+        # constraint in the simulation). The fingers' inner faces are 4 cm from the tool axis along
+        # the tool x: wider than every footprint's half extent along its x (at most 3 cm), so the
+        # open gripper descends around a piece without touching it, but it touches a neighbour that
+        # lies closer than about 1 cm + finger width to the piece's x extremes (grasp needs a push).
         out.append(
             _link(
                 "picker_gripper_link",
                 [
-                    ("box", (0.09, 0.05, 0.05), (0, 0, 0.025), (0, 0, 0)),
-                    ("box", (0.012, 0.02, 0.07), (0.034, 0, 0.085), (0, 0, 0)),
-                    ("box", (0.012, 0.02, 0.07), (-0.034, 0, 0.085), (0, 0, 0)),
+                    ("box", (0.116, 0.05, 0.05), (0, 0, 0.025), (0, 0, 0)),
+                    ("box", (0.012, 0.02, 0.07), (0.046, 0, 0.085), (0, 0, 0)),
+                    ("box", (0.012, 0.02, 0.07), (-0.046, 0, 0.085), (0, 0, 0)),
                 ],
                 "dark",
                 0.5,

@@ -1,0 +1,41 @@
+# Parameters of the simulated world (src/dual_arm_htn/sim/world.py) and of its ROS driver
+# (scripts/wam_driver). Units: metres, radians, seconds (simulated unless marked "wall").
+physics:
+  time_step: 0.004166666666666667   # 1/240 s: PyBullet's default step, the control rate too
+  gravity: -9.81
+  solver_iterations: 20             # fewer than PyBullet's 50: the pieces rest and slide, no stacks
+  self_check_every: 4               # ticks between the explicit same-arm / own-pedestal checks
+control:
+  # PyBullet POSITION_CONTROL motors with velocity feed-forward from the trajectory.
+  position_gain: 0.6
+  velocity_gain: 1.0
+  max_force: 1000.0                 # N m; far above the WAM's so that tracking is tight
+  arrival_tolerance: 0.01           # rad, every commanded joint at the trajectory's end
+  settle_time: 0.5                  # s of extra time allowed to arrive after the last point
+  start_tolerance: 0.05             # rad the first point may differ from the current state
+gripper:
+  time: 0.5                         # s the gripper takes to open or to close
+  grasp_radius: 0.02                # piece centre within this of picker_tool to be grasped
+insertion:
+  position_tolerance: 0.015         # piece base centre to cavity centre
+  axis_tolerance_deg: 15.0          # piece axis to cavity normal
+  yaw_tolerance_deg: 15.0           # piece x to cavity x, modulo the shape's symmetry
+  sphere_margin: 0.06               # a release within sphere radius + this is "at the sphere"
+pieces:
+  density: 700.0                    # kg/m^3 (wood)
+  lateral_friction: 0.5
+  spinning_friction: 0.001
+  table_friction: 0.5
+camera_noise:
+  # The Kinect model; the perception part tunes these (pixel units are 0..255 intensities).
+  pixel_sigma: 3.0                  # std of additive Gaussian noise on every RGB channel
+  blur_sigma: 0.8                   # Gaussian blur of the colour image (px); 0 = none
+  depth_sigma: 0.002                # std of additive Gaussian noise on depth (m)
+driver:
+  # wam_driver node only (all wall-clock periods).
+  clock_period: 0.01                # wall s between /clock messages while the robot moves
+  state_period: 0.02                # wall s between joint states / TF while the robot moves
+  idle_rate: 10.0                   # Hz of /clock, joint states and TF while idle
+  scenario: s1_five_pieces          # scenario loaded at start-up
+  seed: 0
+  service_timeout: 120.0            # wall s a service waits for the simulation thread
