@@ -1,0 +1,64 @@
+# Parameters of the perception node (src/dual_arm_htn/perception). Loaded with <rosparam> into the
+# node's private namespace by launch/inc/perception.launch.xml; every key is checked at start-up.
+# Units: metres, seconds, degrees where the name says so; HSV in OpenCV's ranges (H 0-180, S/V 0-255).
+
+# HSV ranges per colour of config/puzzle.yaml: a list of [[h_lo, s_lo, v_lo], [h_hi, s_hi, v_hi]]
+# boxes (red wraps around hue 0, so it has two). Calibrated on the simulated Kinect images: the hues
+# of the pieces are green ~65, red ~1, blue ~114, yellow ~26; the catcher's orange sphere (~15) and
+# the wooden table (~15, S ~120) must fall outside every box, hence the yellow box starting at 21 and
+# red ending at 8, and the high saturation floor.
+hsv_ranges:
+  green:  [[[50, 140, 50], [80, 255, 255]]]
+  red:    [[[0, 150, 50], [7, 255, 255]], [[172, 150, 50], [180, 255, 255]]]
+  blue:   [[[100, 140, 50], [125, 255, 255]]]
+  yellow: [[[21, 140, 50], [34, 255, 255]]]
+
+# Morphological opening of each colour mask (pixels; 0 = none). Removes isolated noisy pixels that
+# fall in a colour box; kept at 0 or 1 because a table-view piece is only ~20 pixels wide.
+open_kernel_px: 0
+
+# A blob's footprint area must lie within [min_area_ratio * smallest, max_area_ratio * largest]
+# footprint area of its colour (world m^2, from the pixel count and the depth).
+min_area_ratio: 0.35
+max_area_ratio: 2.5
+
+# Table view: blobs whose top face is not within this band above the table top are ignored (a piece
+# held by the picker, the sphere); metres above config/world.yaml table.top_z.
+table_face_min_dz: 0.01
+table_face_max_dz: 0.08
+
+# Pixels of a blob deeper than its top face by more than this are the prism's side walls, seen in
+# perspective off the optical axis: left out of the face mask used for shape and position (m).
+side_depth_tol: 0.012
+
+# XOR alignment: coarse and fine rotation steps (degrees).
+coarse_step_deg: 9.0
+fine_step_deg: 1.0
+
+# S from the XOR score x = 1 - |A xor B| / |A or B|: s = exp(-(1 - x) / similarity_temperature), a
+# likelihood-like sharpening (0 = use x itself). Every footprint overlaps every other of similar size
+# by 60-85 %, so raw scores make every row of P nearly flat; the temperature sets how much a score
+# difference counts (0.05: 5 points of overlap = a factor e).
+similarity_temperature: 0.05
+
+# Smallest in-colour similarity (keeps every colour block of S fully positive: total support).
+similarity_floor: 0.001
+
+# Sinkhorn-Knopp: tolerance on row and column sums, and the iteration bound.
+sinkhorn_tol: 1.0e-9
+sinkhorn_max_iter: 20000
+
+# Blob ids are kept between observations by nearest position within this distance (m).
+track_gate: 0.12
+
+# Close look: the held piece is the largest blob of the expected colour whose centroid is within
+# this distance (m, in the close-look plane) of the close-look point's image, and whose area is at
+# least min_area_ratio of the colour's smallest footprint at that depth.
+close_look_radius: 0.08
+
+# Node: how long a service waits for an image at least as new as the request (s, sim time is what
+# is compared, the wait is wall time), and for TF (s).
+image_timeout: 5.0
+tf_timeout: 1.0
+# Use TF for the camera pose (world -> kinect_rgb_optical_frame); false: config/world.yaml.
+use_tf: true

@@ -1,0 +1,191 @@
+"""Unit tests of the perception pipeline on synthetic RGB-D images (known truth, no simulator)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dual_arm_htn.config import ConfigError, load_puzzle, load_world
+from dual_arm_htn.perception.camera import camera_from_world_yaml
+from dual_arm_htn.perception.debug import draw_debug
+from dual_arm_htn.perception.perceiver import (
+    PerceptionError,
+    PerceptionParams,
+    Perceiver,
+    load_params,
+)
+from dual_arm_htn.perception.synthetic import SyntheticPiece, render
+from dual_arm_htn.perception.xor import best_alignment, footprint_pixels, iou, rasterize
+
+POSITION_TOLERANCE = 0.003  # 3 mm on noise-free synthetic images (the sim target is 5 mm)
+ORANGE = (0.95, 0.55, 0.15)  # the catcher's sphere
+
+
+@pytest.fixture(scope="module")
+def puzzle():
+    return load_puzzle()
+
+
+@pytest.fixture(scope="module")
+def camera():
+    return camera_from_world_yaml()
+
+
+@pytest.fixture()
+def perceiver(puzzle):
+    return Perceiver(load_params(), puzzle)
+
+
+def _layout(puzzle, seed):
+    rng = np.random.default_rng(seed)
+    pieces = []
+    for k, s in enumerate(puzzle.shape_names):
+        x = 0.38 + 0.12 * (k % 3) + rng.uniform(-0.015, 0.015)
+        y = 0.08 + 0.09 * (k // 3) + rng.uniform(-0.01, 0.01)
+        pieces.append(SyntheticPiece(s, (x, y, 0.70), rng.uniform(0, 2 * math.pi)))
+    return pieces
+
+
+def _nearest(blobs, p):
+    return min(blobs, key=lambda b: np.linalg.norm(b.position[:2] - np.asarray(p.position[:2])))
+
+
+def test_camera_round_trip(camera):
+    pts = np.array([[0.4, 0.1, 0.73], [0.6, 0.35, 0.70], [0.5, 0.3, 1.85]])
+    uv = camera.project(pts)
+    back = camera.backproject(uv, camera.depth_of(pts))
+    np.testing.assert_allclose(back, pts, atol=1e-9)
+    # Looking straight down from 2.3 m: the principal point sees the point below the camera.
+    np.testing.assert_allclose(camera.project(np.array([0.5, 0.2, 0.7]))[0], [320, 240])
+
+
+def test_params_checked(puzzle):
+    good = dict(load_params().__dict__)
+    raw = {k: v for k, v in good.items()}
+    raw["hsv_ranges"] = {c: [list(map(list, b)) for b in boxes]
+                         for c, boxes in good["hsv_ranges"].items()}
+    PerceptionParams.from_dict(raw, puzzle)
+    missing = dict(raw)
+    del missing["track_gate"]
+    with pytest.raises(ConfigError, match="track_gate"):
+        PerceptionParams.from_dict(missing, puzzle)
+    bad = dict(raw, similarity_floor=0.0)
+    with pytest.raises(ConfigError, match="similarity_floor"):
+        PerceptionParams.from_dict(bad, puzzle)
+    no_colour = dict(raw, hsv_ranges={k: v for k, v in raw["hsv_ranges"].items() if k != "red"})
+    with pytest.raises(ConfigError, match="red"):
+        PerceptionParams.from_dict(no_colour, puzzle)
+
+
+@pytest.mark.parametrize("shape", ["octagram", "hexagon", "cross", "trapezoid", "ellipse", "sector"])
+@pytest.mark.parametrize("scale_px_per_m", [400.0, 1400.0])
+def test_xor_ranks_true_shape_first(puzzle, shape, scale_px_per_m):
+    """A rotated, scaled, noisy mask of one footprint: its own footprint scores best."""
+    rng = np.random.default_rng(hash(shape) % 1000)
+    truth = puzzle.shapes[shape]
+    yaw = rng.uniform(0, 2 * math.pi)
+    A = np.array([[0.0, -1.0], [-1.0, 0.0]]) * scale_px_per_m  # the ceiling camera's axes
+    size = int(0.12 * scale_px_per_m)
+    centre = np.array([size / 2 + 0.3, size / 2 - 0.2])
+    mask = rasterize(footprint_pixels(truth.polygon, yaw, False, A, centre), (size, size))
+    flips = rng.random(mask.shape) < 0.02  # salt-and-pepper noise, 2 % of the pixels
+    noisy = mask ^ flips
+    colour_shapes = puzzle.shapes_of(truth.colour)
+    scores = {
+        s: best_alignment(noisy, (0, 0), centre, puzzle.shapes[s].polygon,
+                          puzzle.shapes[s].symmetry, A).score
+        for s in colour_shapes
+    }
+    assert max(scores, key=scores.get) == shape, scores
+    assert 0.0 <= min(scores.values()) and max(scores.values()) <= 1.0
+
+
+def test_xor_recovers_yaw(puzzle):
+    tri = puzzle.shapes["trapezoid"]  # symmetry 1: the yaw is unique
+    A = np.eye(2) * 1500.0
+    centre = np.array([60.0, 60.0])
+    mask = rasterize(footprint_pixels(tri.polygon, 1.0, False, A, centre), (120, 120))
+    m = best_alignment(mask, (0, 0), centre, tri.polygon, tri.symmetry, A)
+    assert m.score > 0.97
+    assert abs(m.yaw - 1.0) < math.radians(2.0)
+
+
+def test_iou_edge_cases():
+    a = np.zeros((4, 4), bool)
+    assert iou(a, a) == 0.0
+    b = a.copy()
+    b[1:3, 1:3] = True
+    assert iou(b, b) == 1.0
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_observe_synthetic_table(puzzle, camera, perceiver, seed):
+    pieces = _layout(puzzle, seed)
+    rgb, depth = render(camera, puzzle, pieces, noise_sigma=4.0, seed=seed,
+                        extra_disc=((0.5, -0.15, 1.0), 0.1, ORANGE))
+    obs = perceiver.observe(rgb, depth, camera)
+    assert len(obs.blobs) == len(pieces)  # the orange sphere is not a piece
+    correct = 0
+    for p in pieces:
+        b = _nearest(obs.blobs, p)
+        assert b.colour == puzzle.shapes[p.shape].colour
+        assert np.linalg.norm(b.position - np.asarray(p.position)) < POSITION_TOLERANCE
+        assert b.area == pytest.approx(puzzle.shapes[p.shape].area, rel=0.2)
+        assert 0.01 < b.isolation < 0.1
+        correct += obs.belief.best(str(b.id)) == p.shape
+    assert correct >= 8
+    P = obs.belief.P
+    np.testing.assert_allclose(P.sum(axis=0), 1, atol=1e-9)
+    np.testing.assert_allclose(P.sum(axis=1), 1, atol=1e-9)
+    img = draw_debug(rgb, obs.blobs, obs.belief.S, P, obs.belief.cols)
+    assert img.shape == (960, 1280, 3)
+    assert not np.array_equal(img[::2, ::2], rgb)  # something was drawn
+
+
+def test_ids_are_stable_and_held_pieces_ignored(puzzle, camera, perceiver):
+    pieces = _layout(puzzle, 3)
+    rgb, depth = render(camera, puzzle, pieces)
+    first = {b.id: b.position for b in perceiver.observe(rgb, depth, camera).blobs}
+    # Move one piece by 4 cm and lift another one up (held by the picker): ids stay, the lifted
+    # piece is not on the table.
+    moved = list(pieces)
+    p0 = moved[0]
+    moved[0] = SyntheticPiece(p0.shape, (p0.position[0] + 0.04, p0.position[1], 0.70), p0.yaw)
+    lifted = moved.pop(5)
+    moved.append(SyntheticPiece(lifted.shape, (0.5, 0.3, 1.2), lifted.yaw))
+    rgb, depth = render(camera, puzzle, moved)
+    second = perceiver.observe(rgb, depth, camera, stamp=1.0)
+    assert len(second.blobs) == len(pieces) - 1
+    for b in second.blobs:
+        assert np.linalg.norm(b.position[:2] - first[b.id][:2]) < 0.045
+
+
+def test_examine_close_look_is_decisive(puzzle, camera, perceiver):
+    pieces = _layout(puzzle, 5)
+    rgb, depth = render(camera, puzzle, pieces, noise_sigma=4.0)
+    obs = perceiver.observe(rgb, depth, camera)
+    world = load_world()
+    base = np.asarray(world["close_look"]["position"]) + [0, 0, puzzle.height / 2]
+    for p in pieces[:6]:
+        b = _nearest(obs.blobs, p)
+        others = [q for q in pieces if q is not p]
+        held = SyntheticPiece(p.shape, tuple(base), 0.7, flipped=True)
+        rgb2, depth2 = render(camera, puzzle, others + [held], noise_sigma=4.0)
+        res = perceiver.examine(rgb2, depth2, camera, b.id)
+        assert res.shapes[int(np.argmax(res.similarity))] == p.shape
+        assert res.belief.best(str(b.id)) == p.shape
+        assert res.belief.entropy(str(b.id)) < 0.3
+
+
+def test_examine_errors(puzzle, camera, perceiver):
+    pieces = _layout(puzzle, 6)
+    rgb, depth = render(camera, puzzle, pieces)
+    with pytest.raises(PerceptionError, match="observe"):
+        perceiver.examine(rgb, depth, camera, 0)
+    obs = perceiver.observe(rgb, depth, camera)
+    with pytest.raises(PerceptionError, match="unknown blob"):
+        perceiver.examine(rgb, depth, camera, 99)
+    with pytest.raises(PerceptionError, match="nothing held"):
+        perceiver.examine(rgb, depth, camera, obs.blobs[0].id)
+    with pytest.raises(PerceptionError):
+        perceiver.observe(rgb[:, :, 0], depth, camera)
