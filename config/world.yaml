@@ -34,4 +34,7 @@ close_look:
   position: [0.5, 0.30, 1.85]
 show_cavity:
   # Where the catcher presents the cavity to insert into: the cavity's centre, its normal straight up.
-  position: [0.5, -0.15, 1.05]
+  # Over the table's centre line: at y = -0.15 the picker cannot reach it with its tool pointing down
+  # (wrist 0.97 m from its shoulder, the WAM reaches about 0.9 m); here both the insert pose and the
+  # pre-insert pose 0.10 m above are reachable for all ten cavities (checked with PyBullet IK).
+  position: [0.5, 0.0, 1.00]
