@@ -1,0 +1,13 @@
+<launch>
+  <arg name="strategy" doc="A..F, the strategies of the paper's section VI"/>
+  <arg name="scenario" doc="scenario name in config/scenarios/ or a file"/>
+  <arg name="seed" default="0" doc="seed of the layout, the camera noise and of strategies A/B's random order"/>
+  <arg name="out" doc="folder for metrics.json, plan.txt and the pictures"/>
+  <node pkg="dual_arm_htn" type="executive" name="executive" output="screen" required="true">
+    <rosparam command="load" file="$(find dual_arm_htn)/config/executive.yaml"/>
+    <param name="strategy" value="$(arg strategy)"/>
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <param name="out" value="$(arg out)"/>
+  </node>
+</launch>

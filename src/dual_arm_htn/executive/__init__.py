@@ -1,0 +1,1 @@
+"""The executive: observe -> plan -> execute -> examine -> re-plan (see :mod:`.runner`)."""

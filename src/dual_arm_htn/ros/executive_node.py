@@ -1,0 +1,266 @@
+"""The ``executive`` node: runs :class:`dual_arm_htn.executive.runner.Executive` over ROS.
+
+Params (config/executive.yaml, overridable from launch args): ``strategy``, ``scenario``, ``seed``,
+``out`` (folder for metrics.json, plan.txt, perception.png, scene_before.png, scene_after.png),
+``reset`` (reset the simulator to the scenario first), ``timeouts`` (wall seconds).
+Publishes ``htn/progress`` (dual_arm_htn/Progress); prints one ``[progress]`` line per event and the
+metrics JSON as its last line; exits when the run is over (the launch file marks it required, so the
+whole system stops with it).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Dict, Tuple
+
+import numpy as np
+import rospy
+from actionlib import SimpleActionClient
+from actionlib_msgs.msg import GoalStatus
+from sensor_msgs.msg import Image, JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from dual_arm_htn.config import ARMS, N_JOINTS
+from dual_arm_htn.executive.runner import Executive, GripperOutcome, Metrics, Observation
+from dual_arm_htn.htn.plan import Trajectory
+from dual_arm_htn.ros.calls import CallError, Service, wait_until
+
+STRATEGIES = "ABCDEF"
+
+
+def trajectory_msg(traj: Trajectory) -> JointTrajectory:
+    """A plan's :class:`Trajectory` as trajectory_msgs/JointTrajectory."""
+    msg = JointTrajectory()
+    msg.joint_names = list(traj.joint_names)
+    for p in traj.points:
+        pt = JointTrajectoryPoint()
+        pt.positions = list(p.positions)
+        pt.velocities = list(p.velocities)
+        pt.time_from_start = rospy.Duration.from_sec(p.time_from_start)
+        msg.points.append(pt)
+    return msg
+
+
+class RosRobot:
+    """The wam_driver: joint states, the execute_trajectory action, the gripper and dwell services."""
+
+    def __init__(self, timeouts: Dict[str, float]):
+        from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryGoal
+        from dual_arm_htn.srv import Dwell, Gripper
+
+        self._goal_cls = ExecuteTrajectoryGoal
+        self.timeouts = timeouts
+        self._joints: Dict[str, Tuple[float, ...]] = {}
+        self._lock = threading.Lock()
+        self._subs = [
+            rospy.Subscriber(f"{arm}/joint_states", JointState, self._on_joints, arm, queue_size=2)
+            for arm in ARMS
+        ]
+        self.action = SimpleActionClient("execute_trajectory", ExecuteTrajectoryAction)
+        self.gripper_srv = Service("picker/gripper", Gripper, timeouts["gripper"])
+        self.dwell_srv = Service("sim/dwell", Dwell, timeouts["gripper"])
+
+    def _on_joints(self, msg: JointState, arm: str) -> None:
+        order = [f"{arm}_joint_{i}" for i in range(1, N_JOINTS + 1)]
+        try:
+            idx = [msg.name.index(n) for n in order]
+        except ValueError:
+            return
+        with self._lock:
+            self._joints[arm] = tuple(msg.position[i] for i in idx)
+
+    def wait_ready(self, timeout: float) -> None:
+        """Wait for the driver's joint states, action server and services (wall seconds)."""
+        if not wait_until(lambda: len(self._joints) == len(ARMS), timeout):
+            raise CallError("wam_driver: no picker/catcher joint_states")
+        # wait_for_server counts sim time; poll with a wall deadline instead.
+        if not wait_until(lambda: self.action.wait_for_server(rospy.Duration(0.01)), timeout):
+            raise CallError("wam_driver: action execute_trajectory not available")
+        self.gripper_srv.wait(timeout)
+        self.dwell_srv.wait(timeout)
+
+    def joints(self) -> Dict[str, Tuple[float, ...]]:
+        """The latest joint states of both arms."""
+        with self._lock:
+            return dict(self._joints)
+
+    def execute(self, trajectory: Trajectory):
+        """Run a trajectory; (success, error, simulated seconds)."""
+        goal = self._goal_cls(trajectory=trajectory_msg(trajectory))
+        self.action.send_goal(goal)
+        limit = self.timeouts["trajectory_base"] + self.timeouts["trajectory_factor"] * trajectory.duration
+        done = wait_until(
+            lambda: self.action.get_state() not in (GoalStatus.PENDING, GoalStatus.ACTIVE), limit
+        )
+        if not done:
+            self.action.cancel_goal()
+            return False, f"execute_trajectory: no result within {limit:.0f} s", 0.0
+        res = self.action.get_result()
+        if res is None:
+            return False, "execute_trajectory: goal ended without a result", 0.0
+        self._wait_joints_after()
+        return bool(res.success), res.error, float(res.duration)
+
+    def _wait_joints_after(self) -> None:
+        # The driver publishes joint states when an action ends; give the subscriber a moment to
+        # receive the final state so that the next plan starts from where the arm really is.
+        before = self.joints()
+        wait_until(lambda: self.joints() != before, 0.05)
+
+    def gripper(self, command: str) -> GripperOutcome:
+        """picker/gripper."""
+        try:
+            r = self.gripper_srv(command)
+        except CallError as e:
+            return GripperOutcome(False, str(e))
+        return GripperOutcome(r.success, r.error, r.held, r.inserted, r.mistake, r.duration)
+
+    def dwell(self, seconds: float):
+        """sim/dwell."""
+        try:
+            r = self.dwell_srv(seconds)
+        except CallError as e:
+            return False, str(e)
+        return r.success, r.error
+
+
+class RosPerception:
+    """perception/observe and perception/examine."""
+
+    def __init__(self, timeouts: Dict[str, float]):
+        from dual_arm_htn.srv import Examine, Observe
+
+        self.observe_srv = Service("perception/observe", Observe, timeouts["perception"])
+        self.examine_srv = Service("perception/examine", Examine, timeouts["perception"])
+        self.last_image = None
+        self._sub = rospy.Subscriber("perception/debug_image", Image, self._on_debug, queue_size=1)
+
+    def _on_debug(self, msg: Image) -> None:
+        self.last_image = msg
+
+    def wait_ready(self, timeout: float) -> None:
+        """Wait for both services."""
+        self.observe_srv.wait(timeout)
+        self.examine_srv.wait(timeout)
+
+    def observe(self) -> Observation:
+        """perception/observe; :raises CallError: when it fails."""
+        r = self.observe_srv()
+        if not r.success:
+            raise CallError(f"perception/observe: {r.error}")
+        n, m = len(r.S.rows), len(r.S.cols)
+        S = np.array(r.S.data, dtype=float).reshape(n, m) if n and m else np.zeros((n, m))
+        return Observation(list(r.blobs), list(r.S.rows), list(r.S.cols), S, r.stamp)
+
+    def examine(self, blob: str) -> Dict[str, float]:
+        """perception/examine; the close view's shape -> similarity."""
+        r = self.examine_srv(int(blob))
+        if not r.success:
+            raise CallError(f"perception/examine: {r.error}")
+        return dict(zip(r.shapes, r.similarity))
+
+
+def save_image(msg: Image, path: Path) -> bool:
+    """Write an rgb8 sensor_msgs/Image as PNG (numpy, no cv_bridge)."""
+    import cv2
+
+    if msg is None or msg.encoding not in ("rgb8", "bgr8"):
+        return False
+    img = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.width, 3)
+    if msg.encoding == "rgb8":
+        img = img[:, :, ::-1]
+    return bool(cv2.imwrite(str(path), img))
+
+
+def save_scene(path: Path, joints: Dict[str, Tuple[float, ...]]) -> bool:
+    """An oblique picture of the ground truth (sim/world_state) rendered in a local PyBullet."""
+    from dual_arm_htn.srv import WorldState
+
+    try:
+        ws = Service("sim/world_state", WorldState, 10.0)()
+    except CallError as e:
+        rospy.logwarn(f"executive: no scene picture: {e}")
+        return False
+    from dual_arm_htn.sim.snapshot import render_scene_png
+
+    pieces = [
+        {"id": p.id, "shape": p.shape, "inserted": p.inserted,
+         "position": (p.pose.position.x, p.pose.position.y, p.pose.position.z),
+         "quaternion": (p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
+                        p.pose.orientation.w)}
+        for p in ws.pieces
+    ]
+    return render_scene_png(path, joints, pieces)
+
+
+def _param(name: str, default=None, kind=None):
+    if default is None and not rospy.has_param(f"~{name}"):
+        raise SystemExit(f"executive: missing parameter ~{name}")
+    v = rospy.get_param(f"~{name}", default)
+    return kind(v) if kind else v
+
+
+def main() -> int:
+    """Parse params, run one strategy, write the metrics; exit status 0 when solved."""
+    rospy.init_node("executive")
+    strategy = _param("strategy", kind=str).upper()
+    if strategy not in STRATEGIES:
+        rospy.logfatal(f"executive: ~strategy must be one of {STRATEGIES}, not {strategy!r}")
+        return 2
+    scenario = _param("scenario", kind=str)
+    seed = _param("seed", 0, int)
+    out = Path(_param("out", "out/run", str))
+    timeouts = {k: float(v) for k, v in _param("timeouts", {}).items()}
+    for k, v in {"startup": 60.0, "gripper": 20.0, "perception": 20.0, "trajectory_base": 30.0,
+                 "trajectory_factor": 2.0}.items():
+        timeouts.setdefault(k, v)
+    out.mkdir(parents=True, exist_ok=True)
+
+    from dual_arm_htn.htn import HtnConfig, Planner, realise
+    from dual_arm_htn.msg import Progress
+    from dual_arm_htn.ros.geometry_client import RosGeometry
+
+    pub = rospy.Publisher("htn/progress", Progress, queue_size=20, latch=True)
+
+    def progress(phase: str, piece: str, message: str, m: Metrics) -> None:
+        line = (f"[progress] {phase:8s} inserted {m.inserted}/{m.pieces} replans {m.replans} "
+                f"mistakes {m.mistakes} plan {m.plan_s:.2f} s exec {m.exec_s:.1f} s | {message}")
+        print(line, flush=True)
+        pub.publish(Progress(phase=phase, piece=piece, message=message, inserted=m.inserted,
+                             pieces=m.pieces, replans=m.replans if m.replans is not None else -1,
+                             mistakes=m.mistakes, plan_s=m.plan_s, exec_s=m.exec_s))
+
+    robot = RosRobot(timeouts)
+    perception = RosPerception(timeouts)
+    try:
+        robot.wait_ready(timeouts["startup"])
+        perception.wait_ready(timeouts["startup"])
+        geometry = RosGeometry()
+        planner = Planner(HtnConfig.load(), geometry)
+    except (CallError, RuntimeError) as e:
+        rospy.logfatal(f"executive: start-up failed: {e}")
+        return 3
+    save_scene(out / "scene_before.png", robot.joints())
+    ex = Executive(robot, perception, planner, realise, progress)
+    try:
+        result = ex.run(scenario, strategy, seed)
+    except CallError as e:
+        rospy.logfatal(f"executive: {e}")
+        return 4
+    save_image(perception.last_image, out / "perception.png")
+    save_scene(out / "scene_after.png", robot.joints())
+    (out / "plan.txt").write_text(
+        "\n\n".join(f"=== plan {i + 1} ===\n{p}\n\n{t}" for i, (p, t) in
+                    enumerate(zip(result.plans, result.trees))) + "\n")
+    metrics = result.metrics.as_dict()
+    (out / "metrics.json").write_text(json.dumps(metrics) + "\n")
+    with open(out / "replans.json", "w") as f:
+        json.dump({"replan_s": result.replan_times}, f)
+    print(f"[progress] {'done' if result.solved else 'stopped'}  {result.reason}", flush=True)
+    print(json.dumps(metrics), flush=True)
+    return 0 if result.solved else 1
