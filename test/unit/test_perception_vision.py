@@ -56,7 +56,7 @@ def test_camera_round_trip(camera):
     back = camera.backproject(uv, camera.depth_of(pts))
     np.testing.assert_allclose(back, pts, atol=1e-9)
     # Looking straight down from 2.3 m: the principal point sees the point below the camera.
-    np.testing.assert_allclose(camera.project(np.array([0.5, 0.2, 0.7]))[0], [320, 240])
+    np.testing.assert_allclose(camera.project(np.array([0.5, 0.2, 0.7]))[0], [319.5, 239.5])
 
 
 def test_params_checked(puzzle):

@@ -183,28 +183,80 @@ def sinkhorn(
     return P
 
 
+#: Plain Sinkhorn sweeps before switching to Newton's method (see :func:`_scale_block`).
+_SINKHORN_WARM_START = 30
+
+
 def _scale_block(A: np.ndarray, col_target: float, tol: float, max_iter: int) -> np.ndarray:
-    """Scale one connected block: rows to 1, columns to ``col_target``."""
+    """Scale one connected block: rows to 1, columns to ``col_target``.
+
+    Alternating (Sinkhorn-Knopp) normalisations first. They converge linearly, at a rate that tends
+    to 1 as the block approaches a permutation matrix, which is what a confident perception gives
+    (e.g. 1 on the diagonal, 1e-3 floors elsewhere: hundreds of sweeps to 1e-9). So after a warm start
+    the same equations are solved by Newton's method on the log-scalings, which converges
+    quadratically from there; every Newton step is checked (backtracking) and counts as an iteration
+    against ``max_iter``.
+    """
     n, m = A.shape
     if n == m:
         _check_total_support(A > 0)
     # Normalise the scale first so that the tolerance means the same for any input magnitude.
     A = A / A.max()
+    At = np.ascontiguousarray(A.T)
     r = np.ones(n)
-    c = np.ones(m)
-    for _ in range(max_iter):
-        # Column step, then row step; after the row step rows are exact, check the columns.
-        c = col_target / (A.T @ r)
+    c = np.full(m, col_target / n)
+    err = math.inf
+    warm = min(max_iter, _SINKHORN_WARM_START)
+    for it in range(warm + 1):
+        # With rows exact (r from the last c), column j sums to c_j * (A^T r)_j: the same product
+        # gives the next column scaling, so each sweep costs two matrix-vector products.
+        s = At @ r
+        if it > 0:
+            d = c * s - col_target
+            err = max(d.max(), -d.min())  # = max |d|, cheaper than np.max(np.abs(d)) on tiny d
+            if err <= tol:
+                return A * r[:, None] * c[None, :]
+        if it == warm:
+            break
+        c = col_target / s
         r = 1.0 / (A @ c)
-        col_sums = c * (A.T @ r)
-        if np.max(np.abs(col_sums - col_target)) <= tol:
-            P = A * r[:, None] * c[None, :]
+    target = np.concatenate([np.ones(n), np.full(m, col_target)])
+
+    def residual(lr, lc):
+        P = A * np.exp(lr)[:, None] * np.exp(lc)[None, :]
+        return P, np.concatenate([P.sum(axis=1), P.sum(axis=0)]) - target
+
+    lr, lc = np.log(r), np.log(c)
+    P, g = residual(lr, lc)
+    err = float(np.abs(g).max())
+    for _ in range(max_iter - warm):
+        if err <= tol:
             return P
+        # J = [[diag(row sums), P], [P^T, diag(col sums)]] in (log r, log c); singular along
+        # (1, -1) (r*k, c/k is the same P), so log c of the last column is held fixed, and the
+        # redundant last equation (the totals of rows and columns agree) dropped.
+        J = np.block([[np.diag(P.sum(axis=1)), P], [P.T, np.diag(P.sum(axis=0))]])
+        try:
+            step = np.linalg.solve(J[:-1, :-1], -g[:-1])
+        except np.linalg.LinAlgError:
+            break
+        t = 1.0
+        while t > 1e-4:
+            nlr, nlc = lr + t * step[:n], lc + t * np.append(step[n:], 0.0)
+            nP, ng = residual(nlr, nlc)
+            nerr = float(np.abs(ng).max())
+            if np.isfinite(nerr) and nerr < err:
+                lr, lc, P, g, err = nlr, nlc, nP, ng, nerr
+                break
+            t /= 2.0
+        else:
+            break  # no step improves: numerically stuck, report it below
+    if err <= tol:
+        return P
     raise ScalingError(
         "not_converged",
         f"Sinkhorn did not reach tolerance {tol} within {max_iter} iterations "
-        f"(column error {np.max(np.abs(col_sums - col_target)):.3g}); S is probably close to "
-        "lacking total support",
+        f"(row/column sum error {err:.3g}); S is probably close to lacking total support",
     )
 
 

@@ -98,7 +98,8 @@ def camera_from_world_yaml(world: Optional[dict] = None) -> Camera:
     cam = world["camera"]
     w, h = int(cam["width"]), int(cam["height"])
     f = (h / 2.0) / math.tan(math.radians(float(cam["vertical_fov_deg"])) / 2.0)
-    K = np.array([[f, 0.0, w / 2.0], [0.0, f, h / 2.0], [0.0, 0.0, 1.0]])
+    # Pixel centres at integer coordinates: the principal point of a symmetric frustum is (w-1)/2.
+    K = np.array([[f, 0.0, (w - 1) / 2.0], [0.0, f, (h - 1) / 2.0], [0.0, 0.0, 1.0]])
     T = np.eye(4)
     T[:3, :3] = _rpy_matrix(*_OPTICAL_RPY)
     T[:3, 3] = cam["position"]

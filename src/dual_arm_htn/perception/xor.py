@@ -70,17 +70,23 @@ def inset(vertices_px: np.ndarray, d: float = 0.5) -> np.ndarray:
     return v + d * m / denom
 
 
-def rasterize(vertices_px: np.ndarray, shape: Tuple[int, int], origin=(0, 0)) -> np.ndarray:
+def rasterize(vertices_px: np.ndarray, shape: Tuple[int, int], origin=(0, 0),
+              inset_px: float = 0.5) -> np.ndarray:
     """Fill a polygon (pixel coordinates, pixel centres at integers) into a bool mask of ``shape``
-    whose top-left pixel is ``origin`` (u0, v0): the pixels whose centre is inside, approximately."""
+    whose top-left pixel is ``origin`` (u0, v0): the pixels whose centre is inside, approximately.
+
+    :param inset_px: see :func:`inset`; 0 when the caller has inset the polygon already.
+    """
     mask = np.zeros(shape, np.uint8)
-    fill_polygon(mask, np.asarray(vertices_px, dtype=float) - np.asarray(origin, dtype=float), 1)
+    fill_polygon(mask, np.asarray(vertices_px, dtype=float) - np.asarray(origin, dtype=float), 1,
+                 inset_px)
     return mask.view(bool)
 
 
-def fill_polygon(img: np.ndarray, vertices_px: np.ndarray, value) -> None:
+def fill_polygon(img: np.ndarray, vertices_px: np.ndarray, value, inset_px: float = 0.5) -> None:
     """Fill the pixels of ``img`` whose centre lies inside the polygon (sub-pixel vertices)."""
-    pts = np.rint(inset(vertices_px) * _ONE).astype(np.int32)
+    v = inset(vertices_px, inset_px) if inset_px else vertices_px
+    pts = np.rint(v * _ONE).astype(np.int32)
     cv2.fillPoly(img, [pts.reshape(-1, 1, 2)], value, lineType=cv2.LINE_8, shift=_SHIFT)
 
 
@@ -118,10 +124,20 @@ def best_alignment(
     """
     period = symmetry_period(symmetry)
     best = Match(-1.0, 0.0, False)
+    # Inset once in the piece frame (half a pixel in metres): the map to the image is a similarity,
+    # so this equals insetting every rotated copy in pixels, at a fraction of the cost.
+    px_per_m = math.sqrt(abs(np.linalg.det(plane_to_image)))
+    poly = inset(polygon, 0.5 / px_per_m)
+    origin = np.asarray(origin, dtype=float)
+    centre = np.asarray(centroid_px, dtype=float) - origin
+    buf = np.zeros(mask.shape, np.uint8)
 
     def score(yaw: float, mirrored: bool) -> float:
-        verts = footprint_pixels(polygon, yaw, mirrored, plane_to_image, centroid_px)
-        return iou(mask, rasterize(verts, mask.shape, origin))
+        verts = footprint_pixels(poly, yaw, mirrored, plane_to_image, centre)
+        buf[:] = 0
+        pts = np.rint(verts * _ONE).astype(np.int32)
+        cv2.fillPoly(buf, [pts.reshape(-1, 1, 2)], 1, lineType=cv2.LINE_8, shift=_SHIFT)
+        return iou(mask, buf.view(bool))
 
     for mirrored in mirror:
         if period == 0.0:

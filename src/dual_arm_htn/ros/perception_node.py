@@ -1,0 +1,250 @@
+"""The ``perception`` node: a thin rospy adapter around :class:`dual_arm_htn.perception.perceiver.Perceiver`.
+
+Subscribes ``kinect/rgb/image_raw`` (rgb8), ``kinect/depth/image_raw`` (32FC1 m, or 16UC1 mm) and
+``kinect/rgb/camera_info``; takes the camera pose from TF (``world`` -> ``kinect_rgb_optical_frame``)
+or, if TF has none, from config/world.yaml. Provides ``perception/observe`` (Observe.srv),
+``perception/examine`` (Examine.srv) and publishes ``perception/debug_image`` (rgb8, latched).
+
+Every request waits (wall-clock timeout ``~image_timeout``) for an RGB and a depth image stamped at or
+after the sim time of the request, so that an observation never describes the world before the last
+action; every failure answers ``success: false`` with the reason and the node stays up.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Optional, Tuple
+
+import numpy as np
+import rospy
+import tf2_ros
+from geometry_msgs.msg import Point
+from sensor_msgs.msg import CameraInfo, Image
+
+from dual_arm_htn.config import ConfigError, load_puzzle, load_world
+from dual_arm_htn.msg import Blob, LabeledMatrix
+from dual_arm_htn.perception.belief import Belief, ScalingError
+from dual_arm_htn.perception.camera import Camera, camera_from_world_yaml
+from dual_arm_htn.perception.debug import draw_debug
+from dual_arm_htn.perception.perceiver import PerceptionError, PerceptionParams, Perceiver
+from dual_arm_htn.srv import Examine, ExamineResponse, Observe, ObserveResponse
+
+WORLD_FRAME = "world"
+OPTICAL_FRAME = "kinect_rgb_optical_frame"
+
+
+class ImageError(RuntimeError):
+    """No usable image (timeout, unsupported encoding)."""
+
+
+def image_to_rgb(msg: Image) -> np.ndarray:
+    """sensor_msgs/Image (rgb8, bgr8, rgba8, bgra8) -> HxWx3 uint8 RGB, without cv_bridge."""
+    ch = {"rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4}.get(msg.encoding)
+    if ch is None:
+        raise ImageError(f"unsupported colour encoding {msg.encoding!r} (rgb8, bgr8, rgba8, bgra8)")
+    buf = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.step)
+    img = buf[:, : msg.width * ch].reshape(msg.height, msg.width, ch)[:, :, :3]
+    if msg.encoding.startswith("bgr"):
+        img = img[:, :, ::-1]
+    return np.ascontiguousarray(img)
+
+
+def image_to_depth(msg: Image) -> np.ndarray:
+    """sensor_msgs/Image (32FC1 m or 16UC1 mm) -> HxW float32 metres (0 / NaN = no reading)."""
+    if msg.encoding == "32FC1":
+        dt, scale = np.dtype(np.float32), 1.0
+    elif msg.encoding == "16UC1":
+        dt, scale = np.dtype(np.uint16), 1e-3
+    else:
+        raise ImageError(f"unsupported depth encoding {msg.encoding!r} (32FC1, 16UC1)")
+    dt = dt.newbyteorder(">" if msg.is_bigendian else "<")
+    row = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.step)[:, : msg.width * dt.itemsize]
+    depth = np.ascontiguousarray(row).view(dt).reshape(msg.height, msg.width)
+    return depth.astype(np.float32) * np.float32(scale)
+
+
+def rgb_to_image(rgb: np.ndarray, stamp: rospy.Time, frame: str) -> Image:
+    """HxWx3 uint8 RGB -> sensor_msgs/Image rgb8."""
+    msg = Image()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame
+    msg.height, msg.width = rgb.shape[:2]
+    msg.encoding = "rgb8"
+    msg.step = msg.width * 3
+    msg.data = np.ascontiguousarray(rgb, np.uint8).tobytes()
+    return msg
+
+
+def labeled(belief: Belief, which: str) -> LabeledMatrix:
+    """S or P of a belief as a LabeledMatrix (row-major)."""
+    m = LabeledMatrix()
+    m.rows = [str(r) for r in belief.rows]
+    m.cols = [str(c) for c in belief.cols]
+    m.data = [float(v) for v in np.asarray(getattr(belief, which)).ravel()]
+    return m
+
+
+def _quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+class PerceptionNode:
+    """The node's state: the latest images, the camera, and the perceiver (one request at a time)."""
+
+    def __init__(self):
+        raw = rospy.get_param("~")
+        puzzle = load_puzzle()
+        self.params = PerceptionParams.from_dict(raw, puzzle)  # fails fast naming the bad param
+        self.world = load_world()
+        self.perceiver = Perceiver(self.params, puzzle, self.world)
+        self._fallback = camera_from_world_yaml(self.world)
+        self._cond = threading.Condition()
+        self._rgb: Optional[Image] = None
+        self._depth: Optional[Image] = None
+        self._info: Optional[CameraInfo] = None
+        self._busy = threading.Lock()  # the perceiver (tracker, last observation) is not re-entrant
+        self._warned_tf = False
+        self.tf_buffer = tf2_ros.Buffer()
+        self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
+        self.debug_pub = rospy.Publisher("perception/debug_image", Image, queue_size=1, latch=True)
+        rospy.Subscriber("kinect/rgb/image_raw", Image, self._on_rgb, queue_size=1, buff_size=2**24)
+        rospy.Subscriber("kinect/depth/image_raw", Image, self._on_depth, queue_size=1,
+                         buff_size=2**24)
+        rospy.Subscriber("kinect/rgb/camera_info", CameraInfo, self._on_info, queue_size=1)
+        self.observe_srv = rospy.Service("perception/observe", Observe, self.observe)
+        self.examine_srv = rospy.Service("perception/examine", Examine, self.examine)
+        rospy.loginfo("perception: ready (services perception/observe, perception/examine)")
+
+    # --------------------------------------------------------------- inputs
+    def _on_rgb(self, msg: Image) -> None:
+        with self._cond:
+            self._rgb = msg
+            self._cond.notify_all()
+
+    def _on_depth(self, msg: Image) -> None:
+        with self._cond:
+            self._depth = msg
+            self._cond.notify_all()
+
+    def _on_info(self, msg: CameraInfo) -> None:
+        with self._cond:
+            self._info = msg
+
+    def _wait_images(self, since: rospy.Time) -> Tuple[Image, Image, Optional[CameraInfo]]:
+        """The newest RGB and depth images both stamped at or after ``since`` (wall timeout)."""
+        deadline = time.monotonic() + self.params.image_timeout
+        with self._cond:
+            while True:
+                rgb, depth = self._rgb, self._depth
+                if (rgb is not None and depth is not None and rgb.header.stamp >= since
+                        and depth.header.stamp >= since):
+                    return rgb, depth, self._info
+                left = deadline - time.monotonic()
+                if left <= 0 or rospy.is_shutdown():
+                    have = "none" if rgb is None else f"{rgb.header.stamp.to_sec():.3f}"
+                    raise ImageError(
+                        f"no Kinect image stamped at or after {since.to_sec():.3f} s within "
+                        f"{self.params.image_timeout:.1f} s (latest rgb: {have}); is wam_driver up?"
+                    )
+                self._cond.wait(min(left, 0.1))
+
+    def _camera(self, info: Optional[CameraInfo], stamp: rospy.Time, shape) -> Camera:
+        """Intrinsics from camera_info (else world.yaml), pose from TF (else world.yaml)."""
+        if info is not None and info.K[0] > 0:
+            K = np.array(info.K, dtype=float).reshape(3, 3)
+        else:
+            K = self._fallback.K
+        T = self._fallback.T_world_optical
+        if self.params.use_tf:
+            try:
+                tr = self.tf_buffer.lookup_transform(WORLD_FRAME, OPTICAL_FRAME, rospy.Time(0),
+                                                     rospy.Duration(self.params.tf_timeout))
+                q, t = tr.transform.rotation, tr.transform.translation
+                T = np.eye(4)
+                T[:3, :3] = _quat_to_matrix(q.x, q.y, q.z, q.w)
+                T[:3, 3] = (t.x, t.y, t.z)
+            except (tf2_ros.LookupException, tf2_ros.ConnectivityException,
+                    tf2_ros.ExtrapolationException) as e:
+                if not self._warned_tf:
+                    rospy.logwarn(f"perception: no TF {WORLD_FRAME} -> {OPTICAL_FRAME} ({e}); "
+                                  "using config/world.yaml's camera pose")
+                    self._warned_tf = True
+        return Camera(K, T, shape[1], shape[0])
+
+    def _inputs(self):
+        since = rospy.get_rostime()
+        rgb_msg, depth_msg, info = self._wait_images(since)
+        rgb, depth = image_to_rgb(rgb_msg), image_to_depth(depth_msg)
+        if rgb.shape[:2] != depth.shape:
+            raise ImageError(f"rgb {rgb.shape[:2]} and depth {depth.shape} sizes differ")
+        cam = self._camera(info, rgb_msg.header.stamp, rgb.shape)
+        return rgb, depth, cam, rgb_msg.header.stamp
+
+    # --------------------------------------------------------------- services
+    def _blob_msg(self, b) -> Blob:
+        m = Blob()
+        m.id = int(b.id)
+        m.colour = b.colour
+        m.position = Point(*[float(v) for v in b.position])
+        m.yaw = float(b.yaw)
+        m.area = float(b.area)
+        m.isolation = float(b.isolation)
+        m.shapes = list(b.shapes)
+        m.similarity = [float(v) for v in b.similarity]
+        return m
+
+    def observe(self, req) -> ObserveResponse:
+        """perception/observe: segment the newest table view."""
+        res = ObserveResponse(success=False)
+        try:
+            with self._busy:
+                rgb, depth, cam, stamp = self._inputs()
+                obs = self.perceiver.observe(rgb, depth, cam, stamp.to_sec())
+            res.blobs = [self._blob_msg(b) for b in obs.blobs]
+            res.S, res.P = labeled(obs.belief, "S"), labeled(obs.belief, "P")
+            res.stamp = stamp.to_sec()
+            res.success = True
+            self.debug_pub.publish(rgb_to_image(
+                draw_debug(rgb, obs.blobs, obs.belief.S, obs.belief.P, obs.belief.cols),
+                stamp, OPTICAL_FRAME))
+        except (ImageError, PerceptionError, ScalingError, ValueError) as e:
+            res.error = f"observe: {e}"
+            rospy.logwarn(f"perception: {res.error}")
+        return res
+
+    def examine(self, req) -> ExamineResponse:
+        """perception/examine: close look at the blob held at the close-look pose."""
+        res = ExamineResponse(success=False)
+        try:
+            with self._busy:
+                rgb, depth, cam, stamp = self._inputs()
+                out = self.perceiver.examine(rgb, depth, cam, int(req.blob_id))
+            res.shapes = list(out.shapes)
+            res.similarity = [float(v) for v in out.similarity]
+            res.S, res.P = labeled(out.belief, "S"), labeled(out.belief, "P")
+            res.success = True
+            i = out.belief.rows.index(str(out.blob.id))
+            self.debug_pub.publish(rgb_to_image(
+                draw_debug(rgb, [out.blob], out.belief.S[i:i + 1], out.belief.P[i:i + 1],
+                           out.belief.cols),
+                stamp, OPTICAL_FRAME))
+        except (ImageError, PerceptionError, ScalingError, ValueError, KeyError) as e:
+            res.error = f"examine: {e}"
+            rospy.logwarn(f"perception: {res.error}")
+        return res
+
+
+def main() -> None:
+    """Entry point of scripts/perception_node."""
+    rospy.init_node("perception")
+    try:
+        PerceptionNode()
+    except ConfigError as e:
+        rospy.logfatal(f"perception: bad parameters: {e}")
+        raise SystemExit(2)
+    rospy.spin()
