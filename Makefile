@@ -10,6 +10,8 @@ STAMPS := $(ROOT)/build/stamps
 OUT ?= $(ROOT)/out
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 JOBS ?= 2
+# Seeds per (scenario, strategy) of bench-table (the paper ran five).
+SEEDS ?= 3
 # Extra CMake flags, e.g. CMAKE_ARGS=-DBUILD_MOTION_PLANNER=OFF for a Python-only workspace.
 CMAKE_ARGS ?=
 # Every ROS command runs with the workspace sourced and the venv's python3 first on PATH.
@@ -17,7 +19,7 @@ RUN := source $(WS)/devel/setup.bash && export PATH=$(VENV)/bin:$$PATH ROS_HOME=
        PYTHONDONTWRITEBYTECODE=1 &&
 
 .PHONY: all setup build test test-unit test-gtest test-rostest demo bench-sim bench-motion \
-        bench-perception bench-plan urdf clean
+        bench-perception bench-plan bench-table urdf clean
 
 all: build
 
@@ -69,6 +71,9 @@ bench-perception: build
 
 bench-plan: build
 	$(RUN) python3 -m dual_arm_htn.benchmark.plan --out $(OUT)/bench
+
+bench-table: build
+	$(RUN) python3 -m dual_arm_htn.benchmark.table --out $(OUT)/bench --seeds $(SEEDS)
 
 urdf: setup
 	PYTHONPATH=$(ROOT)/src $(VENV)/bin/python3 scripts/generate_urdf
