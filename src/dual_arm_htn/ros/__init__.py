@@ -1,0 +1,1 @@
+"""The ROS adapter layer: thin nodes and clients over the ROS-free libraries."""
