@@ -37,4 +37,7 @@ show_cavity:
   # Over the table's centre line: at y = -0.15 the picker cannot reach it with its tool pointing down
   # (wrist 0.97 m from its shoulder, the WAM reaches about 0.9 m); here both the insert pose and the
   # pre-insert pose 0.10 m above are reachable for all ten cavities (checked with PyBullet IK).
-  position: [0.5, 0.0, 1.00]
+  # Raised to 1.10 and moved 5 cm towards the picker: at z = 1.00 the catcher's forearm hits the
+  # table top for the five cavities at 40 deg elevation (the holder then points 40 deg downwards);
+  # here both arms reach all ten collision-free (checked with the HTN's in-process geometry).
+  position: [0.5, 0.05, 1.10]
