@@ -164,12 +164,15 @@ def _seek(domain: Domain, state: Any, todo: List[Tuple[Task, Node]], counter: Li
     if name not in domain.methods:
         return _Fail(f"unknown task {name!r}")
     node.notes = []
-    last = _Fail(f"{task_text(task)}: no method applies")
+    # The reported failure is that of the first applicable method (the preferred decomposition);
+    # the notes keep every method's reason.
+    first: Optional[_Fail] = None
+    rejected = []
     for mname, fn in domain.methods[name]:
         sub = fn(state, *args)
         if isinstance(sub, str):
             node.notes.append(f"{mname} rejected: {sub}")
-            last = _Fail(f"{task_text(task)}: {mname} rejected: {sub}")
+            rejected.append(f"{mname}: {sub}")
             continue
         children = [Node(tuple(t)) for t in sub]
         node.method, node.children = mname, children
@@ -178,5 +181,7 @@ def _seek(domain: Domain, state: Any, todo: List[Tuple[Task, Node]], counter: Li
             return out
         node.notes.append(f"{mname} rejected: {out.reason}")
         node.method, node.children = "", []
-        last = out
-    return last
+        first = first or out
+    if first is not None:
+        return first
+    return _Fail(f"{task_text(task)}: no method applies ({'; '.join(rejected)})")

@@ -406,6 +406,8 @@ class LocalGeometry(Geometry):
         self._origins = [_origin(0.0, 0.0, sh)] + [
             _origin(WAM_DH[i - 1][0], WAM_DH[i - 1][1], WAM_DH[i][2]) for i in range(1, N_JOINTS)
         ]
+        self._shoulder = {a: (self._base[a] @ self._origins[0])[:3, 3] for a in ARMS}
+        self._reach = math.hypot(WAM_DH[2][2], WAM_DH[2][0]) + math.hypot(WAM_DH[4][2], WAM_DH[3][0])
         t = self.world["table"]
         self._table = (t["center"], t["size"], float(t["top_z"]))
         self.scene_version = 0
@@ -498,6 +500,10 @@ class LocalGeometry(Geometry):
             return IkResult(False, f"unknown arm {arm!r}")
         other = self._other(arm, other_joints)
         Tg = pose.matrix()
+        # Cheap reach test first: the wrist centre must lie within the shoulder-wrist reach.
+        wrist = Tg[:3, 3] - Tg[:3, 2] * (self._tool[arm] + WAM_DH[6][2])
+        if np.linalg.norm(wrist - self._shoulder[arm]) > self._reach:
+            return IkResult(False, f"compute_ik {arm}: {pose.position} out of reach")
         seeds = [np.asarray(seed, dtype=float)] if seed is not None and len(seed) else []
         seeds.append(self.home[arm])
         rng = np.random.default_rng(7)

@@ -1,0 +1,19 @@
+# Parameters of the HTN planner (node htn_planner and the executive's planner library). Every key is
+# read and checked at start-up (dual_arm_htn.htn.strategies.HtnConfig); sections are only grouping.
+examine:
+  # The examine test of paper section V-B: the ceiling view identifies a blob as `shape` when
+  # S[blob, shape] > min_sim, normalised entropy of P[blob, :] < max_ent and argmax P[blob, :] = shape.
+  min_sim: 0.6          # similarity threshold, in [0, 1]
+  max_ent: 0.5          # normalised-entropy threshold, in [0, 1]
+costs:
+  gripper_s: 1.0        # simulated seconds of one gripper command (open or close)
+  examine_s: 2.0        # dwell of a close examination at the close-look pose (simulated s)
+  # Symbolic planning (strategies A, B, C) estimates no motion; these are the costs it assumes.
+  symbolic_move_s: 0.0          # per joint-space move (s)
+  symbolic_cartesian_s: 0.0     # per Cartesian approach / retreat (s)
+planner:
+  approach: 0.10        # pre-grasp / post-grasp / pre-ungrasp offset above (m)
+  isolation_min: 0.05   # a blob closer than this to another (outline distance, m) is pushed first
+  push_margin: 0.02     # a push moves the piece this much beyond isolation_min (m)
+  grasp_yaw: 0.0        # preferred tool yaw of top-down grasps, among a shape's symmetric ones (rad)
+  max_expansions: 20000 # bound on HTN search effort per piece

@@ -1,0 +1,248 @@
+"""Symbolic pose ids -> tool poses or joints (the conventions of the project's common rules).
+
+Pose ids (tuples):
+
+- ``("home",)``: the arm's home joints (config/world.yaml);
+- ``("pre-grasp", blob)`` / ``("post-grasp", blob)``: picker tool z down, TCP ``approach`` above the
+  piece's mid-height over its centre, tool x along the piece x (rotated by a multiple of the shape's
+  symmetry, nearest to ``grasp_yaw``);
+- ``("push-stage", blob, k)``, k = 0..3: the push (above behind the piece, down, along the push
+  direction, up);
+- ``("close-look",)``: picker tool z UP at world.yaml close_look;
+- ``("show-cavity", shape)``: the catcher's tool (sphere centre) pose that puts the shape's cavity at
+  world.yaml show_cavity with its normal straight up (rotation about the normal chosen once per shape
+  for reachability);
+- ``("pre-ungrasp", "insert-pose", shape)``: picker tool z down, the held piece's base ``approach``
+  above the cavity opening, tool x along the cavity x (modulo the symmetry);
+- ``("post-insert", shape)``: the same pose, after the insertion;
+- ``("above-location", x_mm, y_mm)``: ``approach`` above a free spot of the table (put-down).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from dual_arm_htn.config import Puzzle
+from dual_arm_htn.htn.geometry import Geometry, Pose, quat_from_matrix
+from dual_arm_htn.htn.state import Obj, PoseId, State
+
+#: Rotation of a held piece in the picker's tool frame (tool z down, piece z up, x shared).
+HELD_IN_TOOL = np.diag([1.0, -1.0, -1.0])
+
+
+def wrap(a: float) -> float:
+    """Angle in [-pi, pi)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def _rz3(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def tool_down(p: Sequence[float], yaw: float) -> Pose:
+    """Tool z pointing down (world -z), tool x at ``yaw`` about world z."""
+    R = _rz3(yaw) @ HELD_IN_TOOL
+    return Pose(tuple(float(v) for v in p), quat_from_matrix(R))
+
+
+def tool_up(p: Sequence[float], yaw: float) -> Pose:
+    """Tool z pointing up, tool x at ``yaw``."""
+    return Pose(tuple(float(v) for v in p), quat_from_matrix(_rz3(yaw)))
+
+
+def yaw_options(base: float, symmetry: int, n_any: int = 4) -> List[float]:
+    """The equivalent yaws of a shape: base + k 2pi/symmetry (symmetry 0: ``n_any`` samples)."""
+    n = n_any if symmetry == 0 else max(1, symmetry)
+    return [wrap(base + 2 * math.pi * k / n) for k in range(n)]
+
+
+class Poses:
+    """Pose ids -> targets for one puzzle and set-up.
+
+    :param puzzle: config/puzzle.yaml; :param world: config/world.yaml (dict).
+    :param approach: pre-/post- offset above (m).
+    :param grasp_yaw: preferred tool yaw of top-down grasps (rad, world z).
+    :param isolation_min: isolation a grasp needs (m); pushes aim beyond it by ``push_margin``.
+    :param geometry: used only to choose, once per shape, a reachable rotation of the presented
+        cavity and of the insertion (IK queries); may be None (first candidate taken).
+    """
+
+    def __init__(self, puzzle: Puzzle, world: dict, approach: float = 0.10, grasp_yaw: float = 0.0,
+                 isolation_min: float = 0.05, push_margin: float = 0.02,
+                 show_cavity_yaws: Sequence[float] = (0.0, math.pi / 2, math.pi, -math.pi / 2),
+                 geometry: Optional[Geometry] = None):
+        self.puzzle, self.world = puzzle, world
+        self.approach, self.grasp_yaw = approach, grasp_yaw
+        self.isolation_min, self.push_margin = isolation_min, push_margin
+        self.show_cavity_yaws = tuple(show_cavity_yaws)
+        self.geometry = geometry
+        self.home = {a: tuple(float(v) for v in world["arms"][a]["home"]) for a in ("picker", "catcher")}
+        self.top = float(world["table"]["top_z"])
+        self.h = puzzle.height
+        self._cavity: Dict[str, Tuple[Pose, float]] = {}
+        self._insert: Dict[str, float] = {}
+        self._lock = threading.Lock()
+
+    # ---- table poses -------------------------------------------------------------------------
+    def _base_z(self, obj: Obj) -> float:
+        return obj.position[2] if obj.position[2] > 0.3 else self.top
+
+    def grasp_yaw_of(self, obj: Obj, shape: str) -> float:
+        """Tool yaw for grasping ``obj`` as ``shape``: the symmetric equivalent nearest ``grasp_yaw``."""
+        sym = self.puzzle.shapes[shape].symmetry if shape in self.puzzle.shapes else 1
+        if sym == 0:
+            return self.grasp_yaw
+        return min(yaw_options(obj.yaw, sym), key=lambda y: abs(wrap(y - self.grasp_yaw)))
+
+    def grasp(self, obj: Obj, shape: str) -> Pose:
+        """TCP at the piece's mid-height over its centre."""
+        x, y, _ = obj.position
+        return tool_down((x, y, self._base_z(obj) + self.h / 2), self.grasp_yaw_of(obj, shape))
+
+    def pre_grasp(self, obj: Obj, shape: str) -> Pose:
+        """``approach`` above :meth:`grasp`."""
+        x, y, _ = obj.position
+        z = self._base_z(obj) + self.h / 2 + self.approach
+        return tool_down((x, y, z), self.grasp_yaw_of(obj, shape))
+
+    def push_plan(self, state: State, blob: str) -> Tuple[List[Pose], np.ndarray, float]:
+        """The 4 push stages, the push direction (unit xy) and the distance the piece moves (m).
+
+        Pushes away from the nearest other piece, far enough to exceed ``isolation_min``.
+        """
+        obj = state.objects[blob]
+        p = np.array(obj.position[:2])
+        others = [o for b, o in state.objects.items() if b != blob and b != state.holding]
+        if others:
+            near = min(others, key=lambda o: np.linalg.norm(np.array(o.position[:2]) - p) - o.radius)
+            d = p - np.array(near.position[:2])
+            direction = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-6 else np.array([1.0, 0.0])
+        else:
+            direction = np.array([1.0, 0.0])
+        iso = obj.isolation if math.isfinite(obj.isolation) else self.isolation_min
+        dist = max(0.0, self.isolation_min - iso) + self.push_margin
+        z = self._base_z(obj) + self.h / 2
+        # Fingers across the push direction; start just behind the piece's outline.
+        yaw = math.atan2(direction[1], direction[0]) + math.pi / 2
+        behind = p - direction * (obj.radius + 0.03)
+        ahead = behind + direction * dist
+        stages = [
+            tool_down((*behind, z + self.approach), yaw),
+            tool_down((*behind, z), yaw),
+            tool_down((*ahead, z), yaw),
+            tool_down((*ahead, z + self.approach), yaw),
+        ]
+        return stages, direction, dist
+
+    def find_location(self, state: State) -> Tuple[float, float]:
+        """A free spot of the table on the picker's half: the grid point farthest from every other
+        piece (centres), away from the edges."""
+        (cx, cy), (sx, sy) = self.world["table"]["center"], self.world["table"]["size"]
+        others = [np.array(o.position[:2]) for b, o in state.objects.items() if b != state.holding]
+        best, best_d = (cx, cy + sy / 4), -1.0
+        for x in np.arange(cx - sx / 2 + 0.12, cx + sx / 2 - 0.11, 0.04):
+            for y in np.arange(max(cy, 0.0) + 0.10, cy + sy / 2 - 0.09, 0.04):
+                d = min((np.linalg.norm(np.array([x, y]) - o) for o in others), default=1.0)
+                if d > best_d + 1e-9:
+                    best, best_d = (float(x), float(y)), d
+        return round(best[0], 3), round(best[1], 3)
+
+    def put_down(self, x: float, y: float) -> Pose:
+        """TCP where the held piece's base touches the table at (x, y)."""
+        return tool_down((x, y, self.top + self.h / 2 + 0.002), self.grasp_yaw)
+
+    # ---- the close look and the sphere ---------------------------------------------------------
+    def close_look(self) -> Pose:
+        """Picker tool z up at world.yaml close_look."""
+        return tool_up(self.world["close_look"]["position"], self.grasp_yaw)
+
+    def show_cavity(self, shape: str) -> Tuple[Pose, float]:
+        """Catcher tool pose presenting ``shape``'s cavity, and the cavity x axis yaw in the world."""
+        with self._lock:
+            if shape in self._cavity:
+                return self._cavity[shape]
+        cav = self.puzzle.cavities[shape]
+        Tc = np.eye(4)
+        Tc[:3, :3], Tc[:3, 3] = cav.rotation, cav.position
+        target = np.array(self.world["show_cavity"]["position"], dtype=float)
+        choice = None
+        for psi in self.show_cavity_yaws:
+            Tw = np.eye(4)
+            Tw[:3, :3], Tw[:3, 3] = _rz3(psi), target
+            pose = Pose.from_matrix(Tw @ np.linalg.inv(Tc))
+            if choice is None:
+                choice = (pose, psi)
+            if self.geometry is None:
+                break
+            if self.geometry.ik("catcher", pose, self.home["catcher"], self.home["picker"]).success:
+                choice = (pose, psi)
+                break
+        with self._lock:
+            self._cavity[shape] = choice
+        return choice
+
+    def cavity_centre(self) -> np.ndarray:
+        """World position of the presented cavity's opening centre."""
+        return np.array(self.world["show_cavity"]["position"], dtype=float)
+
+    def insert_pose(self, shape: str) -> Pose:
+        """TCP with the held piece's base at the cavity opening, tool x along the cavity x."""
+        return tool_down(self.cavity_centre() + [0, 0, self.h / 2], self._insert_yaw(shape))
+
+    def pre_ungrasp(self, shape: str) -> Pose:
+        """``approach`` above :meth:`insert_pose`."""
+        return tool_down(self.cavity_centre() + [0, 0, self.h / 2 + self.approach],
+                         self._insert_yaw(shape))
+
+    def _insert_yaw(self, shape: str) -> float:
+        with self._lock:
+            if shape in self._insert:
+                return self._insert[shape]
+        _, psi = self.show_cavity(shape)
+        opts = sorted(yaw_options(psi, self.puzzle.shapes[shape].symmetry),
+                      key=lambda y: abs(wrap(y - self.grasp_yaw)))
+        yaw = opts[0]
+        if self.geometry is not None:
+            cat = self.geometry.ik("catcher", self.show_cavity(shape)[0], self.home["catcher"])
+            for y in opts:
+                p = tool_down(self.cavity_centre() + [0, 0, self.h / 2 + self.approach], y)
+                other = cat.joints if cat.success else None
+                if self.geometry.ik("picker", p, self.home["picker"], other).success:
+                    yaw = y
+                    break
+        with self._lock:
+            self._insert[shape] = yaw
+        return yaw
+
+    # ---- dispatch ------------------------------------------------------------------------------
+    def target(self, arm: str, pose_id: PoseId, state: State) -> Tuple[str, object]:
+        """``("joints", q)`` or ``("pose", Pose)`` for an arm and a pose id.
+
+        :raises KeyError: unknown pose id or blob.
+        """
+        kind = pose_id[0]
+        if kind == "home":
+            return "joints", self.home[arm]
+        if arm == "catcher":
+            if kind == "show-cavity":
+                return "pose", self.show_cavity(pose_id[1])[0]
+            raise KeyError(f"no catcher pose {pose_id}")
+        if kind in ("pre-grasp", "post-grasp"):
+            blob = pose_id[1]
+            return "pose", self.pre_grasp(state.objects[blob], state.best_shape(blob))
+        if kind == "push-stage":
+            return "pose", self.push_plan(state, pose_id[1])[0][int(pose_id[2])]
+        if kind == "close-look":
+            return "pose", self.close_look()
+        if kind in ("pre-ungrasp", "post-insert"):
+            return "pose", self.pre_ungrasp(pose_id[-1])
+        if kind == "above-location":
+            x, y = pose_id[1] / 1000.0, pose_id[2] / 1000.0
+            p = self.put_down(x, y)
+            return "pose", Pose((x, y, p.position[2] + self.approach), p.orientation)
+        raise KeyError(f"unknown pose id {pose_id}")
