@@ -14,6 +14,7 @@ not): call it from one thread.
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import os
 import sys
@@ -121,8 +122,9 @@ class World:
         flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS
         with _quiet():
             self.robot = self._p.loadURDF(str(URDF_PATH), useFixedBase=True, flags=flags)
+        self._bind()
         self._index_robot()
-        self._p.changeDynamics(self.robot, self.link["table"], lateralFriction=float(self.params["pieces"]["table_friction"]))
+        self._make_support()
         self._make_piece_shapes()
         self.pieces: Dict[str, _Piece] = {}
         self.sim_time = 0.0
@@ -158,22 +160,22 @@ class World:
             if missing:
                 raise SimError(f"URDF lacks joints {missing}")
         self.tool_link = {"picker": self.link["picker_tool"], "catcher": self.link["catcher_tool"]}
+        self._link_name = {v: k for k, v in self.link.items()}
         self._build_collision_pairs()
 
     def _build_collision_pairs(self) -> None:
         """Pairs that the physics' self-collision leaves out (a link and its ancestors: own pedestal,
-        base and upper arm) but that an arm can really hit: its wrist and end effector against its
-        own pedestal, base, shoulder and upper arm."""
+        base and shoulder) but that an arm can really hit: its end effector against its own pedestal,
+        base and shoulder, and its elbow and wrist against its pedestal and base. (The wrist against
+        the upper arm is not checked: the enclosing primitives of a folded WAM overlap there.)"""
         pairs = []
         for arm in ARMS:
             ee = ["picker_gripper_link"] if arm == "picker" else ["catcher_holder", "catcher_sphere"]
-            far = [f"{arm}_link_5", f"{arm}_link_6", f"{arm}_link_7"] + ee
-            near = [f"{arm}_pedestal", f"{arm}_base_link", f"{arm}_link_1", f"{arm}_link_2", f"{arm}_link_3"]
-            for a in far:
-                for b in near:
+            for a in ee:
+                for b in [f"{arm}_pedestal", f"{arm}_base_link", f"{arm}_link_1", f"{arm}_link_2"]:
                     pairs.append((self.link[a], self.link[b]))
-            for b in [f"{arm}_pedestal", f"{arm}_base_link"]:
-                for a in [f"{arm}_link_3", f"{arm}_link_4"]:
+            for a in [f"{arm}_link_3", f"{arm}_link_4", f"{arm}_link_5"]:
+                for b in [f"{arm}_pedestal", f"{arm}_base_link"]:
                     pairs.append((self.link[a], self.link[b]))
         # Drop the pairs that touch in the home configuration (a folded WAM's wrist rests near its
         # upper arm by design): they are not collisions the driver should report.
@@ -182,7 +184,31 @@ class World:
             self._teleport(arm, np.asarray(self.world_cfg["arms"][arm]["home"], float))
         touching = set(self._check_pairs(pairs))
         self._self_pairs = [pq for pq in pairs if pq not in touching]
-        self._link_name = {v: k for k, v in self.link.items()}
+
+    def _make_support(self) -> None:
+        """A static box body equal to the table top that carries the pieces.
+
+        The URDF's table link belongs to the robot's multibody, which is always awake (its motors run):
+        pieces resting on it could never sleep and would cost a full contact solve every step. The
+        pieces therefore ignore that link and rest on this static twin; the arms still collide with
+        the URDF link (the driver's table collision check).
+        """
+        t = self.world_cfg["table"]
+        (cx, cy), (sx, sy) = t["center"], t["size"]
+        top, th = float(t["top_z"]), float(t["thickness"])
+        col = self._p.createCollisionShape(pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, th / 2])
+        self.support = self._p.createMultiBody(0.0, col, -1, [cx, cy, top - th / 2])
+        self._p.changeDynamics(self.support, -1, lateralFriction=float(self.params["pieces"]["table_friction"]))
+
+    def _bind(self) -> None:
+        """Bind the hot PyBullet calls once (the bullet_client wrapper costs microseconds a call)."""
+        cid = self._p._client
+        self._pb_step = functools.partial(pb.stepSimulation, physicsClientId=cid)
+        self._pb_contacts = functools.partial(pb.getContactPoints, self.robot, self.robot, physicsClientId=cid)
+        self._pb_closest = functools.partial(pb.getClosestPoints, physicsClientId=cid)
+        self._pb_aabb = functools.partial(pb.getAABB, physicsClientId=cid)
+        self._pb_motor = functools.partial(pb.setJointMotorControlArray, physicsClientId=cid)
+        self._pb_states = functools.partial(pb.getJointStates, physicsClientId=cid)
 
     def _make_piece_shapes(self) -> None:
         """One collision shape (convex hull of the prism: PyBullet's mesh shapes for dynamic bodies
@@ -245,7 +271,13 @@ class World:
                 spinningFriction=float(pp["spinning_friction"]), restitution=0.0,
                 activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
             )
+            self._p.setCollisionFilterPair(self.robot, body, self.link["table"], -1, 0)
             self.pieces[pl.id] = _Piece(pl.id, pl.shape, self.puzzle.shapes[pl.shape].colour, body)
+        # Let the new pieces settle on the table (world time, not robot time), then put them to sleep.
+        for _ in range(24):
+            self._pb_step()
+        for piece in self.pieces.values():
+            self._p.changeDynamics(piece.body, -1, activationState=pb.ACTIVATION_STATE_SLEEP)
         return list(self.pieces)
 
     def _check_arm(self, arm: str) -> None:
@@ -293,13 +325,18 @@ class World:
         self._command(arm, q, np.zeros(N_JOINTS))
 
     def _command(self, arm: str, q: np.ndarray, qd: np.ndarray) -> None:
-        c = self.params["control"]
-        idx = [self.joint_index[n] for n in self.arm_joints[arm]]
-        self._p.setJointMotorControlArray(
-            self.robot, idx, pb.POSITION_CONTROL, targetPositions=list(map(float, q)),
-            targetVelocities=list(map(float, qd)), forces=[float(c["max_force"])] * N_JOINTS,
-            positionGains=[float(c["position_gain"])] * N_JOINTS,
-            velocityGains=[float(c["velocity_gain"])] * N_JOINTS,
+        if not hasattr(self, "_motor_args"):
+            c = self.params["control"]
+            self._motor_args = (
+                {a: [self.joint_index[n] for n in self.arm_joints[a]] for a in ARMS},
+                [float(c["max_force"])] * N_JOINTS,
+                [float(c["position_gain"])] * N_JOINTS,
+                [float(c["velocity_gain"])] * N_JOINTS,
+            )
+        idx, forces, kp, kd = self._motor_args
+        self._pb_motor(
+            self.robot, idx[arm], pb.POSITION_CONTROL, targetPositions=q.tolist(),
+            targetVelocities=qd.tolist(), forces=forces, positionGains=kp, velocityGains=kd,
         )
 
     def link_pose(self, link: str) -> np.ndarray:
@@ -379,33 +416,46 @@ class World:
     # ----------------------------------------------------------------------------------------------
     def _step(self, tick: int) -> Optional[str]:
         """One physics step; a collision message or None."""
-        self._p.stepSimulation()
+        self._pb_step()
         self.sim_time += self.dt
         return self._collision(tick)
 
     def _collision(self, tick: int = 0) -> Optional[str]:
         """The first robot-robot / robot-table contact (physics self-collision plus the explicit
         same-arm pairs every ``self_check_every`` ticks), as text, or None."""
-        for c in self._p.getContactPoints(self.robot, self.robot):
+        for c in self._pb_contacts():
             if c[8] < -1e-4:
                 return self._contact_text(c[3], c[4], c[8])
         if tick % int(self.params["physics"]["self_check_every"]) == 0:
             hits = self._check_pairs(self._self_pairs)
             if hits:
                 a, b = hits[0]
-                return self._contact_text(a, b, 0.0)
+                return self._contact_text(a, b, None)
         return None
 
     def _check_pairs(self, pairs) -> List[Tuple[int, int]]:
+        """The pairs of robot links that touch; an AABB overlap test first keeps this cheap."""
+        links = {x for pq in pairs for x in pq}
+        boxes = {}
+        for j in links:
+            lo, hi = self._pb_aabb(self.robot, j)
+            boxes[j] = (lo, hi)
         hits = []
         for a, b in pairs:
-            if self._p.getClosestPoints(self.robot, self.robot, 0.0, a, b):
+            (alo, ahi), (blo, bhi) = boxes[a], boxes[b]
+            if (
+                alo[0] > bhi[0] or blo[0] > ahi[0] or alo[1] > bhi[1] or blo[1] > ahi[1]
+                or alo[2] > bhi[2] or blo[2] > ahi[2]
+            ):
+                continue
+            if self._pb_closest(self.robot, self.robot, 0.0, a, b):
                 hits.append((a, b))
         return hits
 
-    def _contact_text(self, a: int, b: int, depth: float) -> str:
-        names = {v: k for k, v in self.link.items()}
-        return f"collision between {names.get(a, a)} and {names.get(b, b)} (depth {-depth * 1000:.1f} mm)"
+    def _contact_text(self, a: int, b: int, depth: Optional[float]) -> str:
+        names = self._link_name
+        how = "touching" if depth is None else f"depth {-depth * 1000:.1f} mm"
+        return f"collision between {names.get(a, a)} and {names.get(b, b)} ({how})"
 
     def in_collision(self) -> Optional[str]:
         """The collision of the current configuration, without stepping (None = free)."""
@@ -418,7 +468,7 @@ class World:
         for arm in ARMS:
             self._command(arm, self._hold[arm], np.zeros(N_JOINTS))
         for k in range(n):
-            self._p.stepSimulation()
+            self._pb_step()
             self.sim_time += self.dt
             if on_tick:
                 on_tick(self.sim_time)
@@ -469,11 +519,15 @@ class World:
         # Per-arm ordering of the commanded columns.
         cols = {a: [names.index(n) for n in self.arm_joints[a]] for a in arms}
         seg = 0
+        coeffs = [_hermite_coeffs(times[i], times[i + 1], qs[i], qs[i + 1], vs[i], vs[i + 1]) for i in range(len(times) - 1)]
         for k in range(1, n_ticks + 1):
             t = min(k * self.dt, times[-1])
             while seg < len(times) - 2 and t > times[seg + 1]:
                 seg += 1
-            q, qd = _hermite(times[seg], times[seg + 1], qs[seg], qs[seg + 1], vs[seg], vs[seg + 1], t)
+            a, b, c2, d3, t0, h = coeffs[seg]
+            s = (t - t0) / h
+            q = a + s * (b + s * (c2 + s * d3))
+            qd = (b + s * (2.0 * c2 + 3.0 * s * d3)) / h
             for a in arms:
                 self._hold[a] = q[cols[a]]
                 self._command(a, q[cols[a]], qd[cols[a]])
@@ -493,7 +547,7 @@ class World:
         tol = float(c["arrival_tolerance"])
         extra = int(round(float(c["settle_time"]) / self.dt))
         for k in range(extra + 1):
-            cur = np.array([s[0] for s in self._p.getJointStates(self.robot, idx)])
+            cur = np.array([s[0] for s in self._pb_states(self.robot, idx)])
             err = np.abs(cur - goal)
             if err.max() <= tol:
                 return True, "", self.sim_time - t_start
@@ -735,10 +789,11 @@ class World:
     # Inverse kinematics (for tests, the perception benchmark and the demo; the planner has its own)
     # ----------------------------------------------------------------------------------------------
     def ik(self, arm: str, position: Sequence[float], quaternion: Sequence[float], seed: Optional[Sequence[float]] = None,
-           tol: float = 1e-3, iterations: int = 60) -> Optional[np.ndarray]:
+           tol: float = 1e-3, iterations: int = 60, avoid_collisions: bool = False) -> Optional[np.ndarray]:
         """Joints putting ``arm``'s tool at a pose, by PyBullet's damped least squares iterated on the
         real robot state; the arm is restored afterwards. None when not within ``tol`` metres (and
-        about 1 degree).
+        about 1 degree), or, with ``avoid_collisions``, when the solution puts the arms in collision
+        (with the other arm where it is now).
         """
         self._check_arm(arm)
         saved = {a: self.joint_positions(a) for a in ARMS}
@@ -768,7 +823,8 @@ class World:
                 perr = np.linalg.norm(t[:3, 3] - np.asarray(position))
                 rerr = np.linalg.norm(t[:3, :3] - target_r)
                 if perr < tol and rerr < 0.02:
-                    sol = q
+                    if not (avoid_collisions and self.in_collision()):
+                        sol = q
                     break
         finally:
             for a in ARMS:
@@ -902,6 +958,18 @@ def _quiet():
     finally:
         os.dup2(saved, fd)
         os.close(saved)
+
+
+def _hermite_coeffs(t0, t1, q0, q1, v0, v1):
+    """Polynomial coefficients in s = (t - t0) / h of the cubic Hermite segment between two points:
+    (a, b, c, d, t0, h) with q(s) = a + b s + c s^2 + d s^3."""
+    h = t1 - t0
+    m0, m1 = v0 * h, v1 * h
+    a = q0
+    b = m0
+    c = -3.0 * q0 - 2.0 * m0 + 3.0 * q1 - m1
+    d = 2.0 * q0 + m0 - 2.0 * q1 + m1
+    return a, b, c, d, t0, h
 
 
 def _hermite(t0, t1, q0, q1, v0, v1, t):
