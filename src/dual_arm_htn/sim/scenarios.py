@@ -305,3 +305,26 @@ def _clutter(sc: Scenario, rng: np.random.Generator, puzzle: Puzzle) -> Scenario
                 moved += 1
                 break
     return Scenario(sc.name, pieces, sc.description, sc.seed)
+
+
+def generate_main(argv: Optional[Sequence[str]] = None) -> int:
+    """Command line of ``scripts/generate_scenario``: ``--seed N [--pieces K] [--clutter] [--out F]``."""
+    import argparse
+    import sys
+
+    ap = argparse.ArgumentParser(description="Write a seeded random layout of puzzle pieces (scenario YAML).")
+    ap.add_argument("--seed", type=int, required=True, help="random seed (same seed, same layout)")
+    ap.add_argument("--pieces", type=int, default=5, help="number of pieces, 1..10 (default 5)")
+    ap.add_argument("--clutter", action="store_true", help="put some pieces too close to grasp (push needed)")
+    ap.add_argument("--out", help="output file (default: stdout)")
+    args = ap.parse_args(argv)
+    try:
+        text = to_yaml(generate(args.seed, args.pieces, args.clutter))
+    except ScenarioError as e:
+        print(f"generate_scenario: {e}", file=sys.stderr)
+        return 2
+    if args.out:
+        Path(args.out).write_text(text)
+    else:
+        sys.stdout.write(text)
+    return 0
