@@ -1,0 +1,138 @@
+"""The domain of Fig. 3 with the in-process geometry: dual-arm alternatives, push, examine, insert."""
+
+import numpy as np
+import pytest
+
+from _htn_fixtures import HOME, ScriptedGeometry, at_home, blob, observation, three_pieces
+from dual_arm_htn.htn import HtnConfig, Planner, State
+from dual_arm_htn.htn.geometry import LocalGeometry
+
+COLLISION = "picker_link_6 collides with catcher_sphere"
+
+
+@pytest.fixture(scope="module")
+def planner():
+    return Planner(HtnConfig.load(), LocalGeometry())
+
+
+def ops(plan):
+    return [s.op for s in plan.steps]
+
+
+def test_m17_both_arms_at_once_when_free(planner):
+    p = planner.plan_piece(three_pieces(), "4", "F")
+    assert p.success, p.error
+    assert "move_j_both" in ops(p)
+    assert "<m17>" in p.tree
+    both = next(s for s in p.steps if s.op == "move_j_both")
+    traj = both.segments[0].trajectory
+    assert len(traj.joint_names) == 14 and both.arms == "both"
+    # The cost is the trajectory duration, and the total the sum of the steps.
+    assert both.cost == pytest.approx(traj.duration)
+    assert p.total_cost == pytest.approx(sum(s.cost for s in p.steps))
+
+
+def test_m18_via_home_when_the_direct_dual_move_collides():
+    def refuse(arm, start, goal):
+        if arm != "both":
+            return ""
+        going_home = goal is not None and at_home(goal[:7], "picker") and at_home(goal[7:], "catcher")
+        from_home = at_home(start[:7], "picker") and at_home(start[7:], "catcher")
+        if not going_home and not from_home:
+            return COLLISION
+        return ""
+
+    planner = Planner(HtnConfig.load(), ScriptedGeometry(refuse))
+    # The catcher still shows the previous piece's cavity (m18 needs both arms away from home).
+    s = three_pieces()
+    pose, _ = planner.poses.show_cavity("square")
+    s.joints["catcher"] = planner.geometry.ik("catcher", pose, HOME["catcher"], HOME["picker"]).joints
+    s.at["catcher"] = ("show-cavity", "square")
+    p = planner.plan_piece(s, "1", "F")
+    assert p.success, p.error
+    assert f"m17 rejected: move_j_both(pre-ungrasp insert-pose circle, show-cavity circle): motion/plan both: {COLLISION}" in p.tree
+    assert "<m18>" in p.tree
+    texts = [s.text() for s in p.steps]
+    i = texts.index("move_j_both(home, home)")
+    assert texts[i + 1] == "move_j_both(pre-ungrasp insert-pose circle, show-cavity circle)"
+
+
+def test_one_arm_at_a_time_when_no_dual_move_is_possible():
+    planner = Planner(HtnConfig.load(), ScriptedGeometry(lambda arm, s, g: COLLISION if arm == "both" else ""))
+    p = planner.plan_piece(three_pieces(), "1", "F")
+    assert p.success, p.error
+    assert "move_j_both" not in ops(p)
+    assert "m17 rejected" in p.tree and "m18 rejected" in p.tree and "<m19>" in p.tree
+    texts = [s.text() for s in p.steps]
+    assert texts.index("move_j_one(catcher, show-cavity circle)") < texts.index(
+        "move_j_one(picker, pre-ungrasp insert-pose circle)") < texts.index("insert(1, circle)")
+
+
+def test_push_only_when_not_isolated(planner):
+    crowded = three_pieces(isolation_2=0.01)
+    p = planner.plan_piece(crowded, "2", "F")
+    assert p.success, p.error
+    assert ops(p)[:3] == ["move_j_one", "push", "move_j_one"]
+    assert "m4 rejected: isolation 0.010 m" in p.tree
+    # The push moved the piece before the grasp: the pre-grasp is over the new position.
+    push = p.steps[1]
+    pre = p.steps[2]
+    assert pre.text() == "move_j_one(picker, pre-grasp 2)"
+    assert push.spec["items"][0][1][-1].position != crowded.objects["2"].position
+    assert "push" not in ops(planner.plan_piece(crowded, "1", "F"))
+    assert "push" not in ops(planner.plan_piece(three_pieces(), "2", "F"))
+
+
+def test_examine_only_when_needed(planner):
+    s = three_pieces()
+    clear = planner.plan_piece(s, "1", "F")
+    assert "examine" not in ops(clear) and "<m14 (empty)>" in clear.tree
+    ambiguous = planner.plan_piece(s, "3", "F")
+    assert "examine" in ops(ambiguous)
+    assert "m14 rejected" in ambiguous.tree
+    ex = next(st for st in ambiguous.steps if st.op == "examine")
+    kinds = [seg.kind for seg in ex.segments]
+    assert kinds == ["dwell", "examine"] and ex.segments[1].blob == "3"
+    assert ex.segments[1].shape == s.best_shape("3")
+    # The step before the examination brought the picker to the close-look pose.
+    i = ambiguous.steps.index(ex)
+    assert ambiguous.steps[i - 1].args == ("picker", "close-look")
+
+
+def test_insert_deletes_row_and_column_and_rescales(planner):
+    s = three_pieces()
+    p = planner.plan_piece(s, "2", "F")
+    after = p.final_state
+    assert "2" not in after.belief.rows and "ellipse" not in after.available_shapes
+    assert after.holding is None and "2" not in after.objects and after.inserted == ("2",)
+    assert np.allclose(after.P.sum(axis=1), 1.0)
+    # The input state is untouched.
+    assert "2" in s.belief.rows and "ellipse" in s.available_shapes
+
+
+def test_replan_while_holding_continues_from_the_grasp(planner):
+    blobs = [blob(3, "yellow", 0.65, 0.12), blob(4, "yellow", 0.42, 0.33)]
+    # The ceiling view said pentagon; the close view of the held piece 3 says sector.
+    rows = {"3": dict(pentagon=0.02, sector=0.98), "4": dict(pentagon=0.60, sector=0.20)}
+    close_look = planner.geometry.ik("picker", planner.poses.close_look(), HOME["picker"]).joints
+    s = State.from_observation(blobs, observation(blobs, rows),
+                               {"picker": close_look, "catcher": HOME["catcher"]},
+                               holding="3", at={"picker": ("close-look",)})
+    p = planner.plan_next(s, "F")
+    assert p.success, p.error
+    assert p.order == ["3"] and p.shapes["3"] == "sector"
+    assert "<m2 (empty)>" in p.tree
+    assert "pick" not in ops(p) and "examine" not in ops(p)
+    assert p.steps[-1].text() == "insert(3, sector)"
+
+
+def test_put_down_another_held_piece_first(planner):
+    close_look = planner.geometry.ik("picker", planner.poses.close_look(), HOME["picker"]).joints
+    s = three_pieces()
+    s.joints["picker"] = close_look
+    s.holding, s.tool_status, s.at["picker"] = "3", "closed", ("close-look",)
+    p = planner.plan_piece(s, "1", "F")
+    assert p.success, p.error
+    assert "<m11>" in p.tree
+    o = ops(p)
+    assert o.index("find_location") < o.index("release") < o.index("pick")
