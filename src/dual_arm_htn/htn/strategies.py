@@ -200,13 +200,15 @@ class Planner:
         cur = state
         trees = []
         while True:
+            if remaining is not None and not remaining:
+                break
             cands = self._candidates(cur, remaining)
             if isinstance(cands, str) or not cands:
                 break
             p = self.plan_next(cur, strategy, cands, rng)
             trees.append(p.tree)
             if not p.success:
-                total.success = bool(total.steps) and False
+                total.success = False
                 total.error = p.error
                 break
             total.steps += p.steps
