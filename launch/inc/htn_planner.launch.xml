@@ -1,0 +1,16 @@
+<?xml version="1.0"?>
+<!-- The HTN planner node: service htn/plan (dual_arm_htn/HtnPlan). Needs motion_planner and
+     perception. Included by the top-level launch files and the rostests. -->
+<launch>
+  <arg name="params" default="$(find dual_arm_htn)/config/htn.yaml"
+       doc="planner parameter file (examine thresholds, dwell costs, planner parameters)"/>
+  <arg name="timeout" default="10.0" doc="wall seconds per service call to motion_planner / perception"/>
+  <arg name="startup_timeout" default="60.0" doc="wall seconds to wait for the motion planner's services"/>
+  <arg name="output" default="log" doc="screen or log"/>
+
+  <node pkg="dual_arm_htn" type="htn_planner" name="htn_planner" output="$(arg output)" required="false">
+    <rosparam command="load" file="$(arg params)"/>
+    <param name="timeout" value="$(arg timeout)"/>
+    <param name="startup_timeout" value="$(arg startup_timeout)"/>
+  </node>
+</launch>

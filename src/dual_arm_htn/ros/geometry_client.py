@@ -1,0 +1,132 @@
+"""The HTN's geometry interface over the ``motion_planner`` node's services.
+
+Persistent service connections (re-opened when the server restarts, see
+:class:`dual_arm_htn.ros.calls.Service`), a wall-clock timeout on every call. A call that cannot reach
+the server answers ``success=False`` with an error starting with ``"transport"`` (never memoised by
+:class:`~dual_arm_htn.htn.geometry.CachedGeometry`).
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+from dual_arm_htn.htn.geometry import CheckResult, Geometry, IkResult, MotionResult, Pose
+from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
+from dual_arm_htn.ros.calls import CallError, Service
+
+
+def pose_msg(p: Pose):
+    """geometry_msgs/Pose of a :class:`Pose`."""
+    from geometry_msgs.msg import Point, Quaternion
+    from geometry_msgs.msg import Pose as PoseMsg
+
+    return PoseMsg(Point(*p.position), Quaternion(*p.orientation))
+
+
+def trajectory_from_msg(msg) -> Trajectory:
+    """Plain :class:`Trajectory` of a trajectory_msgs/JointTrajectory."""
+    pts = tuple(
+        TrajectoryPoint(tuple(pt.positions), tuple(pt.velocities) or (0.0,) * len(pt.positions),
+                        pt.time_from_start.to_sec())
+        for pt in msg.points
+    )
+    return Trajectory(tuple(msg.joint_names), pts)
+
+
+def trajectory_to_msg(traj: Trajectory):
+    """trajectory_msgs/JointTrajectory of a plain :class:`Trajectory`."""
+    import rospy
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    msg = JointTrajectory()
+    msg.joint_names = list(traj.joint_names)
+    for p in traj.points:
+        msg.points.append(JointTrajectoryPoint(positions=list(p.positions), velocities=list(p.velocities),
+                                               time_from_start=rospy.Duration.from_sec(p.time_from_start)))
+    return msg
+
+
+class RosGeometry(Geometry):
+    """:class:`Geometry` through ``motion/compute_ik``, ``motion/plan``, ``motion/plan_cartesian``,
+    ``motion/check_state`` and ``motion/update_scene``.
+
+    :param ns: namespace of the motion planner's services.
+    :param timeout: wall seconds per call.
+    :param time_limit: planning time limit passed to motion/plan (0 = the node's default).
+    :param wait: wall seconds to wait for the services at construction (0: do not wait).
+    :raises CallError: the services did not appear within ``wait``.
+    """
+
+    def __init__(self, ns: str = "motion", timeout: float = 10.0, time_limit: float = 0.0,
+                 wait: float = 30.0):
+        from dual_arm_htn.srv import CheckState, ComputeIK, PlanCartesian, PlanMotion, UpdateScene
+
+        self.time_limit = time_limit
+        self._ik = Service(f"{ns}/compute_ik", ComputeIK, timeout, persistent=True)
+        self._plan = Service(f"{ns}/plan", PlanMotion, timeout, persistent=True)
+        self._cart = Service(f"{ns}/plan_cartesian", PlanCartesian, timeout, persistent=True)
+        self._check = Service(f"{ns}/check_state", CheckState, timeout, persistent=True)
+        self._scene = Service(f"{ns}/update_scene", UpdateScene, timeout, persistent=True)
+        if wait > 0:
+            for s in (self._ik, self._plan, self._cart, self._check, self._scene):
+                s.wait(wait)
+
+    def ik(self, arm, pose, seed=None, other_joints=None):
+        """See :meth:`Geometry.ik`."""
+        try:
+            r = self._ik(arm=arm, pose=pose_msg(pose), seed=list(seed or []), timeout=0.0,
+                         avoid_collisions=True, other_joints=list(other_joints or []))
+        except CallError as e:
+            return IkResult(False, f"transport: {e}")
+        return IkResult(r.success, r.error, tuple(r.joints))
+
+    def plan(self, arm, start, goal=None, goal_poses=None, other_joints=None):
+        """See :meth:`Geometry.plan`."""
+        try:
+            r = self._plan(arm=arm, start=list(start), goal=list(goal) if goal is not None else [],
+                           goal_poses=[pose_msg(p) for p in (goal_poses or [])],
+                           other_joints=list(other_joints) if other_joints is not None else [],
+                           time_limit=self.time_limit)
+        except CallError as e:
+            return MotionResult(False, f"transport: {e}")
+        if not r.success:
+            return MotionResult(False, r.error or f"motion/plan {arm}: failed")
+        return MotionResult(True, "", r.duration, trajectory_from_msg(r.trajectory), r.cached)
+
+    def plan_cartesian(self, arm, start, waypoints, other_joints=None, check_collisions=True):
+        """See :meth:`Geometry.plan_cartesian`; a partial path (fraction < 1) is a failure."""
+        try:
+            r = self._cart(arm=arm, start=list(start), waypoints=[pose_msg(p) for p in waypoints],
+                           other_joints=list(other_joints) if other_joints is not None else [],
+                           max_step=0.0, check_collisions=check_collisions)
+        except CallError as e:
+            return MotionResult(False, f"transport: {e}")
+        if not r.success or r.fraction < 1.0 - 1e-6:
+            return MotionResult(False, r.error or f"motion/plan_cartesian {arm}: only "
+                                f"{100 * r.fraction:.0f}% of the line")
+        return MotionResult(True, "", r.duration, trajectory_from_msg(r.trajectory), r.cached)
+
+    def check(self, picker_joints, catcher_joints):
+        """See :meth:`Geometry.check`."""
+        try:
+            r = self._check(picker_joints=list(picker_joints), catcher_joints=list(catcher_joints))
+        except CallError as e:
+            return CheckResult(False, f"transport: {e}")
+        return CheckResult(r.success, r.error, r.in_collision, tuple(r.contacts))
+
+    def update_scene(self, pieces, held="", held_shape="", held_colour="",
+                     held_pose_in_tool: Optional[Pose] = None):
+        """See :meth:`Geometry.update_scene`; -1 when the server refused or was unreachable."""
+        from dual_arm_htn.msg import SceneObject
+
+        objs = [SceneObject(id=p.id, shape=p.shape, colour=p.colour, pose=pose_msg(p.pose))
+                for p in pieces]
+        try:
+            r = self._scene(pieces=objs, held=held, held_shape=held_shape, held_colour=held_colour,
+                            held_pose_in_tool=pose_msg(held_pose_in_tool or Pose((0.0, 0.0, 0.0))))
+        except CallError:
+            return -1
+        return r.scene_version if r.success else -1
+
+
+__all__ = ["RosGeometry", "trajectory_from_msg", "trajectory_to_msg", "pose_msg"]

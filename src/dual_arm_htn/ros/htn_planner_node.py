@@ -1,0 +1,160 @@
+"""The ``htn_planner`` node: service ``htn/plan`` (dual_arm_htn/HtnPlan).
+
+Builds the state from ``perception/observe`` (blobs, S) and the arms' ``joint_states``, plans with the
+requested strategy every given piece in turn (:meth:`dual_arm_htn.htn.Planner.plan_sequence`) and
+answers the steps, the total expected cost, the planning time and the decomposition tree. Nothing is
+executed, so a user can plan from the shell::
+
+    rosservice call /htn/plan "{strategy: 'F', pieces: [], observe: true}"
+
+Parameters (private, config/htn.yaml): the planner's thresholds and costs (see that file), plus
+``timeout`` (wall s per service call) and ``startup_timeout`` (wall s to wait for the services).
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Dict, List, Optional
+
+import rospy
+
+from dual_arm_htn.config import ARMS, N_JOINTS, ConfigError
+from dual_arm_htn.htn import HtnConfig, Planner, State
+from dual_arm_htn.htn.plan import Plan, Trajectory, TrajectoryPoint
+from dual_arm_htn.ros.calls import CallError, Service
+from dual_arm_htn.ros.geometry_client import RosGeometry, trajectory_to_msg
+
+NODE_KEYS = ("timeout", "startup_timeout")
+
+
+def read_params() -> Dict[str, float]:
+    """The node's private params: HtnConfig keys (sections flattened) + the node's own keys.
+
+    :raises ConfigError: unknown or invalid parameter.
+    """
+    raw = rospy.get_param("~", {})
+    flat = {}
+    for k, v in raw.items():
+        if isinstance(v, dict):
+            flat.update(v)
+        else:
+            flat[k] = v
+    node = {"timeout": 10.0, "startup_timeout": 60.0}
+    for k in NODE_KEYS:
+        if k in flat:
+            node[k] = float(flat.pop(k))
+            if not node[k] > 0:
+                raise ConfigError(f"htn_planner: {k} must be > 0")
+    return {"cfg": HtnConfig.from_dict(flat), **node}
+
+
+def joined(plan_step) -> Optional[Trajectory]:
+    """The step's trajectory segments joined in time (one arm set); None when it moves no arm."""
+    trajs = [s.trajectory for s in plan_step.segments if s.kind == "trajectory"]
+    if not trajs:
+        return None
+    names = trajs[0].joint_names
+    pts: List[TrajectoryPoint] = []
+    t0 = 0.0
+    for tr in trajs:
+        if tr.joint_names != names:
+            break  # mixed arm sets: the first set only (the segments keep everything)
+        for i, p in enumerate(tr.points):
+            if pts and i == 0:
+                continue
+            pts.append(TrajectoryPoint(p.positions, p.velocities, t0 + p.time_from_start))
+        t0 = pts[-1].time_from_start
+    return Trajectory(names, tuple(pts))
+
+
+class HtnPlannerNode:
+    """The node's state: the planner, the last observation and the joint states."""
+
+    def __init__(self, params: Dict):
+        from dual_arm_htn.srv import Observe
+        from sensor_msgs.msg import JointState
+
+        self.timeout = params["timeout"]
+        self.observe = Service("perception/observe", Observe, self.timeout, persistent=True)
+        self.planner = Planner(params["cfg"], RosGeometry(timeout=self.timeout,
+                                                          wait=params["startup_timeout"]))
+        self._joints: Dict[str, Optional[List[float]]] = {a: None for a in ARMS}
+        self._last_obs = None
+        self._lock = threading.Lock()
+        for arm in ARMS:
+            rospy.Subscriber(f"{arm}/joint_states", JointState, self._on_joints, arm, queue_size=1)
+
+    def _on_joints(self, msg, arm: str) -> None:
+        pos = dict(zip(msg.name, msg.position))
+        names = [f"{arm}_joint_{i}" for i in range(1, N_JOINTS + 1)]
+        if all(n in pos for n in names):
+            self._joints[arm] = [pos[n] for n in names]
+
+    def handle(self, req):
+        """``htn/plan``: answers success=false with the reason on bad input or no plan."""
+        from dual_arm_htn.srv import HtnPlanResponse
+
+        resp = HtnPlanResponse()
+        strategy = req.strategy.strip().upper()
+        if strategy not in "ABCDEF" or len(strategy) != 1:
+            resp.success, resp.error = False, f"unknown strategy {req.strategy!r}: use A .. F"
+            return resp
+        missing = [a for a in ARMS if self._joints[a] is None]
+        if missing:
+            resp.success, resp.error = False, f"no joint_states yet from {', '.join(missing)}"
+            return resp
+        with self._lock:
+            if req.observe or self._last_obs is None:
+                try:
+                    obs = self.observe()
+                except CallError as e:
+                    resp.success, resp.error = False, str(e)
+                    return resp
+                if not obs.success:
+                    resp.success, resp.error = False, f"perception/observe: {obs.error}"
+                    return resp
+                self._last_obs = obs
+            obs = self._last_obs
+            try:
+                state = State.from_observation(obs.blobs, obs.S, dict(self._joints))
+            except ValueError as e:
+                resp.success, resp.error = False, f"observation: {e}"
+                return resp
+            plan: Plan = self.planner.plan_sequence(state, strategy, list(req.pieces) or None)
+        return self.response(plan, resp)
+
+    @staticmethod
+    def response(plan: Plan, resp):
+        """Fill an HtnPlanResponse from a :class:`Plan`."""
+        from dual_arm_htn.msg import PlanStep
+
+        resp.success, resp.error = plan.success, plan.error
+        resp.total_cost, resp.planning_time = plan.total_cost, plan.planning_time
+        resp.tree, resp.order = plan.tree, list(plan.order)
+        for s in plan.steps:
+            msg = PlanStep(op=s.op, args=list(s.args), arms=s.arms, expected_cost=s.cost)
+            traj = joined(s)
+            if traj is not None:
+                msg.trajectory = trajectory_to_msg(traj)
+            resp.steps.append(msg)
+        return resp
+
+
+def main() -> None:
+    """Start the node; exit code 2 on a bad parameter, 3 when the services never appeared."""
+    from dual_arm_htn.srv import HtnPlan
+
+    rospy.init_node("htn_planner")
+    try:
+        params = read_params()
+    except ConfigError as e:
+        rospy.logfatal(str(e))
+        raise SystemExit(2)
+    try:
+        node = HtnPlannerNode(params)
+    except CallError as e:
+        rospy.logfatal(f"htn_planner: {e}")
+        raise SystemExit(3)
+    rospy.Service("htn/plan", HtnPlan, node.handle)
+    rospy.loginfo("htn_planner: ready")
+    rospy.spin()
