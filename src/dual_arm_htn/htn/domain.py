@@ -1,4 +1,4 @@
-"""The domain of paper §V: operators (§V-B) and the methods m1..m18 of Fig. 3, plus m19/m20.
+"""The domain of paper §V: operators (§V-B) and the methods m1..m18 of Fig. 3, plus m19..m22.
 
 Task hierarchy for one piece (methods tried in order, cheapest first)::
 
@@ -10,6 +10,8 @@ Task hierarchy for one piece (methods tried in order, cheapest first)::
     robot_at(arm, p)     m6  (empty: at[arm] = p)
                          m7  move_j_one(arm, p)
                          m8  move_j_one(arm, home), move_j_one(arm, p)
+                         m21 move_j_both(arm -> p, other arm -> home)     (extra: the other arm is
+                         m22 robots_at(home, home), robot_at(arm, p)       in the way)
     tool_ready()         m9  (empty: gripper open and empty)
                          m10 open_tool()  (Fig. 3 writes close_tool: with this gripper, closing grasps,
                                            so "ready" means open)
@@ -106,6 +108,8 @@ class HtnDomain:
         d.method("robot_at", "m6", self.m6)
         d.method("robot_at", "m7", self.m7)
         d.method("robot_at", "m8", self.m8)
+        d.method("robot_at", "m21", self.m21)
+        d.method("robot_at", "m22", self.m22)
         d.method("tool_ready", "m9", self.m9)
         d.method("tool_ready", "m10", self.m10)
         d.method("tool_ready", "m11", self.m11)
@@ -390,6 +394,25 @@ class HtnDomain:
         if state.at.get(arm) == HOME or pid == HOME:
             return "already at home / going home"
         return [("move_j_one", arm, HOME), ("move_j_one", arm, pid)]
+
+    def m21(self, state: State, arm: str, pid: PoseId):
+        """robot_at -> move_j_both: the arm to the pose while the other goes home (extra: the other
+        arm is in the way, e.g. the catcher still presenting a cavity over the table)."""
+        other = state.other(arm)
+        if not self.options.dual_arm:
+            return "strategy moves one arm at a time"
+        if state.at.get(other) == HOME or state.at.get(arm) == pid:
+            return f"{other} already home"
+        p1, p2 = (pid, HOME) if arm == "picker" else (HOME, pid)
+        return [("move_j_both", p1, p2)]
+
+    def m22(self, state: State, arm: str, pid: PoseId):
+        """robot_at -> robots_at(home, home), robot_at(arm, pose) (extra: both arms home first, by
+        m16..m20, then the arm alone)."""
+        other = state.other(arm)
+        if state.at.get(other) == HOME:
+            return f"{other} already home"
+        return [("robots_at", HOME, HOME), ("robot_at", arm, pid)]
 
     def m9(self, state: State):
         """tool_ready: empty when the gripper is open and empty."""
