@@ -349,6 +349,24 @@ class World:
         st = self._p.getLinkState(self.robot, j, computeForwardKinematics=True)
         return transform(st[4], st[5])
 
+    def link_poses(self) -> Dict[str, np.ndarray]:
+        """4x4 world poses of every URDF link frame (one PyBullet call)."""
+        idx = list(range(self._p.getNumJoints(self.robot)))
+        states = self._p.getLinkStates(self.robot, idx, computeForwardKinematics=True)
+        out = {"world": np.eye(4)}
+        for j, st in zip(idx, states):
+            out[self._link_name[j]] = transform(st[4], st[5])
+        return out
+
+    def joint_links(self) -> List[Tuple[str, str, str, bool]]:
+        """(joint name, parent link, child link, moves) of every URDF joint."""
+        out = []
+        for j in range(self._p.getNumJoints(self.robot)):
+            info = self._p.getJointInfo(self.robot, j)
+            child = info[12].decode()
+            out.append((info[1].decode(), self.link_parent[child], child, info[2] != pb.JOINT_FIXED))
+        return out
+
     def tool_pose(self, arm: str) -> np.ndarray:
         """4x4 world pose of an arm's tool frame (picker_tool / catcher_tool)."""
         self._check_arm(arm)

@@ -1,0 +1,20 @@
+<?xml version="1.0"?>
+<!-- The simulated WAM driver (PyBullet, DIRECT): both arms, the gripper, the ceiling Kinect, /clock.
+     Included by the top-level launch files and the rostests. -->
+<launch>
+  <arg name="scenario" default="s1_five_pieces"
+       doc="scenario at start-up: a name in config/scenarios/, a file, or random"/>
+  <arg name="seed" default="0" doc="seed of the random layout and of the camera noise"/>
+  <arg name="params" default="$(find dual_arm_htn)/config/sim.yaml"
+       doc="simulation parameter file (physics, control, gripper, insertion, camera noise, driver)"/>
+  <arg name="extra_params" default="$(find dual_arm_htn)/config/sim.yaml"
+       doc="a second parameter file loaded after params (overrides, e.g. a test's camera noise)"/>
+  <arg name="output" default="log" doc="screen or log"/>
+
+  <node pkg="dual_arm_htn" type="wam_driver" name="wam_driver" output="$(arg output)" required="true">
+    <rosparam command="load" file="$(arg params)"/>
+    <rosparam command="load" file="$(arg extra_params)"/>
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="seed" value="$(arg seed)"/>
+  </node>
+</launch>

@@ -1,0 +1,304 @@
+"""The ``wam_driver`` node: the PyBullet world (:mod:`dual_arm_htn.sim.world`) behind ROS.
+
+It pretends to be the two WAMs' joint-level drivers, the picker's gripper and the ceiling Kinect, and
+it owns simulated time: ``/clock`` advances only while the robot does something (a trajectory, the
+gripper, a dwell). All simulation work runs in the node's main thread (PyBullet is not thread-safe):
+action and service callbacks hand a job to it and wait, with a wall-clock timeout.
+
+Interface (relative names): ``/clock``; ``picker/joint_states``, ``catcher/joint_states``; TF (the
+arms' links from PyBullet, the fixed frames on ``/tf_static``, ``piece_<id>``); action
+``execute_trajectory``; services ``picker/gripper``, ``sim/reset``, ``sim/world_state``, ``sim/dwell``;
+latched ``kinect/rgb/image_raw`` (rgb8), ``kinect/depth/image_raw`` (32FC1, m),
+``kinect/rgb/camera_info``, rendered after every reset, trajectory, gripper command and dwell.
+
+``/clock`` is 1 s plus the simulated seconds since start-up, so it never runs backwards across resets
+(``sim/world_state`` reports the seconds since the last reset).
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+import traceback
+from typing import Callable, Dict, Optional
+
+import actionlib
+import numpy as np
+import rospy
+import tf2_ros
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+
+from dual_arm_htn.config import ARMS
+from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryFeedback, ExecuteTrajectoryResult, PieceState
+from dual_arm_htn.ros import sim_conversions as conv
+from dual_arm_htn.sim.geometry import transform
+from dual_arm_htn.sim.scenarios import ScenarioError
+from dual_arm_htn.sim.world import SimError, World, load_sim_params
+from dual_arm_htn.srv import (
+    Dwell,
+    DwellResponse,
+    Gripper,
+    GripperResponse,
+    ResetSim,
+    ResetSimResponse,
+    WorldState,
+    WorldStateResponse,
+)
+
+CAMERA_FRAME = "kinect_rgb_optical_frame"
+#: /clock at start-up (s): some ROS code treats time 0 as "not initialised".
+CLOCK_START = 1.0
+
+
+class DriverParams:
+    """The node's parameters, read once and checked (``config/sim.yaml`` loaded into ``~``)."""
+
+    def __init__(self):
+        defaults = load_sim_params()
+        self.sim: Dict[str, dict] = {}
+        for section, values in defaults.items():
+            given = rospy.get_param(f"~{section}", {})
+            if not isinstance(given, dict):
+                raise SimError(f"parameter ~{section} must be a mapping")
+            unknown = sorted(set(given) - set(values))
+            if unknown:
+                raise SimError(f"unknown parameters ~{section}/{unknown}; known: {sorted(values)}")
+            self.sim[section] = dict(values, **given)
+        d = self.sim["driver"]
+        self.scenario = str(rospy.get_param("~scenario", d["scenario"]))
+        self.seed = int(rospy.get_param("~seed", d["seed"]))
+        self.clock_period = float(d["clock_period"])
+        self.state_period = float(d["state_period"])
+        self.idle_rate = float(d["idle_rate"])
+        self.service_timeout = float(d["service_timeout"])
+        for name in ("clock_period", "state_period", "idle_rate", "service_timeout"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise SimError(f"~driver/{name} must be > 0, got {v}")
+
+
+class _Job:
+    """A piece of simulation work handed to the main thread."""
+
+    def __init__(self, fn: Callable[[], object]):
+        self.fn = fn
+        self.done = threading.Event()
+        self.result = None
+        self.error: Optional[str] = None
+
+
+class WamDriver:
+    """The driver: owns the :class:`World` and the ROS interface."""
+
+    def __init__(self, params: DriverParams):
+        self.params = params
+        sim_overrides = {k: v for k, v in params.sim.items() if k != "driver"}
+        self.world = World(params.scenario, params.seed, **sim_overrides)
+        self.clock_offset = CLOCK_START
+        self.jobs: "queue.Queue[_Job]" = queue.Queue()
+        self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
+        self.js_pub = {a: rospy.Publisher(f"{a}/joint_states", JointState, queue_size=10) for a in ARMS}
+        self.rgb_pub = rospy.Publisher("kinect/rgb/image_raw", Image, queue_size=1, latch=True)
+        self.depth_pub = rospy.Publisher("kinect/depth/image_raw", Image, queue_size=1, latch=True)
+        self.info_pub = rospy.Publisher("kinect/rgb/camera_info", CameraInfo, queue_size=1, latch=True)
+        self.tf = tf2_ros.TransformBroadcaster()
+        self.tf_static = tf2_ros.StaticTransformBroadcaster()
+        self._joints = self.world.joint_links()
+        self._last_clock = 0.0
+        self._last_state = 0.0
+        self._publish_static()
+        self.action = actionlib.SimpleActionServer(
+            "execute_trajectory", ExecuteTrajectoryAction, execute_cb=self._on_execute, auto_start=False
+        )
+        self.services = [
+            rospy.Service("picker/gripper", Gripper, self._on_gripper),
+            rospy.Service("sim/reset", ResetSim, self._on_reset),
+            rospy.Service("sim/world_state", WorldState, self._on_world_state),
+            rospy.Service("sim/dwell", Dwell, self._on_dwell),
+        ]
+        self.action.start()
+
+    # --- time and state ---------------------------------------------------------------------------
+    def now(self) -> rospy.Time:
+        """The current simulated time as a ROS time."""
+        return rospy.Time.from_sec(self.clock_offset + self.world.sim_time)
+
+    def _publish_clock(self) -> None:
+        self.clock_pub.publish(Clock(clock=self.now()))
+
+    def _publish_state(self) -> None:
+        stamp = self.now()
+        for a in ARMS:
+            self.js_pub[a].publish(
+                conv.joint_state(self.world.arm_joints[a], self.world.joint_positions(a), self.world.joint_velocities(a), stamp)
+            )
+        poses = self.world.link_poses()
+        msgs = [
+            conv.transform_msg(np.linalg.inv(poses[parent]) @ poses[child], parent, child, stamp)
+            for _, parent, child, moves in self._joints
+            if moves
+        ]
+        for pid, piece in self.world.pieces.items():
+            if not piece.inserted:
+                pos, quat = self.world.piece_pose(pid)
+                msgs.append(conv.transform_msg(transform(pos, quat), "world", f"piece_{pid}", stamp))
+        self.tf.sendTransform(msgs)
+
+    def _publish_static(self) -> None:
+        poses = self.world.link_poses()
+        stamp = self.now()
+        msgs = [
+            conv.transform_msg(np.linalg.inv(poses[parent]) @ poses[child], parent, child, stamp)
+            for _, parent, child, moves in self._joints
+            if not moves
+        ]
+        self.tf_static.sendTransform(msgs)
+
+    def _publish_images(self) -> None:
+        rgb, depth, k, _ = self.world.render_camera()
+        stamp = self.now()
+        h, w = depth.shape
+        self.info_pub.publish(conv.camera_info(k, w, h, stamp, CAMERA_FRAME))
+        self.depth_pub.publish(conv.depth_image(depth, stamp, CAMERA_FRAME))
+        self.rgb_pub.publish(conv.rgb_image(rgb, stamp, CAMERA_FRAME))
+
+    def _on_tick(self, _sim_time: float) -> None:
+        """Called by the world after every physics step: publish at bounded wall rates."""
+        wall = time.monotonic()
+        if wall - self._last_clock >= self.params.clock_period:
+            self._last_clock = wall
+            self._publish_clock()
+        if wall - self._last_state >= self.params.state_period:
+            self._last_state = wall
+            self._publish_state()
+            if self.action.is_active():
+                self.action.publish_feedback(ExecuteTrajectoryFeedback(time_from_start=self._exec_t()))
+
+    def _exec_t(self) -> float:
+        return self.world.sim_time - getattr(self, "_exec_start", self.world.sim_time)
+
+    # --- the main loop ----------------------------------------------------------------------------
+    def spin(self) -> None:
+        """Run simulation jobs as they come; publish clock and state at ``idle_rate`` in between."""
+        self._publish_images()
+        period = 1.0 / self.params.idle_rate
+        while not rospy.is_shutdown():
+            try:
+                job = self.jobs.get(timeout=period)
+            except queue.Empty:
+                self._publish_clock()
+                self._publish_state()
+                # actionlib publishes the goal status on a sim-time rate, which stands still while
+                # the robot is idle: without this, clients would never see the server.
+                self.action.action_server.publish_status()
+                continue
+            try:
+                job.result = job.fn()
+            except (SimError, ScenarioError) as e:
+                job.error = str(e)
+            except Exception as e:  # the node must stay up: report the failure to the caller
+                rospy.logerr("simulation job failed: %s", traceback.format_exc())
+                job.error = f"internal simulation error: {type(e).__name__}: {e}"
+            finally:
+                try:
+                    self._publish_clock()
+                    self._publish_state()
+                    self._publish_images()
+                finally:
+                    job.done.set()
+
+    def _run(self, fn: Callable[[], object]) -> _Job:
+        """Hand ``fn`` to the main thread and wait (wall-clock timeout)."""
+        job = _Job(fn)
+        self.jobs.put(job)
+        if not job.done.wait(self.params.service_timeout):
+            job.error = f"the simulation did not answer within {self.params.service_timeout:.0f} s (busy)"
+        return job
+
+    # --- callbacks (ROS threads) ------------------------------------------------------------------
+    def _on_execute(self, goal) -> None:
+        traj = goal.trajectory
+        points = [
+            (p.time_from_start.to_sec(), list(p.positions), list(p.velocities) if p.velocities else None)
+            for p in traj.points
+        ]
+
+        def work():
+            self._exec_start = self.world.sim_time
+            return self.world.execute(
+                list(traj.joint_names), points, on_tick=self._on_tick, should_stop=self.action.is_preempt_requested
+            )
+
+        job = self._run(work)
+        if job.error is not None:
+            res = ExecuteTrajectoryResult(success=False, error=job.error, duration=0.0)
+            self.action.set_aborted(res, job.error)
+            return
+        ok, error, duration = job.result
+        res = ExecuteTrajectoryResult(success=ok, error=error, duration=duration)
+        if ok:
+            self.action.set_succeeded(res)
+        elif error == "cancelled":
+            self.action.set_preempted(res, error)
+        else:
+            self.action.set_aborted(res, error)
+
+    def _on_gripper(self, req) -> GripperResponse:
+        job = self._run(lambda: self.world.gripper(req.command, on_tick=self._on_tick))
+        if job.error is not None:
+            return GripperResponse(success=False, error=job.error, held=self.world.held)
+        r = job.result
+        return GripperResponse(
+            success=r.success, error=r.error, held=r.held, inserted=r.inserted, mistake=r.mistake, duration=r.duration
+        )
+
+    def _on_reset(self, req) -> ResetSimResponse:
+        def work():
+            before = self.world.sim_time
+            ids = self.world.reset(req.scenario or self.params.scenario, int(req.seed))
+            self.clock_offset += before
+            return ids
+
+        job = self._run(work)
+        if job.error is not None:
+            return ResetSimResponse(success=False, error=job.error, pieces=[])
+        return ResetSimResponse(success=True, error="", pieces=list(job.result))
+
+    def _on_dwell(self, req) -> DwellResponse:
+        job = self._run(lambda: self.world.dwell(float(req.seconds), on_tick=self._on_tick))
+        if job.error is not None:
+            return DwellResponse(success=False, error=job.error)
+        return DwellResponse(success=True, error="")
+
+    def _on_world_state(self, _req) -> WorldStateResponse:
+        job = self._run(self.world.world_state)
+        if job.error is not None:
+            return WorldStateResponse(success=False, error=job.error)
+        st = job.result
+        pieces = [
+            PieceState(
+                id=p["id"], shape=p["shape"], colour=p["colour"], pose=conv.pose_msg(p["position"], p["quaternion"]),
+                inserted=p["inserted"], held=p["held"],
+            )
+            for p in st["pieces"]
+        ]
+        return WorldStateResponse(
+            success=True, error="", pieces=pieces, held=st["held"], inserted=st["inserted"], mistakes=st["mistakes"],
+            sim_time=st["sim_time"], scenario=st["scenario"],
+        )
+
+
+def main() -> None:
+    """Entry point of ``scripts/wam_driver``."""
+    rospy.init_node("wam_driver")
+    try:
+        params = DriverParams()
+        driver = WamDriver(params)
+    except (SimError, ScenarioError) as e:
+        rospy.logfatal("wam_driver: %s", e)
+        raise SystemExit(1)
+    rospy.loginfo("wam_driver: scenario %s (seed %d), %d pieces", driver.world.scenario_name, params.seed, len(driver.world.pieces))
+    driver.spin()
