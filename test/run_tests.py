@@ -92,7 +92,10 @@ def main() -> int:
     if args.only in (None, "rostest"):
         for t in sorted((ROOT / "test/rostest").glob("*.test")):
             d = res / "rostest"
-            rc = run(["rostest", "--results-base-dir", str(d), "dual_arm_htn", t.name],
+            # The file's full path, not "dual_arm_htn <name>": rostest's package lookup walks the
+            # package following symlinks, and build/ws/src/dual_arm_htn links back to the package,
+            # so it finds every file several times and refuses ("multiple files named ...").
+            rc = run(["rostest", "--results-base-dir", str(d), str(t)],
                      res / f"rostest-{t.stem}.log", 900)
             xmls = list(d.glob(f"**/*{t.stem}*.xml"))
             # rostest writes one summary file and one per test node; count the node files.
