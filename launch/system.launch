@@ -7,6 +7,7 @@
   <arg name="seed" default="0" doc="seed of the camera noise, random layouts and strategies A/B's random order"/>
   <arg name="out" default="$(find dual_arm_htn)/out/run" doc="folder for metrics.json, plan.txt and pictures"/>
   <arg name="executive" default="true" doc="false: bring the system up without running a strategy"/>
+  <arg name="required" default="true" doc="the launch ends when the executive ends (false in rostests)"/>
 
   <param name="/use_sim_time" value="true"/>
   <include file="$(find dual_arm_htn)/launch/inc/description.launch.xml"/>
@@ -22,5 +23,6 @@
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="out" value="$(arg out)"/>
+    <arg name="required" value="$(arg required)"/>
   </include>
 </launch>

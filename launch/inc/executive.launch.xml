@@ -3,7 +3,8 @@
   <arg name="scenario" doc="scenario name in config/scenarios/ or a file"/>
   <arg name="seed" default="0" doc="seed of the layout, the camera noise and of strategies A/B's random order"/>
   <arg name="out" doc="folder for metrics.json, plan.txt and the pictures"/>
-  <node pkg="dual_arm_htn" type="executive" name="executive" output="screen" required="true">
+  <arg name="required" default="true" doc="stop the whole launch when the run is over (false in rostests)"/>
+  <node pkg="dual_arm_htn" type="executive" name="executive" output="screen" required="$(arg required)">
     <rosparam command="load" file="$(find dual_arm_htn)/config/executive.yaml"/>
     <param name="strategy" value="$(arg strategy)"/>
     <param name="scenario" value="$(arg scenario)"/>

@@ -5,7 +5,10 @@ The loop talks to three small interfaces (:class:`Robot`, :class:`Perception` an
 :class:`~dual_arm_htn.htn.strategies.Planner`), so that it runs without ROS in unit tests; the node
 (:mod:`dual_arm_htn.ros.executive_node`) hands it the ROS implementations.
 
-What the executive believes between observations (:class:`BeliefBook`): the shapes already inserted
+What the executive believes between observations (:class:`BeliefBook`): the shapes in play (the
+puzzle's kit for this scenario, known before the run as the sphere's cavities are; a colour whose
+pieces are all on the table then forms a square block of S, and a lone piece of a colour whose other
+shapes are not in play is certain without a look, as §IV says), the shapes already inserted
 (their columns leave S), the close-view rows of examined blobs (a close look is better evidence than
 the ceiling view, so it replaces the blob's row for the rest of the run) and the (blob, shape) pairs
 that a mistake ruled out (the piece does not fit there: that entry of S drops to the floor).
@@ -98,6 +101,7 @@ class Perception(Protocol):
 class BeliefBook:
     """What the executive remembers across observations (see the module docstring)."""
 
+    in_play: Optional[List[str]] = None
     inserted_shapes: List[str] = field(default_factory=list)
     examined: Dict[str, Dict[str, float]] = field(default_factory=dict)
     ruled_out: Dict[str, List[str]] = field(default_factory=dict)
@@ -109,7 +113,8 @@ class BeliefBook:
         drop to :data:`RULED_OUT`. A held blob (not on the table, so not observed) keeps a row from its
         examination.
         """
-        cols = [c for c in obs.cols if c not in self.inserted_shapes]
+        cols = [c for c in obs.cols if c not in self.inserted_shapes
+                and (self.in_play is None or c in self.in_play)]
         keep = [obs.cols.index(c) for c in cols]
         rows = list(obs.rows)
         S = np.array(obs.S, dtype=float).reshape(len(obs.rows), len(obs.cols))[:, keep]
@@ -225,13 +230,17 @@ class Executive:
         self.max_rounds = max_rounds
 
     # ---- the loop --------------------------------------------------------------------------------
-    def run(self, scenario: str, strategy: str, seed: int = 0) -> RunResult:
-        """Solve the puzzle with ``strategy`` ("A".."F"); returns the metrics and why it stopped."""
+    def run(self, scenario: str, strategy: str, seed: int = 0,
+            in_play: Optional[Sequence[str]] = None) -> RunResult:
+        """Solve the puzzle with ``strategy`` ("A".."F"); returns the metrics and why it stopped.
+
+        :param in_play: the shapes of this scenario's kit (None: every shape of the colours seen).
+        """
         from dual_arm_htn.htn.state import State
 
         wall0 = time.perf_counter()
         m = Metrics(scenario, strategy, seed, replans=None if strategy in AUTOMATA else 0)
-        book = BeliefBook()
+        book = BeliefBook(in_play=list(in_play) if in_play is not None else None)
         rng = random.Random(seed)
         result = RunResult(m, False, "")
         obs = self.perception.observe()

@@ -246,9 +246,14 @@ def main() -> int:
         rospy.logfatal(f"executive: start-up failed: {e}")
         return 3
     save_scene(out / "scene_before.png", robot.joints())
+    from dual_arm_htn.sim import scenarios
+
+    # The kit in play (which shapes this puzzle has), as a user would tell the robot: not where the
+    # pieces are, nor which is which.
+    in_play = sorted({p.shape for p in scenarios.load(scenario, seed).pieces})
     ex = Executive(robot, perception, planner, realise, progress)
     try:
-        result = ex.run(scenario, strategy, seed)
+        result = ex.run(scenario, strategy, seed, in_play)
     except CallError as e:
         rospy.logfatal(f"executive: {e}")
         return 4
@@ -261,6 +266,11 @@ def main() -> int:
     (out / "metrics.json").write_text(json.dumps(metrics) + "\n")
     with open(out / "replans.json", "w") as f:
         json.dump({"replan_s": result.replan_times}, f)
-    print(f"[progress] {'done' if result.solved else 'stopped'}  {result.reason}", flush=True)
+    m = result.metrics
+    pub.publish(Progress(phase="finished" if result.solved else "stopped", message=result.reason,
+                         inserted=m.inserted, pieces=m.pieces,
+                         replans=m.replans if m.replans is not None else -1, mistakes=m.mistakes,
+                         plan_s=m.plan_s, exec_s=m.exec_s))
+    print(f"[progress] {'finished' if result.solved else 'stopped'}  {result.reason}", flush=True)
     print(json.dumps(metrics), flush=True)
     return 0 if result.solved else 1

@@ -1,0 +1,70 @@
+#!/usr/bin/env python3
+"""Whole-system rostest client: waits for the executive's end, then checks the run against the
+simulator's ground truth.
+
+Private params: ``timeout`` (wall s), ``expect_solved``, ``max_mistakes``, ``min_mistakes``,
+``min_replans``, ``expect_ops`` (operators that must appear in the executed plans, e.g. ["push"]),
+``out`` (the executive's output folder).
+"""
+
+import json
+import time
+import unittest
+from pathlib import Path
+
+import rospy
+import rostest
+
+from dual_arm_htn.msg import Progress
+from dual_arm_htn.srv import WorldState
+
+
+class SystemRun(unittest.TestCase):
+    """One run of the executive on one scenario with one strategy."""
+
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_system")
+        cls.end = None
+        cls.events = []
+
+        def on_progress(msg):
+            cls.events.append(msg)
+            if msg.phase in ("finished", "stopped"):
+                cls.end = msg
+
+        rospy.Subscriber("htn/progress", Progress, on_progress, queue_size=50)
+        deadline = time.monotonic() + float(rospy.get_param("~timeout", 300.0))
+        while cls.end is None and time.monotonic() < deadline and not rospy.is_shutdown():
+            time.sleep(0.1)
+
+    def test_run(self):
+        self.assertIsNotNone(self.end, "executive: no end of run within the time limit; events: "
+                             + "; ".join(e.message for e in self.events[-5:]))
+        end = self.end
+        if rospy.get_param("~expect_solved", True):
+            self.assertEqual(end.phase, "finished", end.message)
+            self.assertEqual(end.inserted, end.pieces)
+        self.assertLessEqual(end.mistakes, int(rospy.get_param("~max_mistakes", 0)))
+        self.assertGreaterEqual(end.mistakes, int(rospy.get_param("~min_mistakes", 0)))
+        self.assertGreaterEqual(end.replans, int(rospy.get_param("~min_replans", 0)))
+        # Ground truth agrees with what the executive counted.
+        rospy.wait_for_service("sim/world_state", timeout=10.0)
+        ws = rospy.ServiceProxy("sim/world_state", WorldState)()
+        self.assertTrue(ws.success, ws.error)
+        self.assertEqual(ws.inserted, end.inserted)
+        self.assertEqual(ws.mistakes, end.mistakes)
+        if end.phase == "finished":
+            self.assertTrue(all(p.inserted for p in ws.pieces), [p.id for p in ws.pieces if not p.inserted])
+        out = Path(rospy.get_param("~out"))
+        metrics = json.loads((out / "metrics.json").read_text())
+        self.assertEqual(metrics["inserted"], end.inserted)
+        self.assertGreater(metrics["exec_s"], 0.0)
+        self.assertGreater(metrics["plan_s"], 0.0)
+        plans = (out / "plan.txt").read_text()
+        for op in rospy.get_param("~expect_ops", []):
+            self.assertIn(f"{op}(", plans, f"no {op} in the executed plans")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("dual_arm_htn", "test_system", SystemRun)
