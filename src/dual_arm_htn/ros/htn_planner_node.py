@@ -16,15 +16,19 @@ from __future__ import annotations
 import threading
 from typing import Dict, List, Optional
 
+import numpy as np
 import rospy
 
 from dual_arm_htn.config import ARMS, N_JOINTS, ConfigError
 from dual_arm_htn.htn import HtnConfig, Planner, State
 from dual_arm_htn.htn.plan import Plan, Trajectory, TrajectoryPoint
 from dual_arm_htn.ros.calls import CallError, Service
+from dual_arm_htn.executive.runner import BeliefBook, Observation
 from dual_arm_htn.ros.geometry_client import RosGeometry, trajectory_to_msg
 
 NODE_KEYS = ("timeout", "startup_timeout")
+#: String params of the node: the scenario and seed name the kit of shapes in play.
+KIT_KEYS = ("scenario", "seed")
 
 
 def read_params() -> Dict[str, float]:
@@ -39,7 +43,10 @@ def read_params() -> Dict[str, float]:
             flat.update(v)
         else:
             flat[k] = v
-    node = {"timeout": 10.0, "startup_timeout": 60.0}
+    node = {"timeout": 10.0, "startup_timeout": 60.0, "scenario": "", "seed": 0}
+    for k in KIT_KEYS:
+        if k in flat:
+            node[k] = flat.pop(k)
     for k in NODE_KEYS:
         if k in flat:
             node[k] = float(flat.pop(k))
@@ -81,6 +88,13 @@ class HtnPlannerNode:
         self._joints: Dict[str, Optional[List[float]]] = {a: None for a in ARMS}
         self._last_obs = None
         self._lock = threading.Lock()
+        # The kit in play bounds S's columns, as in the executive (BeliefBook).
+        self.book = BeliefBook()
+        if params["scenario"]:
+            from dual_arm_htn.sim import scenarios
+
+            sc = scenarios.load(str(params["scenario"]), int(params["seed"]))
+            self.book.in_play = sorted({p.shape for p in sc.pieces})
         for arm in ARMS:
             rospy.Subscriber(f"{arm}/joint_states", JointState, self._on_joints, arm, queue_size=1)
 
@@ -115,8 +129,12 @@ class HtnPlannerNode:
                     return resp
                 self._last_obs = obs
             obs = self._last_obs
+            n, m = len(obs.S.rows), len(obs.S.cols)
+            seen = Observation(list(obs.blobs), list(obs.S.rows), list(obs.S.cols),
+                               np.array(obs.S.data, dtype=float).reshape(n, m))
+            blobs, S = self.book.similarity(seen)
             try:
-                state = State.from_observation(obs.blobs, obs.S, dict(self._joints))
+                state = State.from_observation(blobs, S, dict(self._joints))
             except ValueError as e:
                 resp.success, resp.error = False, f"observation: {e}"
                 return resp
