@@ -206,13 +206,18 @@ class WamDriver:
                 try:
                     self._publish_clock()
                     self._publish_state()
-                    self._publish_images()
+                    if job.render:
+                        self._publish_images()
                 finally:
                     job.done.set()
 
-    def _run(self, fn: Callable[[], object]) -> _Job:
-        """Hand ``fn`` to the main thread and wait (wall-clock timeout)."""
+    def _run(self, fn: Callable[[], object], render: bool = True) -> _Job:
+        """Hand ``fn`` to the main thread and wait (wall-clock timeout).
+
+        :param render: publish a new Kinect frame afterwards (the robot or the scene changed).
+        """
         job = _Job(fn)
+        job.render = render
         self.jobs.put(job)
         if not job.done.wait(self.params.service_timeout):
             job.error = f"the simulation did not answer within {self.params.service_timeout:.0f} s (busy)"
@@ -228,9 +233,14 @@ class WamDriver:
 
         def work():
             self._exec_start = self.world.sim_time
-            return self.world.execute(
+            wall = time.perf_counter()
+            out = self.world.execute(
                 list(traj.joint_names), points, on_tick=self._on_tick, should_stop=self.action.is_preempt_requested
             )
+            wall = time.perf_counter() - wall
+            rospy.loginfo("execute_trajectory: %s, %.2f sim s in %.2f wall s (x%.1f)%s", "done" if out[0] else "failed",
+                          out[2], wall, out[2] / max(wall, 1e-9), "" if out[0] else ": " + out[1])
+            return out
 
         job = self._run(work)
         if job.error is not None:
@@ -274,7 +284,7 @@ class WamDriver:
         return DwellResponse(success=True, error="")
 
     def _on_world_state(self, _req) -> WorldStateResponse:
-        job = self._run(self.world.world_state)
+        job = self._run(self.world.world_state, render=False)
         if job.error is not None:
             return WorldStateResponse(success=False, error=job.error)
         st = job.result

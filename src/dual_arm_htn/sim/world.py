@@ -197,7 +197,10 @@ class World:
         (cx, cy), (sx, sy) = t["center"], t["size"]
         top, th = float(t["top_z"]), float(t["thickness"])
         col = self._p.createCollisionShape(pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, th / 2])
-        self.support = self._p.createMultiBody(0.0, col, -1, [cx, cy, top - th / 2])
+        # Its top coincides with the URDF table's: drawn in the table's colour, the two faces'
+        # depth fighting in the renderer does not show.
+        vis = self._p.createVisualShape(pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, th / 2], rgbaColor=[0.62, 0.48, 0.33, 1])
+        self.support = self._p.createMultiBody(0.0, col, vis, [cx, cy, top - th / 2])
         self._p.changeDynamics(self.support, -1, lateralFriction=float(self.params["pieces"]["table_friction"]))
 
     def _bind(self) -> None:
@@ -948,9 +951,12 @@ def render_view(client, eye, target, up, width: int, height: int, fov_deg: float
     optical axis)."""
     view = client.computeViewMatrix(list(map(float, eye)), list(map(float, target)), list(map(float, up)))
     proj = client.computeProjectionMatrixFOV(fov_deg, width / height, near, far)
+    # Mostly ambient light so that the colours stay those of config/puzzle.yaml whatever a face's
+    # orientation (the perception's colour thresholds rely on it).
     _, _, rgba, zbuf, _ = client.getCameraImage(
         width, height, view, proj, renderer=pb.ER_TINY_RENDERER, shadow=int(shadow),
-        lightDirection=[0.4, 0.3, 1.0], flags=pb.ER_NO_SEGMENTATION_MASK,
+        lightDirection=[0.4, 0.3, 1.0], lightAmbientCoeff=0.6, lightDiffuseCoeff=0.4,
+        lightSpecularCoeff=0.02, flags=pb.ER_NO_SEGMENTATION_MASK,
     )
     rgba = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
     zbuf = np.asarray(zbuf, dtype=np.float32).reshape(height, width)

@@ -1,0 +1,1 @@
+"""Benchmarks: each prints one JSON line last (speed is measured here, never by timed tests)."""

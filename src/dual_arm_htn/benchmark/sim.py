@@ -1,0 +1,103 @@
+"""``make bench-sim``: speed of the simulated world with the ROS stack running.
+
+Brings up ``launch/world.launch`` (master, wam_driver) and, as a ROS client, measures
+
+- ``realtime_factor``: simulated seconds per wall second while the driver executes a dual-arm
+  trajectory sent through the ``execute_trajectory`` action (median of 3, from goal sent to result
+  received, so the node's /clock, joint-state and TF publishing are included);
+- ``render_ms``: wall milliseconds to render and publish one RGB-D frame (+ camera info), measured as
+  the round trip of a zero-second ``sim/dwell`` (which renders and publishes once before answering),
+  median of 10; ``service_ms`` is the round trip of ``sim/world_state`` (no render) for comparison,
+  ``render_only_ms`` the in-process TinyRenderer call alone.
+
+Prints one JSON line last (targets: realtime_factor >= 30, render_ms <= 80) and writes it to
+``<out>/sim.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def main(argv=None) -> int:
+    """Run the benchmark; returns the exit code."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/bench", help="folder for sim.json and the roslaunch log")
+    ap.add_argument("--scenario", default="s2_ten_pieces", help="scenario (all ten pieces: the heaviest)")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    from dual_arm_htn.ros.sim_client import SimClient, world_launch
+    from dual_arm_htn.sim import reference as ref
+    from dual_arm_htn.sim.world import World
+
+    local = World(args.scenario)
+    t0 = time.perf_counter()
+    for _ in range(5):
+        local.render_camera()
+    render_only_ms = (time.perf_counter() - t0) / 5 * 1000
+    names = local.arm_joints["picker"] + local.arm_joints["catcher"]
+    home = np.concatenate([local.world_cfg["arms"]["picker"]["home"], local.world_cfg["arms"]["catcher"]["home"]])
+    # Both arms unfold over the table and back: about 2 x 4.4 s at the joint limits.
+    away = home + np.array([0.6, 1.2, 0.3, -1.6, 0.4, 0.5, 0.6, -0.6, 1.2, -0.3, -1.6, -0.4, 0.5, -0.6])
+    local.close()
+
+    with world_launch(out / "bench_sim_roslaunch.log", args.scenario, 0):
+        import rospy
+
+        rospy.init_node("bench_sim", anonymous=True, disable_signals=True)
+        client = SimClient(timeout=60.0)
+        rtf, traj_s = [], []
+        for k in range(3):
+            start = np.concatenate([client.q("picker"), client.q("catcher")])
+            # One long trajectory (home -> away -> home -> away -> home, about 10 s) so that the
+            # goal/result round trip and the Kinect frame rendered after the result weigh little.
+            pts = []
+            legs = [start, away, home, away, home]
+            for a, b in zip(legs[:-1], legs[1:]):
+                leg = ref.joint_move(a, b)
+                t0 = pts[-1][0] if pts else 0.0
+                pts += [(t0 + t, q, v) for t, q, v in (leg[1:] if pts else leg)]
+            t = time.perf_counter()
+            res = client.execute(names, pts)
+            wall = time.perf_counter() - t
+            if not res.success:
+                raise SystemExit(f"bench-sim: trajectory failed: {res.error}")
+            rtf.append(res.duration / wall)
+            traj_s.append(res.duration)
+        render, service = [], []
+        for _ in range(10):
+            t = time.perf_counter()
+            d = client.dwell(0.0)
+            render.append((time.perf_counter() - t) * 1000)
+            if not d.success:
+                raise SystemExit(f"bench-sim: dwell failed: {d.error}")
+            t = time.perf_counter()
+            client.world_state()
+            service.append((time.perf_counter() - t) * 1000)
+        rospy.signal_shutdown("done")
+    result = {
+        "realtime_factor": round(statistics.median(rtf), 2),
+        "render_ms": round(statistics.median(render), 1),
+        "service_ms": round(statistics.median(service), 1),
+        "render_only_ms": round(render_only_ms, 1),
+        "trajectory_s": round(statistics.median(traj_s), 2),
+        "scenario": args.scenario,
+        "load_avg_1min": round(os.getloadavg()[0], 2),  # other work on the machine slows both figures
+    }
+    line = json.dumps(result)
+    (out / "sim.json").write_text(line + "\n")
+    print(line)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,138 @@
+"""Bringing the simulated world up in its own ROS master (``launch/world.launch``) and talking to its
+``wam_driver`` with wall-clock timeouts: used by ``scripts/demo`` and ``make bench-sim``."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import socket
+import subprocess
+import threading
+import time
+from pathlib import Path
+from typing import Dict, Iterator, Optional, Sequence
+
+import numpy as np
+
+PKG_ROOT = Path(__file__).resolve().parents[3]
+
+
+def free_port() -> int:
+    """A TCP port free on localhost now (for a private ROS master)."""
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        return s.getsockname()[1]
+
+
+@contextlib.contextmanager
+def world_launch(log: Path, scenario: str = "s1_five_pieces", seed: int = 0) -> Iterator[str]:
+    """Run ``roslaunch launch/world.launch`` on a private master; yields its ROS_MASTER_URI and sets
+    it in this process's environment (before ``rospy.init_node``). Stops it (SIGINT, then SIGKILL)
+    on exit."""
+    port = free_port()
+    uri = f"http://localhost:{port}"
+    env = dict(os.environ, ROS_MASTER_URI=uri)
+    log = Path(log)
+    log.parent.mkdir(parents=True, exist_ok=True)
+    # The launch file by path: `roslaunch dual_arm_htn world.launch` would search the package folder,
+    # which contains the catkin workspace's link back to it.
+    cmd = ["roslaunch", "-p", str(port), str(PKG_ROOT / "launch" / "world.launch"), f"scenario:={scenario}",
+           f"seed:={seed}", "output:=log"]
+    with open(log, "w") as f:
+        proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, start_new_session=True, env=env)
+    os.environ["ROS_MASTER_URI"] = uri
+    try:
+        yield uri
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(20)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+
+
+class SimClient:
+    """Client of the wam_driver: action and services, every wait bounded in wall seconds.
+
+    Call after ``rospy.init_node``.
+    """
+
+    def __init__(self, timeout: float = 60.0):
+        import actionlib
+        import rospy
+        from sensor_msgs.msg import Image, JointState
+
+        from dual_arm_htn.msg import ExecuteTrajectoryAction
+        from dual_arm_htn.ros.calls import CallError, Service, wait_until
+        from dual_arm_htn.srv import Dwell, Gripper, ResetSim, WorldState
+
+        self.timeout = timeout
+        self._wait_until = wait_until
+        self.gripper = Service("picker/gripper", Gripper, timeout=timeout)
+        self.reset = Service("sim/reset", ResetSim, timeout=timeout)
+        self.world_state = Service("sim/world_state", WorldState, timeout=timeout)
+        self.dwell = Service("sim/dwell", Dwell, timeout=timeout)
+        for s in (self.gripper, self.reset, self.world_state, self.dwell):
+            s.wait(timeout)
+        self.action = actionlib.SimpleActionClient("execute_trajectory", ExecuteTrajectoryAction)
+        if not wait_until(lambda: self.action.wait_for_server(rospy.Duration(0.05)), timeout):
+            raise CallError("execute_trajectory: action server not available")
+        self._lock = threading.Lock()
+        self.joints: Dict[str, np.ndarray] = {}
+        self.images: Dict[str, object] = {}
+        self._subs = [
+            rospy.Subscriber(f"{arm}/joint_states", JointState, self._on_js, arm) for arm in ("picker", "catcher")
+        ] + [rospy.Subscriber("kinect/rgb/image_raw", Image, self._on_image, "rgb")]
+        if not wait_until(lambda: len(self.joints) == 2, timeout):
+            raise CallError("no joint states from the driver")
+
+    def _on_js(self, msg, arm):
+        with self._lock:
+            self.joints[arm] = np.array(msg.position)
+
+    def _on_image(self, msg, key):
+        with self._lock:
+            self.images[key] = msg
+
+    def q(self, arm: str) -> np.ndarray:
+        """The last joint state of an arm."""
+        with self._lock:
+            return self.joints[arm].copy()
+
+    def execute(self, joint_names: Sequence[str], points) -> "object":
+        """Send a trajectory (``(t, q, qd)`` points) and wait for the result (wall timeout).
+
+        :returns: the ExecuteTrajectoryResult.
+        :raises CallError: no result in time.
+        """
+        import actionlib
+        import rospy
+        from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+        from dual_arm_htn.msg import ExecuteTrajectoryGoal
+        from dual_arm_htn.ros.calls import CallError
+
+        traj = JointTrajectory(joint_names=list(joint_names))
+        for t, q, v in points:
+            traj.points.append(
+                JointTrajectoryPoint(positions=[float(x) for x in q], velocities=[] if v is None else [float(x) for x in v],
+                                     time_from_start=rospy.Duration.from_sec(float(t)))
+            )
+        self.action.send_goal(ExecuteTrajectoryGoal(trajectory=traj))
+        active = (actionlib.GoalStatus.PENDING, actionlib.GoalStatus.ACTIVE)
+        if not self._wait_until(lambda: self.action.get_state() not in active and self.action.get_result() is not None,
+                                self.timeout + float(points[-1][0])):
+            self.action.cancel_goal()
+            raise CallError("execute_trajectory: no result in time")
+        return self.action.get_result()
+
+    def latest_rgb(self) -> Optional[np.ndarray]:
+        """The last Kinect colour image as HxWx3 uint8 (None before the first)."""
+        from dual_arm_htn.ros.sim_conversions import image_to_array
+
+        with self._lock:
+            msg = self.images.get("rgb")
+        return None if msg is None else image_to_array(msg).copy()
