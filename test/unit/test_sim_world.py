@@ -285,3 +285,29 @@ def test_reset_restores_everything(fresh):
     st = w.world_state()
     assert st["sim_time"] == 0.0 and st["inserted"] == 0 and st["mistakes"] == 0 and st["held"] == ""
     assert np.allclose(w.joint_positions("picker"), w.world_cfg["arms"]["picker"]["home"], atol=1e-4)
+
+
+def test_close_look_without_the_arm_floats_until_moved(fresh):
+    w = fresh
+    assert not w.hold_at_close_look("3", use_arm=False)
+    w.dwell(0.3)
+    base, quat = w.piece_pose("3")
+    assert abs(base[2] - (w.world_cfg["close_look"]["position"][2] + w.puzzle.height / 2)) < 1e-3
+    w.set_piece_pose("3", [0.5, 0.25, 0.75], [0, 0, 0, 1])
+    w.dwell(0.5)
+    base, _ = w.piece_pose("3")
+    assert abs(base[2] - w.world_cfg["table"]["top_z"]) < 0.004  # fell onto the table: dynamic again
+
+
+def test_execute_can_be_cancelled(fresh):
+    w = fresh
+    q0 = w.joint_positions("picker")
+    goal = q0 + np.array([0.5, 0.4, -0.3, -0.5, 0.3, 0.2, 0.5])
+    calls = {"n": 0}
+
+    def stop():
+        calls["n"] += 1
+        return calls["n"] > 100
+
+    ok, err, dur = w.execute(w.arm_joints["picker"], ref.joint_move(q0, goal), should_stop=stop)
+    assert not ok and err == "cancelled" and abs(dur - 101 * w.dt) < 1e-6

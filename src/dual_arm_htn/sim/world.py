@@ -75,6 +75,7 @@ class _Piece:
     colour: str
     body: int
     inserted: bool = False
+    static: bool = False  # floating at the close-look pose without the arm (mass 0)
     pick_pose: Optional[Tuple[np.ndarray, np.ndarray]] = None  # base pose when last grasped
     last_pose: Optional[Tuple[np.ndarray, np.ndarray]] = None  # kept once the body is removed
 
@@ -403,6 +404,9 @@ class World:
         if self.held == piece_id:
             self._release_constraint()
             self.held = ""
+        if piece.static:  # made static by hold_at_close_look without the arm: dynamic again
+            self._p.changeDynamics(piece.body, -1, mass=self._shape_ids[piece.shape][2])
+            piece.static = False
         self._place(piece, pos, q / np.linalg.norm(q))
 
     def _place(self, piece: _Piece, base: np.ndarray, quat: np.ndarray) -> None:
@@ -410,6 +414,8 @@ class World:
         com = base + r[:, 2] * self.puzzle.height / 2
         self._p.resetBasePositionAndOrientation(piece.body, list(com), list(quat))
         self._p.resetBaseVelocity(piece.body, [0, 0, 0], [0, 0, 0])
+        # A sleeping body stays where it is put, even in the air: wake it (it sleeps again at rest).
+        self._p.changeDynamics(piece.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP)
 
     def world_state(self) -> dict:
         """Ground truth (tests and metrics only): pieces (id, shape, colour, position, quaternion,
@@ -891,6 +897,7 @@ class World:
         piece_r = np.diag([1.0, -1.0, -1.0])
         self._place(piece, pos - piece_r[:, 2] * h / 2, matrix_to_quat(piece_r))
         self._p.changeDynamics(piece.body, -1, mass=0.0)
+        piece.static = True
         return False
 
     # ----------------------------------------------------------------------------------------------
