@@ -48,7 +48,9 @@ class TestWamDriver(unittest.TestCase):
         for s in (cls.gripper, cls.reset, cls.state, cls.dwell):
             s.wait(WAIT)
         cls.client = actionlib.SimpleActionClient("execute_trajectory", ExecuteTrajectoryAction)
-        assert wait_until(lambda: cls.client.wait_for_server(rospy.Duration(0.05)), WAIT), "no action server"
+        assert wait_until(
+            lambda: cls.client.wait_for_server(rospy.Duration(0.05)), WAIT
+        ), "no action server"
         cls.local = World(SCENARIO, seed=0)
 
     @classmethod
@@ -76,11 +78,18 @@ class TestWamDriver(unittest.TestCase):
         traj.joint_names = names or self.local.arm_joints[arm]
         for t, q, v in points:
             traj.points.append(
-                JointTrajectoryPoint(positions=list(q), velocities=list(v) if v is not None else [],
-                                     time_from_start=rospy.Duration.from_sec(t))
+                JointTrajectoryPoint(
+                    positions=list(q),
+                    velocities=list(v) if v is not None else [],
+                    time_from_start=rospy.Duration.from_sec(t),
+                )
             )
         self.client.send_goal(ExecuteTrajectoryGoal(trajectory=traj))
-        done = wait_until(lambda: self.client.get_state() not in (actionlib.GoalStatus.PENDING, actionlib.GoalStatus.ACTIVE), WAIT)
+        done = wait_until(
+            lambda: self.client.get_state()
+            not in (actionlib.GoalStatus.PENDING, actionlib.GoalStatus.ACTIVE),
+            WAIT,
+        )
         self.assertTrue(done, "no result in time")
         wait_until(lambda: self.client.get_result() is not None, WAIT)
         return self.client.get_result()
@@ -112,8 +121,10 @@ class TestWamDriver(unittest.TestCase):
         res = self.execute("picker", pts)
         self.assertTrue(res.success, res.error)
         self.assertLess(abs(res.duration - pts[-1][0]), DURATION_TOLERANCE * pts[-1][0])
-        self.assertTrue(wait_until(lambda: np.abs(self.q("picker") - goal).max() <= ARRIVAL_TOLERANCE, 5.0),
-                        f"{self.q('picker')} vs {goal}")
+        self.assertTrue(
+            wait_until(lambda: np.abs(self.q("picker") - goal).max() <= ARRIVAL_TOLERANCE, 5.0),
+            f"{self.q('picker')} vs {goal}",
+        )
         # Simulated time advanced by the execution (and no more than a control tick of publishing lag).
         self.assertTrue(wait_until(lambda: self.clock - c0 >= res.duration - 0.01, 5.0))
 
@@ -123,8 +134,13 @@ class TestWamDriver(unittest.TestCase):
         goal = start + np.array([0.3, 0.2, 0, -0.3, 0, 0, 0, -0.3, 0.2, 0, -0.3, 0, 0, 0])
         res = self.execute(None, ref.joint_move(start, goal), names=names)
         self.assertTrue(res.success, res.error)
-        self.assertTrue(wait_until(lambda: np.abs(np.concatenate([self.q("picker"), self.q("catcher")]) - goal).max()
-                                   <= ARRIVAL_TOLERANCE, 5.0))
+        self.assertTrue(
+            wait_until(
+                lambda: np.abs(np.concatenate([self.q("picker"), self.q("catcher")]) - goal).max()
+                <= ARRIVAL_TOLERANCE,
+                5.0,
+            )
+        )
 
     def grasp(self, pid):
         pre, q = ref.grasp_configs(self.local, pid)
@@ -172,12 +188,24 @@ class TestWamDriver(unittest.TestCase):
 
     def test_images_have_the_right_size_and_encoding(self):
         msgs = {}
-        for topic, cls in (("kinect/rgb/image_raw", Image), ("kinect/depth/image_raw", Image),
-                           ("kinect/rgb/camera_info", CameraInfo)):
+        for topic, cls in (
+            ("kinect/rgb/image_raw", Image),
+            ("kinect/depth/image_raw", Image),
+            ("kinect/rgb/camera_info", CameraInfo),
+        ):
             msgs[topic] = rospy.wait_for_message(topic, cls, timeout=WAIT)
-        rgb, depth, info = msgs["kinect/rgb/image_raw"], msgs["kinect/depth/image_raw"], msgs["kinect/rgb/camera_info"]
-        self.assertEqual((rgb.width, rgb.height, rgb.encoding, len(rgb.data)), (640, 480, "rgb8", 640 * 480 * 3))
-        self.assertEqual((depth.width, depth.height, depth.encoding, len(depth.data)), (640, 480, "32FC1", 640 * 480 * 4))
+        rgb, depth, info = (
+            msgs["kinect/rgb/image_raw"],
+            msgs["kinect/depth/image_raw"],
+            msgs["kinect/rgb/camera_info"],
+        )
+        self.assertEqual(
+            (rgb.width, rgb.height, rgb.encoding, len(rgb.data)), (640, 480, "rgb8", 640 * 480 * 3)
+        )
+        self.assertEqual(
+            (depth.width, depth.height, depth.encoding, len(depth.data)),
+            (640, 480, "32FC1", 640 * 480 * 4),
+        )
         self.assertEqual(rgb.header.frame_id, "kinect_rgb_optical_frame")
         self.assertEqual((info.width, info.height), (640, 480))
         fy = 240 / math.tan(math.radians(43.0) / 2)
@@ -189,7 +217,11 @@ class TestWamDriver(unittest.TestCase):
         self.assertAlmostEqual(float(np.median(d[235:245, u - 5 : u + 5])), 1.6, delta=0.01)
 
     def test_bad_requests_get_clear_errors_and_the_node_stays_up(self):
-        res = self.execute("picker", [(1.0, [0.0] * 7, None)], names=["picker_joint_%d" % i for i in range(1, 7)] + ["elbow"])
+        res = self.execute(
+            "picker",
+            [(1.0, [0.0] * 7, None)],
+            names=["picker_joint_%d" % i for i in range(1, 7)] + ["elbow"],
+        )
         self.assertFalse(res.success)
         self.assertIn("unknown joint", res.error)
         res = self.execute("picker", [(1.0, [0.0] * 6, None)])

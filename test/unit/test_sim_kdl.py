@@ -15,8 +15,16 @@ N_CONFIGS = 100
 
 
 def _frame(origin) -> "PyKDL.Frame":
-    xyz = [float(v) for v in (origin.get("xyz", "0 0 0")).split()] if origin is not None else [0, 0, 0]
-    rpy = [float(v) for v in (origin.get("rpy", "0 0 0")).split()] if origin is not None else [0, 0, 0]
+    xyz = (
+        [float(v) for v in (origin.get("xyz", "0 0 0")).split()]
+        if origin is not None
+        else [0, 0, 0]
+    )
+    rpy = (
+        [float(v) for v in (origin.get("rpy", "0 0 0")).split()]
+        if origin is not None
+        else [0, 0, 0]
+    )
     return PyKDL.Frame(PyKDL.Rotation.RPY(*rpy), PyKDL.Vector(*xyz))
 
 
@@ -36,11 +44,17 @@ def kdl_chain(urdf_text: str, tip: str) -> "PyKDL.Chain":
         f = _frame(j.find("origin"))
         if j.get("type") == "revolute":
             axis = [float(v) for v in j.find("axis").get("xyz").split()]
-            kj = PyKDL.Joint(j.get("name"), PyKDL.Vector(0, 0, 0), PyKDL.Vector(*axis), PyKDL.Joint.RotAxis)
+            kj = PyKDL.Joint(
+                j.get("name"), PyKDL.Vector(0, 0, 0), PyKDL.Vector(*axis), PyKDL.Joint.RotAxis
+            )
         else:
             kj = PyKDL.Joint(j.get("name"), PyKDL.Joint.Fixed)
         # KDL segments put the joint at the start; the URDF joint origin comes before the rotation.
-        chain.addSegment(PyKDL.Segment(j.find("child").get("link") + "_origin", PyKDL.Joint(PyKDL.Joint.Fixed), f))
+        chain.addSegment(
+            PyKDL.Segment(
+                j.find("child").get("link") + "_origin", PyKDL.Joint(PyKDL.Joint.Fixed), f
+            )
+        )
         chain.addSegment(PyKDL.Segment(j.find("child").get("link"), kj, PyKDL.Frame()))
     return chain
 

@@ -53,7 +53,10 @@ def test_a_neighbour_at_the_fingers_blocks_the_grasp(puzzle):
 
 
 def test_validate_reports_overlap_and_region(puzzle):
-    s = sc.Scenario("t", [sc.Placement("0", "circle", 0.45, 0.2, 0.0), sc.Placement("1", "square", 0.46, 0.2, 0.0)])
+    s = sc.Scenario(
+        "t",
+        [sc.Placement("0", "circle", 0.45, 0.2, 0.0), sc.Placement("1", "square", 0.46, 0.2, 0.0)],
+    )
     assert any("gap" in p for p in sc.validate(s, puzzle))
     s = sc.Scenario("t", [sc.Placement("0", "circle", 0.9, 0.2, 0.0)])
     assert any("outside" in p for p in sc.validate(s, puzzle))
@@ -86,7 +89,9 @@ def test_yaml_round_trip(tmp_path, puzzle):
     f.write_text(sc.to_yaml(s))
     t = sc.load(str(f), puzzle=puzzle)
     assert [(p.id, p.shape) for p in t.pieces] == [(p.id, p.shape) for p in s.pieces]
-    assert np.allclose([[p.x, p.y, p.yaw] for p in t.pieces], [[p.x, p.y, p.yaw] for p in s.pieces], atol=1e-4)
+    assert np.allclose(
+        [[p.x, p.y, p.yaw] for p in t.pieces], [[p.x, p.y, p.yaw] for p in s.pieces], atol=1e-4
+    )
 
 
 def test_bad_files_are_clear_errors(tmp_path, puzzle):
@@ -115,8 +120,17 @@ def test_every_piece_of_the_scenarios_is_reachable_tool_down():
 
 def test_generate_scenario_script(tmp_path):
     out = tmp_path / "g.yaml"
-    cmd = [sys.executable, str(ROOT / "scripts" / "generate_scenario"), "--seed", "4", "--pieces", "7", "--clutter",
-           "--out", str(out)]
+    cmd = [
+        sys.executable,
+        str(ROOT / "scripts" / "generate_scenario"),
+        "--seed",
+        "4",
+        "--pieces",
+        "7",
+        "--clutter",
+        "--out",
+        str(out),
+    ]
     subprocess.run(cmd, check=True, capture_output=True, timeout=60)
     s = sc.load(str(out))
     assert len(s.pieces) == 7 and s.seed == 4

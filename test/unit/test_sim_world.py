@@ -112,11 +112,15 @@ def _grasp(w, pid):
 
 def _show_and_insert(w, cavity_shape, yaw_offset=0.0):
     home = np.asarray(w.world_cfg["arms"]["picker"]["home"], float)
-    ok, err, _ = w.execute(w.arm_joints["picker"], ref.joint_move(w.joint_positions("picker"), home))
+    ok, err, _ = w.execute(
+        w.arm_joints["picker"], ref.joint_move(w.joint_positions("picker"), home)
+    )
     assert ok, err
     qc = ref.show_cavity_config(w, cavity_shape)
     assert qc is not None
-    ok, err, _ = w.execute(w.arm_joints["catcher"], ref.joint_move(w.joint_positions("catcher"), qc))
+    ok, err, _ = w.execute(
+        w.arm_joints["catcher"], ref.joint_move(w.joint_positions("catcher"), qc)
+    )
     assert ok, err
     pre, q = ref.insert_configs(w, cavity_shape, yaw_offset)
     ok, err, _ = w.execute(w.arm_joints["picker"], ref.joint_move(w.joint_positions("picker"), pre))
@@ -238,7 +242,11 @@ def test_camera_images_and_projection(fresh):
         top = np.asarray(st["position"]) + [0, 0, w.puzzle.height]
         pc = t_inv @ np.append(top, 1.0)
         u, v = (k @ (pc[:3] / pc[2]))[:2]
-        px = rgb[int(round(v)) - 1 : int(round(v)) + 2, int(round(u)) - 1 : int(round(u)) + 2].reshape(-1, 3).mean(0)
+        px = (
+            rgb[int(round(v)) - 1 : int(round(v)) + 2, int(round(u)) - 1 : int(round(u)) + 2]
+            .reshape(-1, 3)
+            .mean(0)
+        )
         want = np.array(w.puzzle.rgb(st["colour"])) * 255
         assert np.argmax(px) == np.argmax(want) or st["colour"] == "yellow", (st, px)
         assert abs(float(depth[int(round(v)), int(round(u))]) - pc[2]) < 0.01
@@ -246,7 +254,11 @@ def test_camera_images_and_projection(fresh):
 
 def test_camera_noise_is_seeded_and_configurable():
     a = World("s1_five_pieces", seed=5)
-    b = World("s1_five_pieces", seed=5, camera_noise={"pixel_sigma": 0.0, "blur_sigma": 0.0, "depth_sigma": 0.0})
+    b = World(
+        "s1_five_pieces",
+        seed=5,
+        camera_noise={"pixel_sigma": 0.0, "blur_sigma": 0.0, "depth_sigma": 0.0},
+    )
     try:
         ra, _, _, _ = a.render_camera()
         a.reset("s1_five_pieces", 5)
@@ -283,8 +295,12 @@ def test_reset_restores_everything(fresh):
     ids = w.reset("s2_ten_pieces", 0)
     assert ids == [str(i) for i in range(10)]
     st = w.world_state()
-    assert st["sim_time"] == 0.0 and st["inserted"] == 0 and st["mistakes"] == 0 and st["held"] == ""
-    assert np.allclose(w.joint_positions("picker"), w.world_cfg["arms"]["picker"]["home"], atol=1e-4)
+    assert (
+        st["sim_time"] == 0.0 and st["inserted"] == 0 and st["mistakes"] == 0 and st["held"] == ""
+    )
+    assert np.allclose(
+        w.joint_positions("picker"), w.world_cfg["arms"]["picker"]["home"], atol=1e-4
+    )
 
 
 def test_close_look_without_the_arm_floats_until_moved(fresh):
@@ -296,7 +312,9 @@ def test_close_look_without_the_arm_floats_until_moved(fresh):
     w.set_piece_pose("3", [0.5, 0.25, 0.75], [0, 0, 0, 1])
     w.dwell(0.5)
     base, _ = w.piece_pose("3")
-    assert abs(base[2] - w.world_cfg["table"]["top_z"]) < 0.004  # fell onto the table: dynamic again
+    assert (
+        abs(base[2] - w.world_cfg["table"]["top_z"]) < 0.004
+    )  # fell onto the table: dynamic again
 
 
 def test_execute_can_be_cancelled(fresh):

@@ -30,7 +30,9 @@ def main(argv=None) -> int:
     """Run the benchmark; returns the exit code."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench", help="folder for sim.json and the roslaunch log")
-    ap.add_argument("--scenario", default="s2_ten_pieces", help="scenario (all ten pieces: the heaviest)")
+    ap.add_argument(
+        "--scenario", default="s2_ten_pieces", help="scenario (all ten pieces: the heaviest)"
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -45,9 +47,13 @@ def main(argv=None) -> int:
         local.render_camera()
     render_only_ms = (time.perf_counter() - t0) / 5 * 1000
     names = local.arm_joints["picker"] + local.arm_joints["catcher"]
-    home = np.concatenate([local.world_cfg["arms"]["picker"]["home"], local.world_cfg["arms"]["catcher"]["home"]])
+    home = np.concatenate(
+        [local.world_cfg["arms"]["picker"]["home"], local.world_cfg["arms"]["catcher"]["home"]]
+    )
     # Both arms unfold over the table and back: about 2 x 4.4 s at the joint limits.
-    away = home + np.array([0.6, 1.2, 0.3, -1.6, 0.4, 0.5, 0.6, -0.6, 1.2, -0.3, -1.6, -0.4, 0.5, -0.6])
+    away = home + np.array(
+        [0.6, 1.2, 0.3, -1.6, 0.4, 0.5, 0.6, -0.6, 1.2, -0.3, -1.6, -0.4, 0.5, -0.6]
+    )
     local.close()
 
     with world_launch(out / "bench_sim_roslaunch.log", args.scenario, 0):
@@ -91,7 +97,9 @@ def main(argv=None) -> int:
         "render_only_ms": round(render_only_ms, 1),
         "trajectory_s": round(statistics.median(traj_s), 2),
         "scenario": args.scenario,
-        "load_avg_1min": round(os.getloadavg()[0], 2),  # other work on the machine slows both figures
+        "load_avg_1min": round(
+            os.getloadavg()[0], 2
+        ),  # other work on the machine slows both figures
     }
     line = json.dumps(result)
     (out / "sim.json").write_text(line + "\n")

@@ -37,10 +37,19 @@ def world_launch(log: Path, scenario: str = "s1_five_pieces", seed: int = 0) -> 
     log.parent.mkdir(parents=True, exist_ok=True)
     # The launch file by path: `roslaunch dual_arm_htn world.launch` would search the package folder,
     # which contains the catkin workspace's link back to it.
-    cmd = ["roslaunch", "-p", str(port), str(PKG_ROOT / "launch" / "world.launch"), f"scenario:={scenario}",
-           f"seed:={seed}", "output:=log"]
+    cmd = [
+        "roslaunch",
+        "-p",
+        str(port),
+        str(PKG_ROOT / "launch" / "world.launch"),
+        f"scenario:={scenario}",
+        f"seed:={seed}",
+        "output:=log",
+    ]
     with open(log, "w") as f:
-        proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, start_new_session=True, env=env)
+        proc = subprocess.Popen(
+            cmd, stdout=f, stderr=subprocess.STDOUT, start_new_session=True, env=env
+        )
     os.environ["ROS_MASTER_URI"] = uri
     try:
         yield uri
@@ -84,7 +93,8 @@ class SimClient:
         self.joints: Dict[str, np.ndarray] = {}
         self.images: Dict[str, object] = {}
         self._subs = [
-            rospy.Subscriber(f"{arm}/joint_states", JointState, self._on_js, arm) for arm in ("picker", "catcher")
+            rospy.Subscriber(f"{arm}/joint_states", JointState, self._on_js, arm)
+            for arm in ("picker", "catcher")
         ] + [rospy.Subscriber("kinect/rgb/image_raw", Image, self._on_image, "rgb")]
         if not wait_until(lambda: len(self.joints) == 2, timeout):
             raise CallError("no joint states from the driver")
@@ -118,13 +128,18 @@ class SimClient:
         traj = JointTrajectory(joint_names=list(joint_names))
         for t, q, v in points:
             traj.points.append(
-                JointTrajectoryPoint(positions=[float(x) for x in q], velocities=[] if v is None else [float(x) for x in v],
-                                     time_from_start=rospy.Duration.from_sec(float(t)))
+                JointTrajectoryPoint(
+                    positions=[float(x) for x in q],
+                    velocities=[] if v is None else [float(x) for x in v],
+                    time_from_start=rospy.Duration.from_sec(float(t)),
+                )
             )
         self.action.send_goal(ExecuteTrajectoryGoal(trajectory=traj))
         active = (actionlib.GoalStatus.PENDING, actionlib.GoalStatus.ACTIVE)
-        if not self._wait_until(lambda: self.action.get_state() not in active and self.action.get_result() is not None,
-                                self.timeout + float(points[-1][0])):
+        if not self._wait_until(
+            lambda: self.action.get_state() not in active and self.action.get_result() is not None,
+            self.timeout + float(points[-1][0]),
+        ):
             self.action.cancel_goal()
             raise CallError("execute_trajectory: no result in time")
         return self.action.get_result()

@@ -42,16 +42,24 @@ def depth_image(depth: np.ndarray, stamp: rospy.Time, frame_id: str) -> Image:
 def image_to_array(msg: Image) -> np.ndarray:
     """The numpy array of an ``rgb8`` (HxWx3 uint8) or ``32FC1`` (HxW float32) Image."""
     if msg.encoding == "rgb8":
-        return np.frombuffer(msg.data, dtype=np.uint8).reshape(msg.height, msg.step)[:, : msg.width * 3].reshape(
-            msg.height, msg.width, 3
+        return (
+            np.frombuffer(msg.data, dtype=np.uint8)
+            .reshape(msg.height, msg.step)[:, : msg.width * 3]
+            .reshape(msg.height, msg.width, 3)
         )
     if msg.encoding == "32FC1":
         dt = ">f4" if msg.is_bigendian else "<f4"
-        return np.frombuffer(msg.data, dtype=dt).reshape(msg.height, msg.step // 4)[:, : msg.width].astype(np.float32)
+        return (
+            np.frombuffer(msg.data, dtype=dt)
+            .reshape(msg.height, msg.step // 4)[:, : msg.width]
+            .astype(np.float32)
+        )
     raise ValueError(f"unsupported encoding {msg.encoding!r}")
 
 
-def camera_info(k: np.ndarray, width: int, height: int, stamp: rospy.Time, frame_id: str) -> CameraInfo:
+def camera_info(
+    k: np.ndarray, width: int, height: int, stamp: rospy.Time, frame_id: str
+) -> CameraInfo:
     """CameraInfo of an ideal pinhole camera (no distortion)."""
     msg = CameraInfo()
     msg.header.stamp = stamp
@@ -65,7 +73,9 @@ def camera_info(k: np.ndarray, width: int, height: int, stamp: rospy.Time, frame
     return msg
 
 
-def joint_state(names: Sequence[str], q: Sequence[float], qd: Sequence[float], stamp: rospy.Time) -> JointState:
+def joint_state(
+    names: Sequence[str], q: Sequence[float], qd: Sequence[float], stamp: rospy.Time
+) -> JointState:
     """A JointState with positions and velocities."""
     msg = JointState()
     msg.header.stamp = stamp
@@ -81,7 +91,9 @@ def transform_msg(t: np.ndarray, parent: str, child: str, stamp: rospy.Time) -> 
     msg.header.stamp = stamp
     msg.header.frame_id = parent
     msg.child_frame_id = child
-    msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = (float(v) for v in t[:3, 3])
+    msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = (
+        float(v) for v in t[:3, 3]
+    )
     q = matrix_to_quat(t[:3, :3])
     r = msg.transform.rotation
     r.x, r.y, r.z, r.w = (float(v) for v in q)
@@ -92,5 +104,7 @@ def pose_msg(position: Sequence[float], quaternion: Sequence[float]) -> Pose:
     """A geometry_msgs/Pose."""
     p = Pose()
     p.position.x, p.position.y, p.position.z = (float(v) for v in position)
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (float(v) for v in quaternion)
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (
+        float(v) for v in quaternion
+    )
     return p

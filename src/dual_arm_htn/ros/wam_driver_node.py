@@ -32,7 +32,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from dual_arm_htn.config import ARMS
-from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryFeedback, ExecuteTrajectoryResult, PieceState
+from dual_arm_htn.msg import (
+    ExecuteTrajectoryAction,
+    ExecuteTrajectoryFeedback,
+    ExecuteTrajectoryResult,
+    PieceState,
+)
 from dual_arm_htn.ros import sim_conversions as conv
 from dual_arm_htn.sim.geometry import transform
 from dual_arm_htn.sim.scenarios import ScenarioError
@@ -100,10 +105,14 @@ class WamDriver:
         self.clock_offset = CLOCK_START
         self.jobs: "queue.Queue[_Job]" = queue.Queue()
         self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
-        self.js_pub = {a: rospy.Publisher(f"{a}/joint_states", JointState, queue_size=10) for a in ARMS}
+        self.js_pub = {
+            a: rospy.Publisher(f"{a}/joint_states", JointState, queue_size=10) for a in ARMS
+        }
         self.rgb_pub = rospy.Publisher("kinect/rgb/image_raw", Image, queue_size=1, latch=True)
         self.depth_pub = rospy.Publisher("kinect/depth/image_raw", Image, queue_size=1, latch=True)
-        self.info_pub = rospy.Publisher("kinect/rgb/camera_info", CameraInfo, queue_size=1, latch=True)
+        self.info_pub = rospy.Publisher(
+            "kinect/rgb/camera_info", CameraInfo, queue_size=1, latch=True
+        )
         self.tf = tf2_ros.TransformBroadcaster()
         self.tf_static = tf2_ros.StaticTransformBroadcaster()
         self._joints = self.world.joint_links()
@@ -111,7 +120,10 @@ class WamDriver:
         self._last_state = 0.0
         self._publish_static()
         self.action = actionlib.SimpleActionServer(
-            "execute_trajectory", ExecuteTrajectoryAction, execute_cb=self._on_execute, auto_start=False
+            "execute_trajectory",
+            ExecuteTrajectoryAction,
+            execute_cb=self._on_execute,
+            auto_start=False,
         )
         self.services = [
             rospy.Service("picker/gripper", Gripper, self._on_gripper),
@@ -133,7 +145,12 @@ class WamDriver:
         stamp = self.now()
         for a in ARMS:
             self.js_pub[a].publish(
-                conv.joint_state(self.world.arm_joints[a], self.world.joint_positions(a), self.world.joint_velocities(a), stamp)
+                conv.joint_state(
+                    self.world.arm_joints[a],
+                    self.world.joint_positions(a),
+                    self.world.joint_velocities(a),
+                    stamp,
+                )
             )
         poses = self.world.link_poses()
         msgs = [
@@ -144,7 +161,9 @@ class WamDriver:
         for pid, piece in self.world.pieces.items():
             if not piece.inserted:
                 pos, quat = self.world.piece_pose(pid)
-                msgs.append(conv.transform_msg(transform(pos, quat), "world", f"piece_{pid}", stamp))
+                msgs.append(
+                    conv.transform_msg(transform(pos, quat), "world", f"piece_{pid}", stamp)
+                )
         self.tf.sendTransform(msgs)
 
     def _publish_static(self) -> None:
@@ -175,7 +194,9 @@ class WamDriver:
             self._last_state = wall
             self._publish_state()
             if self.action.is_active():
-                self.action.publish_feedback(ExecuteTrajectoryFeedback(time_from_start=self._exec_t()))
+                self.action.publish_feedback(
+                    ExecuteTrajectoryFeedback(time_from_start=self._exec_t())
+                )
 
     def _exec_t(self) -> float:
         return self.world.sim_time - getattr(self, "_exec_start", self.world.sim_time)
@@ -220,14 +241,20 @@ class WamDriver:
         job.render = render
         self.jobs.put(job)
         if not job.done.wait(self.params.service_timeout):
-            job.error = f"the simulation did not answer within {self.params.service_timeout:.0f} s (busy)"
+            job.error = (
+                f"the simulation did not answer within {self.params.service_timeout:.0f} s (busy)"
+            )
         return job
 
     # --- callbacks (ROS threads) ------------------------------------------------------------------
     def _on_execute(self, goal) -> None:
         traj = goal.trajectory
         points = [
-            (p.time_from_start.to_sec(), list(p.positions), list(p.velocities) if p.velocities else None)
+            (
+                p.time_from_start.to_sec(),
+                list(p.positions),
+                list(p.velocities) if p.velocities else None,
+            )
             for p in traj.points
         ]
 
@@ -235,11 +262,20 @@ class WamDriver:
             self._exec_start = self.world.sim_time
             wall = time.perf_counter()
             out = self.world.execute(
-                list(traj.joint_names), points, on_tick=self._on_tick, should_stop=self.action.is_preempt_requested
+                list(traj.joint_names),
+                points,
+                on_tick=self._on_tick,
+                should_stop=self.action.is_preempt_requested,
             )
             wall = time.perf_counter() - wall
-            rospy.loginfo("execute_trajectory: %s, %.2f sim s in %.2f wall s (x%.1f)%s", "done" if out[0] else "failed",
-                          out[2], wall, out[2] / max(wall, 1e-9), "" if out[0] else ": " + out[1])
+            rospy.loginfo(
+                "execute_trajectory: %s, %.2f sim s in %.2f wall s (x%.1f)%s",
+                "done" if out[0] else "failed",
+                out[2],
+                wall,
+                out[2] / max(wall, 1e-9),
+                "" if out[0] else ": " + out[1],
+            )
             return out
 
         job = self._run(work)
@@ -262,7 +298,12 @@ class WamDriver:
             return GripperResponse(success=False, error=job.error, held=self.world.held)
         r = job.result
         return GripperResponse(
-            success=r.success, error=r.error, held=r.held, inserted=r.inserted, mistake=r.mistake, duration=r.duration
+            success=r.success,
+            error=r.error,
+            held=r.held,
+            inserted=r.inserted,
+            mistake=r.mistake,
+            duration=r.duration,
         )
 
     def _on_reset(self, req) -> ResetSimResponse:
@@ -290,14 +331,24 @@ class WamDriver:
         st = job.result
         pieces = [
             PieceState(
-                id=p["id"], shape=p["shape"], colour=p["colour"], pose=conv.pose_msg(p["position"], p["quaternion"]),
-                inserted=p["inserted"], held=p["held"],
+                id=p["id"],
+                shape=p["shape"],
+                colour=p["colour"],
+                pose=conv.pose_msg(p["position"], p["quaternion"]),
+                inserted=p["inserted"],
+                held=p["held"],
             )
             for p in st["pieces"]
         ]
         return WorldStateResponse(
-            success=True, error="", pieces=pieces, held=st["held"], inserted=st["inserted"], mistakes=st["mistakes"],
-            sim_time=st["sim_time"], scenario=st["scenario"],
+            success=True,
+            error="",
+            pieces=pieces,
+            held=st["held"],
+            inserted=st["inserted"],
+            mistakes=st["mistakes"],
+            sim_time=st["sim_time"],
+            scenario=st["scenario"],
         )
 
 
@@ -310,5 +361,10 @@ def main() -> None:
     except (SimError, ScenarioError) as e:
         rospy.logfatal("wam_driver: %s", e)
         raise SystemExit(1)
-    rospy.loginfo("wam_driver: scenario %s (seed %d), %d pieces", driver.world.scenario_name, params.seed, len(driver.world.pieces))
+    rospy.loginfo(
+        "wam_driver: scenario %s (seed %d), %d pieces",
+        driver.world.scenario_name,
+        params.seed,
+        len(driver.world.pieces),
+    )
     driver.spin()

@@ -16,7 +16,9 @@ import numpy as np
 def main(argv=None) -> int:
     """Run the demo; returns the exit code."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out/demo", help="folder for scene.png, kinect.png and the logs")
+    ap.add_argument(
+        "--out", default="out/demo", help="folder for scene.png, kinect.png and the logs"
+    )
     ap.add_argument("--scenario", default="s1_five_pieces", help="scenario to show")
     ap.add_argument("--seed", type=int, default=0, help="camera noise seed")
     args = ap.parse_args(argv)
@@ -34,10 +36,14 @@ def main(argv=None) -> int:
     # motion is tried on the local copy first so that the one sent is collision-free.
     local = World(args.scenario, args.seed)
     names = local.arm_joints["picker"] + local.arm_joints["catcher"]
-    home = np.concatenate([local.world_cfg["arms"]["picker"]["home"], local.world_cfg["arms"]["catcher"]["home"]])
+    home = np.concatenate(
+        [local.world_cfg["arms"]["picker"]["home"], local.world_cfg["arms"]["catcher"]["home"]]
+    )
     catcher_goal = ref.show_cavity_config(local, "octagram")
     goal = None
-    for pid in sorted(local.pieces, key=lambda i: -local.piece_pose(i)[0][1]):  # farthest from the sphere first
+    for pid in sorted(
+        local.pieces, key=lambda i: -local.piece_pose(i)[0][1]
+    ):  # farthest from the sphere first
         grasp = ref.grasp_configs(local, pid) if catcher_goal is not None else None
         if grasp is None:
             continue
@@ -64,7 +70,9 @@ def main(argv=None) -> int:
             if not res.success:
                 print(f"demo: the motion failed: {res.error}", file=sys.stderr)
                 return 1
-            print(f"demo: both arms moved in {res.duration:.2f} s of simulated time ({wall:.2f} s wall)")
+            print(
+                f"demo: both arms moved in {res.duration:.2f} s of simulated time ({wall:.2f} s wall)"
+            )
             st = client.world_state()
             # The Kinect frame published after the motion (stamped at or after its end).
             end = st.sim_time
@@ -76,8 +84,17 @@ def main(argv=None) -> int:
                 local,
                 {"picker": client.q("picker"), "catcher": client.q("catcher")},
                 [
-                    (p.id, [p.pose.position.x, p.pose.position.y, p.pose.position.z],
-                     [p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z, p.pose.orientation.w], p.inserted)
+                    (
+                        p.id,
+                        [p.pose.position.x, p.pose.position.y, p.pose.position.z],
+                        [
+                            p.pose.orientation.x,
+                            p.pose.orientation.y,
+                            p.pose.orientation.z,
+                            p.pose.orientation.w,
+                        ],
+                        p.inserted,
+                    )
                     for p in st.pieces
                 ],
             )
@@ -87,6 +104,15 @@ def main(argv=None) -> int:
             return 1
         finally:
             rospy.signal_shutdown("demo done")
-    print(json.dumps({"demo": "world", "scene": str(out / "scene.png"), "kinect": str(out / "kinect.png"),
-                      "motion_s": round(res.duration, 3), "sim_time": round(end, 3)}))
+    print(
+        json.dumps(
+            {
+                "demo": "world",
+                "scene": str(out / "scene.png"),
+                "kinect": str(out / "kinect.png"),
+                "motion_s": round(res.duration, 3),
+                "sim_time": round(end, 3),
+            }
+        )
+    )
     return 0

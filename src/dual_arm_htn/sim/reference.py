@@ -35,7 +35,9 @@ def rot_z(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def solve(world: World, arm: str, position, rotations: Sequence[np.ndarray], seed=None) -> Optional[np.ndarray]:
+def solve(
+    world: World, arm: str, position, rotations: Sequence[np.ndarray], seed=None
+) -> Optional[np.ndarray]:
     """First collision-free IK solution over the candidate tool rotations and the seeds."""
     seeds = ([seed] if seed is not None else []) + list(SEEDS)
     for r in rotations:
@@ -84,7 +86,9 @@ def show_cavity_config(world: World, shape: str) -> Optional[np.ndarray]:
     return None
 
 
-def insert_configs(world: World, shape: str, yaw_offset: float = 0.0) -> Optional[Tuple[np.ndarray, np.ndarray]]:
+def insert_configs(
+    world: World, shape: str, yaw_offset: float = 0.0
+) -> Optional[Tuple[np.ndarray, np.ndarray]]:
     """(pre-insert, insert) picker joints for the held piece into ``shape``'s cavity as the catcher
     shows it now: tool z down, piece x along the cavity x (+ ``yaw_offset``), base at the opening.
     Assumes the piece was grasped from the table (piece frame = tool frame flipped)."""
@@ -105,7 +109,9 @@ def insert_configs(world: World, shape: str, yaw_offset: float = 0.0) -> Optiona
     return None
 
 
-def joint_move(q0: Sequence[float], q1: Sequence[float], vmax: float = 1.0, amax: float = 1.0, dt: float = 0.05):
+def joint_move(
+    q0: Sequence[float], q1: Sequence[float], vmax: float = 1.0, amax: float = 1.0, dt: float = 0.05
+):
     """Trajectory points ``(t, q, qd)`` of a straight joint-space move under per-joint velocity and
     acceleration limits: a trapezoidal (or triangular) profile of the path parameter, sampled every
     ``dt`` seconds, ending exactly at ``q1``."""

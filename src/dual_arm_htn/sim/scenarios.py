@@ -150,7 +150,9 @@ def validate(sc: Scenario, puzzle: Optional[Puzzle] = None, min_gap: float = 0.0
             problems.append(f"piece {p.id}: pose is not finite")
             continue
         if not (REGION_X[0] <= p.x <= REGION_X[1] and REGION_Y[0] <= p.y <= REGION_Y[1]):
-            problems.append(f"piece {p.id}: ({p.x:.3f}, {p.y:.3f}) outside the region {REGION_X} x {REGION_Y}")
+            problems.append(
+                f"piece {p.id}: ({p.x:.3f}, {p.y:.3f}) outside the region {REGION_X} x {REGION_Y}"
+            )
     if problems:
         return problems
     polys = [outline(p, puzzle) for p in sc.pieces]
@@ -158,7 +160,9 @@ def validate(sc: Scenario, puzzle: Optional[Puzzle] = None, min_gap: float = 0.0
         for j in range(i + 1, len(polys)):
             d = outline_distance(polys[i], polys[j])
             if d < min_gap:
-                problems.append(f"pieces {sc.pieces[i].id} and {sc.pieces[j].id}: gap {d * 1000:.1f} mm")
+                problems.append(
+                    f"pieces {sc.pieces[i].id} and {sc.pieces[j].id}: gap {d * 1000:.1f} mm"
+                )
     return problems
 
 
@@ -173,10 +177,18 @@ def from_dict(doc: dict, name: str = "") -> Scenario:
     for k, e in enumerate(doc["pieces"]):
         try:
             pieces.append(
-                Placement(str(e["id"]), str(e["shape"]), float(e["x"]), float(e["y"]), float(e.get("yaw", 0.0)))
+                Placement(
+                    str(e["id"]),
+                    str(e["shape"]),
+                    float(e["x"]),
+                    float(e["y"]),
+                    float(e.get("yaw", 0.0)),
+                )
             )
         except (KeyError, TypeError, ValueError) as err:
-            raise ScenarioError(f"scenario {name!r}: piece #{k} needs id, shape, x, y (yaw): {err}") from None
+            raise ScenarioError(
+                f"scenario {name!r}: piece #{k} needs id, shape, x, y (yaw): {err}"
+            ) from None
     return Scenario(
         str(doc.get("name", name)), pieces, str(doc.get("description", "")), doc.get("seed")
     )
@@ -185,7 +197,9 @@ def from_dict(doc: dict, name: str = "") -> Scenario:
 def to_yaml(sc: Scenario) -> str:
     """The YAML text of a scenario (loadable by :func:`load`)."""
     head = ["# " + line for line in textwrap.wrap(sc.description or sc.name, 96)]
-    head.append("# Pieces: id, shape (config/puzzle.yaml), x, y of the footprint centroid (world, m), yaw (rad).")
+    head.append(
+        "# Pieces: id, shape (config/puzzle.yaml), x, y of the footprint centroid (world, m), yaw (rad)."
+    )
     body = {"name": sc.name, "description": " ".join(sc.description.split())}
     if sc.seed is not None:
         body["seed"] = int(sc.seed)
@@ -193,7 +207,7 @@ def to_yaml(sc: Scenario) -> str:
     lines = ["pieces:"]
     for p in sc.pieces:
         lines.append(
-            f"  - {{id: \"{p.id}\", shape: {p.shape}, x: {p.x:.4f}, y: {p.y:.4f}, yaw: {p.yaw:.4f}}}"
+            f'  - {{id: "{p.id}", shape: {p.shape}, x: {p.x:.4f}, y: {p.y:.4f}, yaw: {p.yaw:.4f}}}'
         )
     return "\n".join(head) + "\n" + text + "\n".join(lines) + "\n"
 
@@ -212,7 +226,9 @@ def load(spec: str, seed: int = 0, puzzle: Optional[Puzzle] = None) -> Scenario:
         path = SCENARIO_DIR / f"{spec}.yaml"
     if not path.is_file():
         known = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
-        raise ScenarioError(f"unknown scenario {spec!r}: not a file; known names: {known} or 'random'")
+        raise ScenarioError(
+            f"unknown scenario {spec!r}: not a file; known names: {known} or 'random'"
+        )
     try:
         doc = yaml.safe_load(path.read_text())
     except yaml.YAMLError as e:
@@ -224,7 +240,9 @@ def load(spec: str, seed: int = 0, puzzle: Optional[Puzzle] = None) -> Scenario:
     return sc
 
 
-def generate(seed: int, pieces: int = 5, clutter: bool = False, puzzle: Optional[Puzzle] = None) -> Scenario:
+def generate(
+    seed: int, pieces: int = 5, clutter: bool = False, puzzle: Optional[Puzzle] = None
+) -> Scenario:
     """A seeded random layout of ``pieces`` pieces (distinct shapes).
 
     Tidy layouts put the pieces on a jittered 4 x 3 grid of the region so that every piece is
@@ -249,7 +267,15 @@ def generate(seed: int, pieces: int = 5, clutter: bool = False, puzzle: Optional
         for k, (shape, s) in enumerate(zip(shapes, chosen)):
             x = float(np.clip(slots[s][0] + rng.uniform(-0.012, 0.012), *REGION_X))
             y = float(np.clip(slots[s][1] + rng.uniform(-0.012, 0.012), *REGION_Y))
-            placed.append(Placement(str(k), str(shape), round(x, 4), round(y, 4), round(float(rng.uniform(-math.pi, math.pi)), 4)))
+            placed.append(
+                Placement(
+                    str(k),
+                    str(shape),
+                    round(x, 4),
+                    round(y, 4),
+                    round(float(rng.uniform(-math.pi, math.pi)), 4),
+                )
+            )
         sc = Scenario(f"random_{seed}{'_clutter' if clutter else ''}", placed, seed=seed)
         if validate(sc, puzzle, TIDY_GAP):
             continue
@@ -260,10 +286,16 @@ def generate(seed: int, pieces: int = 5, clutter: bool = False, puzzle: Optional
         raise ScenarioError(f"no valid tidy layout of {pieces} pieces found for seed {seed}")
     if clutter and pieces >= 2:
         sc = _clutter(sc, rng, puzzle)
-    kind = "cluttered: some pieces need a push before a grasp" if clutter else "tidy: every piece graspable"
-    sc.description = f"Generated by scripts/generate_scenario --seed {seed} --pieces {pieces}" + (
-        " --clutter" if clutter else ""
-    ) + f" ({kind})."
+    kind = (
+        "cluttered: some pieces need a push before a grasp"
+        if clutter
+        else "tidy: every piece graspable"
+    )
+    sc.description = (
+        f"Generated by scripts/generate_scenario --seed {seed} --pieces {pieces}"
+        + (" --clutter" if clutter else "")
+        + f" ({kind})."
+    )
     return sc
 
 
@@ -289,7 +321,9 @@ def _clutter(sc: Scenario, rng: np.random.Generator, puzzle: Puzzle) -> Scenario
             cand = None
             for _ in range(30):
                 mid = (lo + hi) / 2
-                c = Placement(pieces[i].id, pieces[i].shape, b.x + mid * d[0], b.y + mid * d[1], pieces[i].yaw)
+                c = Placement(
+                    pieces[i].id, pieces[i].shape, b.x + mid * d[0], b.y + mid * d[1], pieces[i].yaw
+                )
                 g = outline_distance(outline(c, puzzle), outline(b, puzzle))
                 if g < gap:
                     lo = mid
@@ -312,10 +346,14 @@ def generate_main(argv: Optional[Sequence[str]] = None) -> int:
     import argparse
     import sys
 
-    ap = argparse.ArgumentParser(description="Write a seeded random layout of puzzle pieces (scenario YAML).")
+    ap = argparse.ArgumentParser(
+        description="Write a seeded random layout of puzzle pieces (scenario YAML)."
+    )
     ap.add_argument("--seed", type=int, required=True, help="random seed (same seed, same layout)")
     ap.add_argument("--pieces", type=int, default=5, help="number of pieces, 1..10 (default 5)")
-    ap.add_argument("--clutter", action="store_true", help="put some pieces too close to grasp (push needed)")
+    ap.add_argument(
+        "--clutter", action="store_true", help="put some pieces too close to grasp (push needed)"
+    )
     ap.add_argument("--out", help="output file (default: stdout)")
     args = ap.parse_args(argv)
     try:

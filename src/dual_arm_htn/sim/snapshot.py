@@ -17,14 +17,26 @@ EYE = (2.25, 0.6, 1.95)
 TARGET = (0.45, 0.0, 0.95)
 
 
-def render_scene(world: World, width: int = 960, height: int = 720, eye: Sequence[float] = EYE,
-                 target: Sequence[float] = TARGET, fov_deg: float = 48.0) -> np.ndarray:
+def render_scene(
+    world: World,
+    width: int = 960,
+    height: int = 720,
+    eye: Sequence[float] = EYE,
+    target: Sequence[float] = TARGET,
+    fov_deg: float = 48.0,
+) -> np.ndarray:
     """An oblique RGB view of the world (HxWx3 uint8), with shadows."""
-    rgb, _ = render_view(world._p, eye, target, (0, 0, 1), width, height, fov_deg, 0.05, 8.0, shadow=True)
+    rgb, _ = render_view(
+        world._p, eye, target, (0, 0, 1), width, height, fov_deg, 0.05, 8.0, shadow=True
+    )
     return rgb
 
 
-def mirror(world: World, joints: Dict[str, Sequence[float]], pieces: Iterable[Tuple[str, Sequence[float], Sequence[float], bool]]) -> None:
+def mirror(
+    world: World,
+    joints: Dict[str, Sequence[float]],
+    pieces: Iterable[Tuple[str, Sequence[float], Sequence[float], bool]],
+) -> None:
     """Copy a state into ``world``: arm joints (``{"picker": q, "catcher": q}``) and pieces
     ``(id, position, quaternion, inserted)``; inserted pieces are moved out of sight."""
     for arm, q in joints.items():

@@ -25,7 +25,15 @@ WAM_DH = (
 )
 #: Joint position limits (rad), WAM manual; velocity limit 1.0 rad/s as in the Kinetic-era WAM
 #: MoveIt configuration (config/joint_limits.yaml also carries the acceleration limit).
-WAM_LIMITS = ((-2.6, 2.6), (-2.0, 2.0), (-2.8, 2.8), (-0.9, 3.1), (-4.76, 1.24), (-1.6, 1.6), (-3.0, 3.0))
+WAM_LIMITS = (
+    (-2.6, 2.6),
+    (-2.0, 2.0),
+    (-2.8, 2.8),
+    (-0.9, 3.1),
+    (-4.76, 1.24),
+    (-1.6, 1.6),
+    (-3.0, 3.0),
+)
 WAM_VELOCITY = 1.0
 WAM_EFFORT = (30.0, 30.0, 15.0, 15.0, 5.0, 5.0, 2.0)
 LINK_MASS = (8.0, 4.0, 3.5, 2.0, 1.2, 0.8, 0.4)
@@ -66,7 +74,7 @@ def _link(name: str, parts, material: str, mass: float = 0.0) -> str:
     for kind, dims, xyz, rpy in parts:
         g = _geom(kind, dims)
         out.append(
-            f'    <visual>{_origin(xyz, rpy)}<geometry>{g}</geometry>'
+            f"    <visual>{_origin(xyz, rpy)}<geometry>{g}</geometry>"
             f'<material name="{material}"/></visual>'
         )
         out.append(f"    <collision>{_origin(xyz, rpy)}<geometry>{g}</geometry></collision>")
@@ -89,12 +97,19 @@ def _arm(arm: str, cfg: dict, world: dict) -> List[str]:
     px, py = world["pedestal_size"]
     out = []
     ped_h = mount[2]
-    out.append(_link(f"{arm}_pedestal", [("box", (px, py, ped_h), (0, 0, -ped_h / 2), (0, 0, 0))], "grey"))
+    out.append(
+        _link(f"{arm}_pedestal", [("box", (px, py, ped_h), (0, 0, -ped_h / 2), (0, 0, 0))], "grey")
+    )
     out.append(_fixed(f"{arm}_pedestal_joint", "world", f"{arm}_pedestal", mount, (0, 0, yaw)))
     out.append(_fixed(f"{arm}_base_joint", f"{arm}_pedestal", f"{arm}_base_link"))
     # Base: the housing from the mounting plate up to the shoulder.
     out.append(
-        _link(f"{arm}_base_link", [("cylinder", (0.11, sh - 0.12), (0, 0, (sh - 0.12) / 2), (0, 0, 0))], "white", 10.0)
+        _link(
+            f"{arm}_base_link",
+            [("cylinder", (0.11, sh - 0.12), (0, 0, (sh - 0.12) / 2), (0, 0, 0))],
+            "white",
+            10.0,
+        )
     )
     half_pi = math.pi / 2
     # Collision primitives per link frame (link i is the frame after joint i).
@@ -154,10 +169,14 @@ def _arm(arm: str, cfg: dict, world: dict) -> List[str]:
     else:
         radius = tool - 0.10
         out.append(
-            _link("catcher_holder", [("cylinder", (0.02, 0.10), (0, 0, 0.05), (0, 0, 0))], "dark", 0.3)
+            _link(
+                "catcher_holder", [("cylinder", (0.02, 0.10), (0, 0, 0.05), (0, 0, 0))], "dark", 0.3
+            )
         )
         out.append(_fixed("catcher_holder_joint", "catcher_link_7", "catcher_holder"))
-        out.append(_link("catcher_sphere", [("sphere", (radius,), (0, 0, 0), (0, 0, 0))], "orange", 0.5))
+        out.append(
+            _link("catcher_sphere", [("sphere", (radius,), (0, 0, 0), (0, 0, 0))], "orange", 0.5)
+        )
         out.append(_fixed("catcher_sphere_joint", "catcher_holder", "catcher_sphere", (0, 0, tool)))
         out.append('  <link name="catcher_tool"/>')
         out.append(_fixed("catcher_tool_joint", "catcher_sphere", "catcher_tool"))
@@ -186,10 +205,30 @@ def generate(world: dict = None) -> str:
             "table",
             [
                 ("box", (sx, sy, th), (0, 0, -th / 2), (0, 0, 0)),
-                ("box", (0.06, 0.06, top - th), (sx / 2 - 0.05, sy / 2 - 0.05, -(top + th) / 2), (0, 0, 0)),
-                ("box", (0.06, 0.06, top - th), (-sx / 2 + 0.05, sy / 2 - 0.05, -(top + th) / 2), (0, 0, 0)),
-                ("box", (0.06, 0.06, top - th), (sx / 2 - 0.05, -sy / 2 + 0.05, -(top + th) / 2), (0, 0, 0)),
-                ("box", (0.06, 0.06, top - th), (-sx / 2 + 0.05, -sy / 2 + 0.05, -(top + th) / 2), (0, 0, 0)),
+                (
+                    "box",
+                    (0.06, 0.06, top - th),
+                    (sx / 2 - 0.05, sy / 2 - 0.05, -(top + th) / 2),
+                    (0, 0, 0),
+                ),
+                (
+                    "box",
+                    (0.06, 0.06, top - th),
+                    (-sx / 2 + 0.05, sy / 2 - 0.05, -(top + th) / 2),
+                    (0, 0, 0),
+                ),
+                (
+                    "box",
+                    (0.06, 0.06, top - th),
+                    (sx / 2 - 0.05, -sy / 2 + 0.05, -(top + th) / 2),
+                    (0, 0, 0),
+                ),
+                (
+                    "box",
+                    (0.06, 0.06, top - th),
+                    (-sx / 2 + 0.05, -sy / 2 + 0.05, -(top + th) / 2),
+                    (0, 0, 0),
+                ),
             ],
             "wood",
         ),
@@ -201,6 +240,14 @@ def generate(world: dict = None) -> str:
     out.append(_link("kinect_link", [("box", (0.07, 0.28, 0.05), (0, 0, 0.03), (0, 0, 0))], "dark"))
     out.append(_fixed("kinect_joint", "world", "kinect_link", cam["position"]))
     out.append('  <link name="kinect_rgb_optical_frame"/>')
-    out.append(_fixed("kinect_optical_joint", "kinect_link", "kinect_rgb_optical_frame", (0, 0, 0), (math.pi, 0, -math.pi / 2)))
+    out.append(
+        _fixed(
+            "kinect_optical_joint",
+            "kinect_link",
+            "kinect_rgb_optical_frame",
+            (0, 0, 0),
+            (math.pi, 0, -math.pi / 2),
+        )
+    )
     out.append("</robot>")
     return "\n".join(out) + "\n"

@@ -94,7 +94,9 @@ def load_sim_params(overrides: Optional[dict] = None) -> dict:
             raise SimError(f"sim parameter {section!r} must be a mapping of its keys")
         for key, v in value.items():
             if key not in params[section]:
-                raise SimError(f"unknown sim parameter {section}.{key}; known: {sorted(params[section])}")
+                raise SimError(
+                    f"unknown sim parameter {section}.{key}; known: {sorted(params[section])}"
+                )
             params[section][key] = v
     return params
 
@@ -155,7 +157,9 @@ class World:
                 self.joint_index[info[1].decode()] = j
                 self.limits[info[1].decode()] = (info[8], info[9])
             # Joints without motors would otherwise resist with PyBullet's default velocity motor.
-        self.arm_joints = {arm: [f"{arm}_joint_{i}" for i in range(1, N_JOINTS + 1)] for arm in ARMS}
+        self.arm_joints = {
+            arm: [f"{arm}_joint_{i}" for i in range(1, N_JOINTS + 1)] for arm in ARMS
+        }
         for arm in ARMS:
             missing = [n for n in self.arm_joints[arm] if n not in self.joint_index]
             if missing:
@@ -171,7 +175,9 @@ class World:
         the upper arm is not checked: the enclosing primitives of a folded WAM overlap there.)"""
         pairs = []
         for arm in ARMS:
-            ee = ["picker_gripper_link"] if arm == "picker" else ["catcher_holder", "catcher_sphere"]
+            ee = (
+                ["picker_gripper_link"] if arm == "picker" else ["catcher_holder", "catcher_sphere"]
+            )
             for a in ee:
                 for b in [f"{arm}_pedestal", f"{arm}_base_link", f"{arm}_link_1", f"{arm}_link_2"]:
                     pairs.append((self.link[a], self.link[b]))
@@ -200,15 +206,21 @@ class World:
         col = self._p.createCollisionShape(pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, th / 2])
         # Its top coincides with the URDF table's: drawn in the table's colour, the two faces'
         # depth fighting in the renderer does not show.
-        vis = self._p.createVisualShape(pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, th / 2], rgbaColor=[0.62, 0.48, 0.33, 1])
+        vis = self._p.createVisualShape(
+            pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, th / 2], rgbaColor=[0.62, 0.48, 0.33, 1]
+        )
         self.support = self._p.createMultiBody(0.0, col, vis, [cx, cy, top - th / 2])
-        self._p.changeDynamics(self.support, -1, lateralFriction=float(self.params["pieces"]["table_friction"]))
+        self._p.changeDynamics(
+            self.support, -1, lateralFriction=float(self.params["pieces"]["table_friction"])
+        )
 
     def _bind(self) -> None:
         """Bind the hot PyBullet calls once (the bullet_client wrapper costs microseconds a call)."""
         cid = self._p._client
         self._pb_step = functools.partial(pb.stepSimulation, physicsClientId=cid)
-        self._pb_contacts = functools.partial(pb.getContactPoints, self.robot, self.robot, physicsClientId=cid)
+        self._pb_contacts = functools.partial(
+            pb.getContactPoints, self.robot, self.robot, physicsClientId=cid
+        )
         self._pb_closest = functools.partial(pb.getClosestPoints, physicsClientId=cid)
         self._pb_aabb = functools.partial(pb.getAABB, physicsClientId=cid)
         self._pb_motor = functools.partial(pb.setJointMotorControlArray, physicsClientId=cid)
@@ -228,7 +240,11 @@ class World:
             col = p.createCollisionShape(pb.GEOM_MESH, vertices=corners)
             rgb = self.puzzle.rgb(shape.colour)
             vis = p.createVisualShape(
-                pb.GEOM_MESH, vertices=verts, indices=idx, normals=norms, rgbaColor=list(rgb) + [1.0],
+                pb.GEOM_MESH,
+                vertices=verts,
+                indices=idx,
+                normals=norms,
+                rgbaColor=list(rgb) + [1.0],
                 specularColor=[0.2, 0.2, 0.2],
             )
             mass = float(self.params["pieces"]["density"]) * shape.area * h
@@ -243,7 +259,11 @@ class World:
         :returns: the piece ids.
         :raises scenarios.ScenarioError: unknown scenario or invalid layout (the world is unchanged).
         """
-        sc = scenario if isinstance(scenario, scen.Scenario) else scen.load(str(scenario), int(seed), self.puzzle)
+        sc = (
+            scenario
+            if isinstance(scenario, scen.Scenario)
+            else scen.load(str(scenario), int(seed), self.puzzle)
+        )
         self._release_constraint()
         for piece in self.pieces.values():
             if not piece.inserted:
@@ -271,8 +291,11 @@ class World:
             # Resting pieces sleep (a contact with a moving link wakes them): most of the physics
             # cost of a step is otherwise the pieces idling on the table.
             self._p.changeDynamics(
-                body, -1, lateralFriction=float(pp["lateral_friction"]),
-                spinningFriction=float(pp["spinning_friction"]), restitution=0.0,
+                body,
+                -1,
+                lateralFriction=float(pp["lateral_friction"]),
+                spinningFriction=float(pp["spinning_friction"]),
+                restitution=0.0,
                 activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
             )
             self._p.setCollisionFilterPair(self.robot, body, self.link["table"], -1, 0)
@@ -339,8 +362,14 @@ class World:
             )
         idx, forces, kp, kd = self._motor_args
         self._pb_motor(
-            self.robot, idx[arm], pb.POSITION_CONTROL, targetPositions=q.tolist(),
-            targetVelocities=qd.tolist(), forces=forces, positionGains=kp, velocityGains=kd,
+            self.robot,
+            idx[arm],
+            pb.POSITION_CONTROL,
+            targetPositions=q.tolist(),
+            targetVelocities=qd.tolist(),
+            forces=forces,
+            positionGains=kp,
+            velocityGains=kd,
         )
 
     def link_pose(self, link: str) -> np.ndarray:
@@ -368,7 +397,9 @@ class World:
         for j in range(self._p.getNumJoints(self.robot)):
             info = self._p.getJointInfo(self.robot, j)
             child = info[12].decode()
-            out.append((info[1].decode(), self.link_parent[child], child, info[2] != pb.JOINT_FIXED))
+            out.append(
+                (info[1].decode(), self.link_parent[child], child, info[2] != pb.JOINT_FIXED)
+            )
         return out
 
     def tool_pose(self, arm: str) -> np.ndarray:
@@ -390,7 +421,9 @@ class World:
             raise SimError(f"unknown piece {piece_id!r}; known: {sorted(self.pieces)}")
         return self.pieces[piece_id]
 
-    def set_piece_pose(self, piece_id: str, position: Sequence[float], quaternion: Sequence[float]) -> None:
+    def set_piece_pose(
+        self, piece_id: str, position: Sequence[float], quaternion: Sequence[float]
+    ) -> None:
         """Teleport a piece (its base-face centre to ``position``); releases it if held.
 
         :raises SimError: unknown or inserted piece, non-finite pose.
@@ -399,7 +432,11 @@ class World:
         if piece.inserted:
             raise SimError(f"piece {piece_id} is inserted")
         pos, q = np.asarray(position, float), np.asarray(quaternion, float)
-        if pos.shape != (3,) or q.shape != (4,) or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(q))):
+        if (
+            pos.shape != (3,)
+            or q.shape != (4,)
+            or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(q)))
+        ):
             raise SimError("position needs 3 and quaternion 4 finite values")
         if self.held == piece_id:
             self._release_constraint()
@@ -425,8 +462,13 @@ class World:
             pos, quat = self.piece_pose(pid)
             out.append(
                 {
-                    "id": pid, "shape": piece.shape, "colour": piece.colour, "position": pos.tolist(),
-                    "quaternion": quat.tolist(), "inserted": piece.inserted, "held": self.held == pid,
+                    "id": pid,
+                    "shape": piece.shape,
+                    "colour": piece.colour,
+                    "position": pos.tolist(),
+                    "quaternion": quat.tolist(),
+                    "inserted": piece.inserted,
+                    "held": self.held == pid,
                 }
             )
         return {
@@ -471,8 +513,12 @@ class World:
         for a, b in pairs:
             (alo, ahi), (blo, bhi) = boxes[a], boxes[b]
             if (
-                alo[0] > bhi[0] or blo[0] > ahi[0] or alo[1] > bhi[1] or blo[1] > ahi[1]
-                or alo[2] > bhi[2] or blo[2] > ahi[2]
+                alo[0] > bhi[0]
+                or blo[0] > ahi[0]
+                or alo[1] > bhi[1]
+                or blo[1] > ahi[1]
+                or alo[2] > bhi[2]
+                or blo[2] > ahi[2]
             ):
                 continue
             if self._pb_closest(self.robot, self.robot, 0.0, a, b):
@@ -546,7 +592,10 @@ class World:
         # Per-arm ordering of the commanded columns.
         cols = {a: [names.index(n) for n in self.arm_joints[a]] for a in arms}
         seg = 0
-        coeffs = [_hermite_coeffs(times[i], times[i + 1], qs[i], qs[i + 1], vs[i], vs[i + 1]) for i in range(len(times) - 1)]
+        coeffs = [
+            _hermite_coeffs(times[i], times[i + 1], qs[i], qs[i + 1], vs[i], vs[i + 1])
+            for i in range(len(times) - 1)
+        ]
         for k in range(1, n_ticks + 1):
             t = min(k * self.dt, times[-1])
             while seg < len(times) - 2 and t > times[seg + 1]:
@@ -563,7 +612,11 @@ class World:
                 on_tick(self.sim_time)
             if hit:
                 self._stop_here(arms)
-                return False, f"{hit} at t={self.sim_time - t_start:.2f} s of the trajectory", self.sim_time - t_start
+                return (
+                    False,
+                    f"{hit} at t={self.sim_time - t_start:.2f} s of the trajectory",
+                    self.sim_time - t_start,
+                )
             if should_stop and should_stop():
                 self._stop_here(arms)
                 return False, "cancelled", self.sim_time - t_start
@@ -602,7 +655,9 @@ class World:
     def _check_trajectory(self, joint_names, points):
         names = list(joint_names)
         if len(names) not in (N_JOINTS, 2 * N_JOINTS) or len(set(names)) != len(names):
-            raise SimError(f"a trajectory names 7 joints of one arm or 14 of both, got {len(names)} ({names})")
+            raise SimError(
+                f"a trajectory names 7 joints of one arm or 14 of both, got {len(names)} ({names})"
+            )
         unknown = [n for n in names if n not in self.joint_index]
         if unknown:
             raise SimError(f"unknown joint names {unknown}")
@@ -628,7 +683,9 @@ class World:
             if v is not None and len(v) > 0:
                 v = np.asarray(v, dtype=float)
                 if v.shape != (len(names),) or not np.all(np.isfinite(v)):
-                    raise SimError(f"point {i}: velocities must be {len(names)} finite values or empty")
+                    raise SimError(
+                        f"point {i}: velocities must be {len(names)} finite values or empty"
+                    )
             else:
                 v = None
             times.append(float(t))
@@ -661,7 +718,9 @@ class World:
     # ----------------------------------------------------------------------------------------------
     # Gripper and insertion
     # ----------------------------------------------------------------------------------------------
-    def gripper(self, command: str, on_tick: Optional[Callable[[float], None]] = None) -> GripperResult:
+    def gripper(
+        self, command: str, on_tick: Optional[Callable[[float], None]] = None
+    ) -> GripperResult:
         """Open or close the picker's gripper (takes ``gripper.time`` simulated seconds).
 
         Close: grasps the piece whose centre is within ``grasp_radius`` of picker_tool (a fixed
@@ -684,7 +743,14 @@ class World:
                     self._attach(pid)
             return GripperResult(True, "", self.held, "", False, self.sim_time - t0)
         if command != "open":
-            return GripperResult(False, f"unknown gripper command {command!r}; use 'open' or 'close'", self.held, "", False, 0.0)
+            return GripperResult(
+                False,
+                f"unknown gripper command {command!r}; use 'open' or 'close'",
+                self.held,
+                "",
+                False,
+                0.0,
+            )
         if not self.held:
             self._run(gt, on_tick)
             return GripperResult(True, "", "", "", False, self.sim_time - t0)
@@ -715,8 +781,14 @@ class World:
         com, quat = self._p.getBasePositionAndOrientation(piece.body)
         rel = np.linalg.inv(t_tool) @ transform(com, quat)
         cid = self._p.createConstraint(
-            self.robot, self.tool_link["picker"], piece.body, -1, pb.JOINT_FIXED, [0, 0, 0],
-            parentFramePosition=list(rel[:3, 3]), childFramePosition=[0, 0, 0],
+            self.robot,
+            self.tool_link["picker"],
+            piece.body,
+            -1,
+            pb.JOINT_FIXED,
+            [0, 0, 0],
+            parentFramePosition=list(rel[:3, 3]),
+            childFramePosition=[0, 0, 0],
             parentFrameOrientation=list(matrix_to_quat(rel[:3, :3])),
         )
         self._p.changeConstraint(cid, maxForce=500.0)
@@ -733,7 +805,9 @@ class World:
         self._p.removeConstraint(cid)
         if pid in self.pieces and not self.pieces[pid].inserted:
             for link in ("picker_gripper_link", "picker_link_7", "picker_tool"):
-                self._p.setCollisionFilterPair(self.robot, self.pieces[pid].body, self.link[link], -1, 1)
+                self._p.setCollisionFilterPair(
+                    self.robot, self.pieces[pid].body, self.link[link], -1, 1
+                )
         self._grasp = None
 
     def _sync_held(self) -> None:
@@ -745,7 +819,9 @@ class World:
         info = self._p.getConstraintInfo(cid)
         rel = transform(info[6], info[8])
         t = self.tool_pose("picker") @ rel
-        self._p.resetBasePositionAndOrientation(self.pieces[pid].body, list(t[:3, 3]), list(matrix_to_quat(t[:3, :3])))
+        self._p.resetBasePositionAndOrientation(
+            self.pieces[pid].body, list(t[:3, 3]), list(matrix_to_quat(t[:3, :3]))
+        )
         self._p.resetBaseVelocity(self.pieces[pid].body, [0, 0, 0], [0, 0, 0])
 
     def cavity_poses(self) -> Dict[str, np.ndarray]:
@@ -765,14 +841,18 @@ class World:
         base, quat = self.piece_pose(piece.id)
         r = quat_to_matrix(quat)
         sphere = self.tool_pose("catcher")[:3, 3]
-        near_sphere = np.linalg.norm(base - sphere) <= self.puzzle.sphere_radius + float(ins["sphere_margin"])
+        near_sphere = np.linalg.norm(base - sphere) <= self.puzzle.sphere_radius + float(
+            ins["sphere_margin"]
+        )
         cav_name, cav_t, cav_d = None, None, float("inf")
         for name, t in self.cavity_poses().items():
             d = float(np.linalg.norm(base - t[:3, 3]))
             if d < cav_d:
                 cav_name, cav_t, cav_d = name, t, d
         axis_err = angle_between(r[:, 2], cav_t[:3, 2])
-        if cav_d <= float(ins["position_tolerance"]) and axis_err <= math.radians(float(ins["axis_tolerance_deg"])):
+        if cav_d <= float(ins["position_tolerance"]) and axis_err <= math.radians(
+            float(ins["axis_tolerance_deg"])
+        ):
             if cav_name != piece.shape:
                 self.mistakes += 1
                 self._put_back(piece)
@@ -788,16 +868,26 @@ class World:
                 self._p.removeBody(piece.body)
                 return True, "", piece.id, False
             self._put_back(piece)
-            return False, (
-                f"piece {piece.id} did not fit its {cav_name} cavity: yaw off by "
-                f"{math.degrees(yaw_err):.1f} deg (> {ins['yaw_tolerance_deg']}); put back where it was picked up"
-            ), "", False
+            return (
+                False,
+                (
+                    f"piece {piece.id} did not fit its {cav_name} cavity: yaw off by "
+                    f"{math.degrees(yaw_err):.1f} deg (> {ins['yaw_tolerance_deg']}); put back where it was picked up"
+                ),
+                "",
+                False,
+            )
         if near_sphere:
             self._put_back(piece)
-            return False, (
-                f"piece {piece.id} released at the sphere but not at a cavity (nearest {cav_name}: "
-                f"{cav_d * 1000:.0f} mm, axis {math.degrees(axis_err):.0f} deg); put back where it was picked up"
-            ), "", False
+            return (
+                False,
+                (
+                    f"piece {piece.id} released at the sphere but not at a cavity (nearest {cav_name}: "
+                    f"{cav_d * 1000:.0f} mm, axis {math.degrees(axis_err):.0f} deg); put back where it was picked up"
+                ),
+                "",
+                False,
+            )
         tcp = self.tool_pose("picker")[:3, 3]
         t = self.world_cfg["table"]
         (cx0, cy0), (sx, sy) = t["center"], t["size"]
@@ -806,7 +896,12 @@ class World:
             self._place(piece, np.array([tcp[0], tcp[1], float(t["top_z"]) + 1e-4]), yaw_quat(yaw))
             return True, "", "", False
         self._put_back(piece)
-        return False, f"piece {piece.id} released away from the table and the sphere; put back where it was picked up", "", False
+        return (
+            False,
+            f"piece {piece.id} released away from the table and the sphere; put back where it was picked up",
+            "",
+            False,
+        )
 
     def _put_back(self, piece: _Piece) -> None:
         if piece.pick_pose is not None:
@@ -815,8 +910,16 @@ class World:
     # ----------------------------------------------------------------------------------------------
     # Inverse kinematics (for tests, the perception benchmark and the demo; the planner has its own)
     # ----------------------------------------------------------------------------------------------
-    def ik(self, arm: str, position: Sequence[float], quaternion: Sequence[float], seed: Optional[Sequence[float]] = None,
-           tol: float = 1e-3, iterations: int = 60, avoid_collisions: bool = False) -> Optional[np.ndarray]:
+    def ik(
+        self,
+        arm: str,
+        position: Sequence[float],
+        quaternion: Sequence[float],
+        seed: Optional[Sequence[float]] = None,
+        tol: float = 1e-3,
+        iterations: int = 60,
+        avoid_collisions: bool = False,
+    ) -> Optional[np.ndarray]:
         """Joints putting ``arm``'s tool at a pose, by PyBullet's damped least squares iterated on the
         real robot state; the arm is restored afterwards. None when not within ``tol`` metres (and
         about 1 degree), or, with ``avoid_collisions``, when the solution puts the arms in collision
@@ -824,7 +927,11 @@ class World:
         """
         self._check_arm(arm)
         saved = {a: self.joint_positions(a) for a in ARMS}
-        movable = [j for j in range(self._p.getNumJoints(self.robot)) if self._p.getJointInfo(self.robot, j)[2] != pb.JOINT_FIXED]
+        movable = [
+            j
+            for j in range(self._p.getNumJoints(self.robot))
+            if self._p.getJointInfo(self.robot, j)[2] != pb.JOINT_FIXED
+        ]
         names = [self._p.getJointInfo(self.robot, j)[1].decode() for j in movable]
         lo = [self.limits[n][0] for n in names]
         hi = [self.limits[n][1] for n in names]
@@ -838,12 +945,23 @@ class World:
             for _ in range(iterations):
                 cur = {n: self._p.getJointState(self.robot, self.joint_index[n])[0] for n in names}
                 res = self._p.calculateInverseKinematics(
-                    self.robot, self.tool_link[arm], list(position), list(quaternion),
-                    lowerLimits=lo, upperLimits=hi, jointRanges=[h - l for l, h in zip(lo, hi)],
-                    restPoses=[cur[n] for n in names], maxNumIterations=50, residualThreshold=1e-5,
+                    self.robot,
+                    self.tool_link[arm],
+                    list(position),
+                    list(quaternion),
+                    lowerLimits=lo,
+                    upperLimits=hi,
+                    jointRanges=[h - l for l, h in zip(lo, hi)],
+                    restPoses=[cur[n] for n in names],
+                    maxNumIterations=50,
+                    residualThreshold=1e-5,
                 )
                 q = np.array([res[names.index(n)] for n in self.arm_joints[arm]])
-                q = np.clip(q, [self.limits[n][0] for n in self.arm_joints[arm]], [self.limits[n][1] for n in self.arm_joints[arm]])
+                q = np.clip(
+                    q,
+                    [self.limits[n][0] for n in self.arm_joints[arm]],
+                    [self.limits[n][1] for n in self.arm_joints[arm]],
+                )
                 for n, v in zip(self.arm_joints[arm], q):
                     self._p.resetJointState(self.robot, self.joint_index[n], float(v))
                 t = self.tool_pose(arm)
@@ -883,7 +1001,9 @@ class World:
         for yaw in (0.0, math.pi / 2, -math.pi / 2, math.pi) if use_arm else ():
             c, s = math.cos(yaw), math.sin(yaw)
             tool_r = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            q = self.ik("picker", pos, matrix_to_quat(tool_r), seed=[0.0, -0.4, 0.0, 1.8, 0.0, -0.6, 0.0])
+            q = self.ik(
+                "picker", pos, matrix_to_quat(tool_r), seed=[0.0, -0.4, 0.0, 1.8, 0.0, -0.6, 0.0]
+            )
             if q is None:
                 continue
             piece_r = tool_r @ np.diag([1.0, -1.0, -1.0])
@@ -911,7 +1031,9 @@ class World:
         k = np.array([[f, 0, (w - 1) / 2], [0, f, (h - 1) / 2], [0, 0, 1.0]])
         return k, self.link_pose("kinect_rgb_optical_frame"), w, h
 
-    def render_camera(self, noise: bool = True) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def render_camera(
+        self, noise: bool = True
+    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Render the ceiling Kinect (TinyRenderer) with the ``camera_noise`` model.
 
         :returns: (rgb HxWx3 uint8, depth HxW float32 metres along the optical axis, K 3x3,
@@ -921,7 +1043,15 @@ class World:
         k, t, w, h = self.camera_model()
         near, far = float(cam["near"]), float(cam["far"])
         rgb, depth = render_view(
-            self._p, t[:3, 3], t[:3, 3] + t[:3, 2], -t[:3, 1], w, h, float(cam["vertical_fov_deg"]), near, far
+            self._p,
+            t[:3, 3],
+            t[:3, 3] + t[:3, 2],
+            -t[:3, 1],
+            w,
+            h,
+            float(cam["vertical_fov_deg"]),
+            near,
+            far,
         )
         if noise:
             rgb, depth = self._apply_noise(rgb, depth)
@@ -952,18 +1082,38 @@ class World:
             pass
 
 
-def render_view(client, eye, target, up, width: int, height: int, fov_deg: float, near: float = 0.1,
-                far: float = 5.0, shadow: bool = False) -> Tuple[np.ndarray, np.ndarray]:
+def render_view(
+    client,
+    eye,
+    target,
+    up,
+    width: int,
+    height: int,
+    fov_deg: float,
+    near: float = 0.1,
+    far: float = 5.0,
+    shadow: bool = False,
+) -> Tuple[np.ndarray, np.ndarray]:
     """Render a pinhole view with TinyRenderer: (rgb HxWx3 uint8, depth HxW float32 metres along the
     optical axis)."""
-    view = client.computeViewMatrix(list(map(float, eye)), list(map(float, target)), list(map(float, up)))
+    view = client.computeViewMatrix(
+        list(map(float, eye)), list(map(float, target)), list(map(float, up))
+    )
     proj = client.computeProjectionMatrixFOV(fov_deg, width / height, near, far)
     # Mostly ambient light so that the colours stay those of config/puzzle.yaml whatever a face's
     # orientation (the perception's colour thresholds rely on it).
     _, _, rgba, zbuf, _ = client.getCameraImage(
-        width, height, view, proj, renderer=pb.ER_TINY_RENDERER, shadow=int(shadow),
-        lightDirection=[0.4, 0.3, 1.0], lightAmbientCoeff=0.6, lightDiffuseCoeff=0.4,
-        lightSpecularCoeff=0.02, flags=pb.ER_NO_SEGMENTATION_MASK,
+        width,
+        height,
+        view,
+        proj,
+        renderer=pb.ER_TINY_RENDERER,
+        shadow=int(shadow),
+        lightDirection=[0.4, 0.3, 1.0],
+        lightAmbientCoeff=0.6,
+        lightDiffuseCoeff=0.4,
+        lightSpecularCoeff=0.02,
+        flags=pb.ER_NO_SEGMENTATION_MASK,
     )
     rgba = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
     zbuf = np.asarray(zbuf, dtype=np.float32).reshape(height, width)
