@@ -32,7 +32,7 @@ table_face_max_dz: 0.08
 side_depth_tol: 0.012
 
 # XOR alignment: coarse and fine rotation steps (degrees).
-coarse_step_deg: 9.0
+coarse_step_deg: 12.0
 fine_step_deg: 1.0
 
 # S from the XOR score x = 1 - |A xor B| / |A or B|: s = exp(-(1 - x) / similarity_temperature), a

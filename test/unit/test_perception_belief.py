@@ -90,12 +90,26 @@ def test_invalid_input():
         assert e.value.reason == "invalid"
 
 
-def test_rectangular_block_rows_sum_to_one():
-    # Two blobs seen of a three-shape colour: each blob is one shape, the shapes share 2/3 each.
+def test_fewer_blobs_than_shapes():
+    # Two blobs seen of a three-shape colour: each blob is one shape, no shape more than once.
     S = np.array([[0.9, 0.2, 0.1], [0.1, 0.8, 0.3]])
     P = sinkhorn(S)
     np.testing.assert_allclose(P.sum(axis=1), 1, atol=TOL)
-    np.testing.assert_allclose(P.sum(axis=0), 2 / 3, atol=TOL)
+    assert (P.sum(axis=0) <= 1 + TOL).all()
+    # A lone blob keeps the order of its similarities (not uniform).
+    p = sinkhorn(np.array([[0.3, 0.01, 0.02]]))[0]
+    np.testing.assert_allclose(p, np.array([0.3, 0.01, 0.02]) / 0.33, atol=TOL)
+    # Two blobs that both look like shape 0: shape 0 is shared (its column sums to exactly 1).
+    P = sinkhorn(np.array([[0.9, 0.2, 0.1], [0.8, 0.1, 0.3]]))
+    assert P[:, 0].sum() == pytest.approx(1.0, abs=TOL)
+    np.testing.assert_allclose(P.sum(axis=1), 1, atol=TOL)
+
+
+def test_more_blobs_than_shapes():
+    S = np.array([[0.9, 0.2], [0.1, 0.8], [0.5, 0.5]])
+    P = sinkhorn(S)
+    np.testing.assert_allclose(P.sum(axis=1), 1, atol=TOL)
+    np.testing.assert_allclose(P.sum(axis=0), 1.5, atol=TOL)
 
 
 def test_normalized_entropy():

@@ -11,10 +11,16 @@ a fully positive matrix and the scaling exists (total support).
 
 P is obtained by alternately normalising rows and columns. For a square matrix this converges to the
 doubly stochastic matrix with the same zero pattern when S has *total support* (every positive entry
-lies on a perfect matching of the positive entries). When a colour block is not square (a piece was
-not seen, or an extra blob appeared), no doubly stochastic matrix exists; every row (a blob is exactly
-one shape) is then scaled to 1 and the columns of that block share the rows' total equally (c columns,
-r rows: each column sums to r / c). For square blocks this is exactly the doubly stochastic case.
+lies on a perfect matching of the positive entries). When a colour block is not square no doubly
+stochastic matrix exists:
+
+- fewer blobs than shapes (r < c: some pieces of that colour are out of view, inserted unbeknown, or
+  not in this scenario): every blob row sums to 1 and every column to AT MOST 1 (each shape is one
+  piece); P = D1 S D2 is the closest such matrix to S (Kullback-Leibler), found by row normalisations
+  alternating with capped column scalings. A lone blob of a three-shape colour thus keeps the
+  proportions of its similarities.
+- more blobs than shapes (r > c: a spurious blob, e.g. a piece split by an occluding arm): every row
+  sums to 1 and every column of the block to r / c.
 
 Example::
 
@@ -148,8 +154,8 @@ def sinkhorn(
     S: np.ndarray, tol: float = DEFAULT_TOL, max_iter: int = DEFAULT_MAX_ITER
 ) -> np.ndarray:
     """Sinkhorn-Knopp scaling of a non-negative matrix: P = D1 S D2 with every row summing to 1 and
-    every column of a block (connected component of the positive entries) with r rows and c columns
-    summing to r / c (1 for square blocks: P is doubly stochastic).
+    every column of a square block (connected component of the positive entries) summing to 1 (P is
+    doubly stochastic); non-square blocks as the module docstring says.
 
     :param S: (n, m) non-negative similarities; zeros are structural (other colour).
     :param tol: largest absolute deviation of any row or column sum from its target.
@@ -179,8 +185,38 @@ def sinkhorn(
                 continue
             raise ScalingError("no_support", f"S cannot be scaled: {what} has no positive entry")
         block = S[np.ix_(rows, cols)]
-        P[np.ix_(rows, cols)] = _scale_block(block, len(rows) / len(cols), tol, max_iter)
+        r, c = block.shape
+        if r < c:
+            P[np.ix_(rows, cols)] = _scale_capped(block, tol, max_iter)
+        else:
+            P[np.ix_(rows, cols)] = _scale_block(block, r / c, tol, max_iter)
     return P
+
+
+def _scale_capped(A: np.ndarray, tol: float, max_iter: int) -> np.ndarray:
+    """Rows to 1, columns to at most 1 (a block with fewer rows than columns).
+
+    Fixed point of r = 1 / (A c), c_j = min(1, c_j / colsum_j): rows exact, every column sum <= 1, and
+    a column scaled below 1 sums to exactly 1 -- the optimality (KKT) conditions of the KL projection
+    of A onto {rows = 1, columns <= 1}.
+    """
+    A = A / A.max()
+    At = np.ascontiguousarray(A.T)
+    c = np.ones(A.shape[1])
+    err = math.inf
+    for _ in range(max_iter):
+        r = 1.0 / (A @ c)
+        col = c * (At @ r)
+        # Violation: a column above 1, or a column held below its cap that does not sum to 1.
+        err = max(float(np.max(col - 1.0)), float(np.max(np.where(c < 1.0, np.abs(col - 1.0), 0.0))))
+        if err <= tol:
+            return A * r[:, None] * c[None, :]
+        c = np.minimum(1.0, c / col)
+    raise ScalingError(
+        "not_converged",
+        f"capped Sinkhorn did not reach tolerance {tol} within {max_iter} iterations "
+        f"(error {err:.3g})",
+    )
 
 
 #: Plain Sinkhorn sweeps before switching to Newton's method (see :func:`_scale_block`).

@@ -405,11 +405,7 @@ class Perceiver:
             matches = self._match(comp, camera, shapes, (False,))
             sim = self.similarity_row(matches, shapes)
             best = shapes[int(np.argmax(sim))]
-            iso = math.inf
-            for j, (_, w) in enumerate(outlines):
-                if j != k:
-                    dd = np.linalg.norm(outlines[k][1][:, None, :] - w[None, :, :], axis=2).min()
-                    iso = min(iso, float(dd))
+            iso = self._isolation(k, outlines, [c.centroid for c, _, _ in comps], camera)
             blobs.append(BlobObservation(bid, comp.colour, base, matches[best].yaw, area, iso,
                                          tuple(shapes), sim, matches, comp.centroid,
                                          outlines[k][0], comp.depth))
@@ -424,6 +420,23 @@ class Perceiver:
                                         self.params.sinkhorn_tol, self.params.sinkhorn_max_iter)
         self.last = Observation(blobs, belief, stamp)
         return self.last
+
+    @staticmethod
+    def _isolation(k: int, outlines, centroids, camera: Camera, nearest: int = 3) -> float:
+        """Distance (m) from blob k's outline to the nearest other outline; only the few blobs with
+        the nearest centroids can hold the minimum for pieces of similar size, so only they are
+        compared point to point."""
+        if len(outlines) < 2:
+            return math.inf
+        c = np.asarray(centroids)
+        order = np.argsort(np.sum((c - c[k]) ** 2, axis=1))[1 : nearest + 1]
+        a = outlines[k][1]
+        best = math.inf
+        for j in order:
+            b = outlines[j][1]
+            d2 = (a[:, None, 0] - b[None, :, 0]) ** 2 + (a[:, None, 1] - b[None, :, 1]) ** 2
+            best = min(best, float(d2.min()))
+        return math.sqrt(best)
 
     # ---------------------------------------------------------------- close look
     def close_look_similarity(self, rgb: np.ndarray, depth: np.ndarray, camera: Camera,

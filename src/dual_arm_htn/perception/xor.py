@@ -129,33 +129,50 @@ def best_alignment(
     px_per_m = math.sqrt(abs(np.linalg.det(plane_to_image)))
     poly = inset(polygon, 0.5 / px_per_m)
     origin = np.asarray(origin, dtype=float)
-    centre = np.asarray(centroid_px, dtype=float) - origin
+    centre = (np.asarray(centroid_px, dtype=float) - origin) * _ONE
+    A = plane_to_image * _ONE
     buf = np.zeros(mask.shape, np.uint8)
+    n_mask = int(np.count_nonzero(mask))
 
-    def score(yaw: float, mirrored: bool) -> float:
-        verts = footprint_pixels(poly, yaw, mirrored, plane_to_image, centre)
-        buf[:] = 0
-        pts = np.rint(verts * _ONE).astype(np.int32)
-        cv2.fillPoly(buf, [pts.reshape(-1, 1, 2)], 1, lineType=cv2.LINE_8, shift=_SHIFT)
-        return iou(mask, buf.view(bool))
+    def scores(yaws, mirrored: bool):
+        """XOR scores of the footprint at several yaws (vertices computed in one go)."""
+        p = poly * np.array([1.0, -1.0]) if mirrored else poly
+        c, s = np.cos(yaws), np.sin(yaws)
+        # (k, N, 2): vertex n of candidate k, rotated by yaw k, mapped to (1/16) pixels.
+        rx = p[None, :, 0] * c[:, None] - p[None, :, 1] * s[:, None]
+        ry = p[None, :, 0] * s[:, None] + p[None, :, 1] * c[:, None]
+        pts = np.rint(np.stack([rx, ry], axis=2) @ A.T + centre).astype(np.int32)
+        out = np.empty(len(yaws))
+        for k in range(len(yaws)):
+            buf[:] = 0
+            cv2.fillPoly(buf, [pts[k].reshape(-1, 1, 2)], 1, lineType=cv2.LINE_8, shift=_SHIFT)
+            tmpl = buf.view(bool)
+            inter = int(np.count_nonzero(mask & tmpl))
+            union = n_mask + int(np.count_nonzero(buf)) - inter
+            out[k] = inter / union if union else 0.0
+        return out
 
     for mirrored in mirror:
         if period == 0.0:
-            s = score(0.0, mirrored)
+            s = float(scores(np.zeros(1), mirrored)[0])
             if s > best.score:
                 best = Match(s, 0.0, mirrored)
             continue
         n_coarse = max(1, int(math.ceil(math.degrees(period) / coarse_deg)))
         step = period / n_coarse
-        s0, y0 = max((score(k * step, mirrored), k * step) for k in range(n_coarse))
+        yaws = step * np.arange(n_coarse)
+        sc = scores(yaws, mirrored)
+        k = int(np.argmax(sc))
+        s0, y0 = float(sc[k]), float(yaws[k])
         # Refine around the best coarse angle by thirds down to ``fine_deg``: 2 scores per level.
         fine = math.radians(fine_deg)
         while step > fine * 1.001:
             step = max(step / 3.0, fine)
-            for y in (y0 - step, y0 + step):
-                s = score(y, mirrored)
-                if s > s0:
-                    s0, y0 = s, y
+            pair = np.array([y0 - step, y0 + step])
+            sc = scores(pair, mirrored)
+            k = int(np.argmax(sc))
+            if sc[k] > s0:
+                s0, y0 = float(sc[k]), float(pair[k])
         if s0 > best.score:
             best = Match(s0, y0 % period, mirrored)
     return Match(max(0.0, min(1.0, best.score)), best.yaw, best.mirrored)

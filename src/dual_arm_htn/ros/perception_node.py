@@ -153,6 +153,19 @@ class PerceptionNode:
                     )
                 self._cond.wait(min(left, 0.1))
 
+    def _lookup_camera_pose(self):
+        """The latest world -> optical frame transform, waiting up to ``~tf_timeout`` WALL seconds:
+        tf2's own timeout sleeps in sim time, which stands still while the robot is idle."""
+        deadline = time.monotonic() + self.params.tf_timeout
+        while True:
+            if self.tf_buffer.can_transform(WORLD_FRAME, OPTICAL_FRAME, rospy.Time(0)):
+                return self.tf_buffer.lookup_transform(WORLD_FRAME, OPTICAL_FRAME, rospy.Time(0))
+            if time.monotonic() >= deadline or rospy.is_shutdown():
+                raise tf2_ros.LookupException(
+                    f"no transform {WORLD_FRAME} -> {OPTICAL_FRAME} within "
+                    f"{self.params.tf_timeout:.1f} s")
+            time.sleep(0.02)
+
     def _camera(self, info: Optional[CameraInfo], stamp: rospy.Time, shape) -> Camera:
         """Intrinsics from camera_info (else world.yaml), pose from TF (else world.yaml)."""
         if info is not None and info.K[0] > 0:
@@ -162,8 +175,7 @@ class PerceptionNode:
         T = self._fallback.T_world_optical
         if self.params.use_tf:
             try:
-                tr = self.tf_buffer.lookup_transform(WORLD_FRAME, OPTICAL_FRAME, rospy.Time(0),
-                                                     rospy.Duration(self.params.tf_timeout))
+                tr = self._lookup_camera_pose()
                 q, t = tr.transform.rotation, tr.transform.translation
                 T = np.eye(4)
                 T[:3, :3] = _quat_to_matrix(q.x, q.y, q.z, q.w)

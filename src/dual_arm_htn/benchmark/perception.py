@@ -1,0 +1,116 @@
+"""Benchmark of the perception on the simulated Kinect (no ROS): over seeded 10-piece layouts (the
+pieces of s2_ten_pieces, placed by the scenario generator), the table-view and close-look accuracy
+(argmax of P's row = the true shape), the position error of the blobs and the processing times.
+
+Prints one JSON line last::
+
+    {"table_view_accuracy", "close_look_accuracy", "position_error_mm", "observe_ms", "examine_ms",
+     ...}
+
+``position_error_mm`` is the largest 3-D distance between a piece's true base centre and its blob's
+(mean and 95th percentile are reported too); times are medians of wall-clock milliseconds for one
+640x480 frame, images already in memory (rendering is the simulator's cost, not perception's).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dual_arm_htn.perception.camera import Camera
+from dual_arm_htn.perception.perceiver import PerceptionError, Perceiver, load_params
+from dual_arm_htn.sim.scenarios import generate
+from dual_arm_htn.sim.world import World
+
+N_PIECES = 10  # all ten shapes, as in s2_ten_pieces
+
+
+def _nearest(blobs, position):
+    return min(blobs, key=lambda b: np.linalg.norm(b.position[:2] - np.asarray(position[:2])))
+
+
+def run(layouts: int = 20, first_seed: int = 0, close_looks: bool = True) -> dict:
+    """Run the benchmark and return its figures (see the module docstring)."""
+    world = World("s2_ten_pieces", first_seed)
+    perceiver = Perceiver(load_params(), world.puzzle, world.world_cfg)
+    table_ok = table_n = close_ok = close_n = missed = 0
+    errors, t_obs, t_ex = [], [], []
+    confusions: dict = {}
+    for seed in range(first_seed, first_seed + layouts):
+        layout = generate(seed, pieces=N_PIECES, puzzle=world.puzzle)
+        world.reset(layout, seed)
+        rgb, depth, K, T = world.render_camera()
+        cam = Camera(K, T, rgb.shape[1], rgb.shape[0])
+        perceiver.tracker.reset()
+        t0 = time.perf_counter()
+        obs = perceiver.observe(rgb, depth, cam, stamp=0.0)
+        t_obs.append((time.perf_counter() - t0) * 1e3)
+        truth = world.world_state()["pieces"]
+        missed += max(0, len(truth) - len(obs.blobs))
+        for piece in truth:
+            table_n += 1
+            if not obs.blobs:
+                continue
+            b = _nearest(obs.blobs, piece["position"])
+            errors.append(1e3 * float(np.linalg.norm(b.position - np.asarray(piece["position"]))))
+            guess = obs.belief.best(str(b.id))
+            table_ok += guess == piece["shape"]
+            if guess != piece["shape"]:
+                key = f"{piece['shape']}->{guess}"
+                confusions[key] = confusions.get(key, 0) + 1
+        if not close_looks:
+            continue
+        table_obs = obs
+        for piece in truth:
+            b = _nearest(table_obs.blobs, piece["position"])
+            world.hold_at_close_look(piece["id"], use_arm=False)
+            rgb2, depth2, _, _ = world.render_camera()
+            perceiver.last = table_obs  # each close look starts from the table view's belief
+            close_n += 1
+            t0 = time.perf_counter()
+            try:
+                res = perceiver.examine(rgb2, depth2, cam, b.id)
+            except PerceptionError:
+                continue
+            t_ex.append((time.perf_counter() - t0) * 1e3)
+            close_ok += res.belief.best(str(b.id)) == piece["shape"]
+            world.reset(layout, seed)
+    err = np.asarray(errors) if errors else np.asarray([np.inf])
+    return {
+        "table_view_accuracy": table_ok / max(1, table_n),
+        "close_look_accuracy": close_ok / max(1, close_n) if close_looks else None,
+        "position_error_mm": float(err.max()),
+        "position_error_mean_mm": float(err.mean()),
+        "position_error_p95_mm": float(np.percentile(err, 95)),
+        "observe_ms": float(np.median(t_obs)),
+        "examine_ms": float(np.median(t_ex)) if t_ex else None,
+        "layouts": layouts,
+        "pieces": table_n,
+        "missed_blobs": missed,
+        "confusions": confusions,
+        "camera_noise": world.params["camera_noise"],
+    }
+
+
+def main(argv=None) -> int:
+    """Command line: ``python3 -m dual_arm_htn.benchmark.perception [--out DIR] [--layouts N]``."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, help="folder for perception.json")
+    ap.add_argument("--layouts", type=int, default=20, help="number of seeded layouts")
+    ap.add_argument("--seed", type=int, default=0, help="first seed")
+    args = ap.parse_args(argv)
+    result = run(args.layouts, args.seed)
+    line = json.dumps(result, sort_keys=False)
+    if args.out:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "perception.json").write_text(line + "\n")
+    print(line)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
