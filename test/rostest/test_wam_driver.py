@@ -128,6 +128,30 @@ class TestWamDriver(unittest.TestCase):
         # Simulated time advanced by the execution (and no more than a control tick of publishing lag).
         self.assertTrue(wait_until(lambda: self.clock - c0 >= res.duration - 0.01, 5.0))
 
+    def test_tf_of_the_tool_matches_the_joint_states(self):
+        import tf2_ros
+
+        buf = tf2_ros.Buffer()
+        tf2_ros.TransformListener(buf)
+        start = self.q("picker")
+        goal = start + np.array([0.3, 0.4, 0.2, -0.4, 0.3, 0.2, 0.5])
+        self.move("picker", goal)
+        self.assertTrue(
+            wait_until(lambda: buf.can_transform("world", "picker_tool", rospy.Time(0)), WAIT)
+        )
+        self.assertTrue(wait_until(lambda: buf.can_transform("world", "piece_0", rospy.Time(0)), WAIT))
+        self.assertTrue(
+            wait_until(lambda: buf.can_transform("world", "kinect_rgb_optical_frame", rospy.Time(0)), WAIT)
+        )
+
+        def error():
+            t = buf.lookup_transform("world", "picker_tool", rospy.Time(0)).transform.translation
+            self.local.set_joint_positions("picker", self.q("picker"))
+            want = self.local.tool_pose("picker")[:3, 3]
+            return float(np.linalg.norm(np.array([t.x, t.y, t.z]) - want))
+
+        self.assertTrue(wait_until(lambda: error() < 1e-3, 5.0), error())
+
     def test_dual_arm_trajectory(self):
         names = self.local.arm_joints["picker"] + self.local.arm_joints["catcher"]
         start = np.concatenate([self.q("picker"), self.q("catcher")])

@@ -5,6 +5,8 @@ Brings up ``launch/world.launch`` (master, wam_driver) and, as a ROS client, mea
 - ``realtime_factor``: simulated seconds per wall second while the driver executes a dual-arm
   trajectory sent through the ``execute_trajectory`` action (median of 3, from goal sent to result
   received, so the node's /clock, joint-state and TF publishing are included);
+  ``realtime_factor_cpu`` is the same per CPU second of the driver process (independent of what
+  else runs on the machine);
 - ``render_ms``: wall milliseconds to render and publish one RGB-D frame (+ camera info), measured as
   the round trip of a zero-second ``sim/dwell`` (which renders and publishes once before answering),
   median of 10; ``service_ms`` is the round trip of ``sim/world_state`` (no render) for comparison,
@@ -37,7 +39,7 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
-    from dual_arm_htn.ros.sim_client import SimClient, world_launch
+    from dual_arm_htn.ros.sim_client import SimClient, process_cpu_seconds, world_launch
     from dual_arm_htn.sim import reference as ref
     from dual_arm_htn.sim.world import World
 
@@ -56,12 +58,12 @@ def main(argv=None) -> int:
     )
     local.close()
 
-    with world_launch(out / "bench_sim_roslaunch.log", args.scenario, 0):
+    with world_launch(out / "bench_sim_roslaunch.log", args.scenario, 0) as launch_pid:
         import rospy
 
         rospy.init_node("bench_sim", anonymous=True, disable_signals=True)
         client = SimClient(timeout=60.0)
-        rtf, traj_s = [], []
+        rtf, rtf_cpu, traj_s = [], [], []
         for k in range(3):
             start = np.concatenate([client.q("picker"), client.q("catcher")])
             # One long trajectory (home -> away -> home -> away -> home, about 10 s) so that the
@@ -72,12 +74,15 @@ def main(argv=None) -> int:
                 leg = ref.joint_move(a, b)
                 t0 = pts[-1][0] if pts else 0.0
                 pts += [(t0 + t, q, v) for t, q, v in (leg[1:] if pts else leg)]
+            cpu = process_cpu_seconds(launch_pid, "wam_driver")
             t = time.perf_counter()
             res = client.execute(names, pts)
             wall = time.perf_counter() - t
+            cpu = process_cpu_seconds(launch_pid, "wam_driver") - cpu
             if not res.success:
                 raise SystemExit(f"bench-sim: trajectory failed: {res.error}")
             rtf.append(res.duration / wall)
+            rtf_cpu.append(res.duration / max(cpu, 1e-3))
             traj_s.append(res.duration)
         render, service = [], []
         for _ in range(10):
@@ -93,6 +98,9 @@ def main(argv=None) -> int:
     result = {
         "realtime_factor": round(statistics.median(rtf), 2),
         "render_ms": round(statistics.median(render), 1),
+        # Simulated seconds per CPU second of the driver process: what the realtime factor would
+        # be with a core to itself (the wall figure above counts the time other work takes the CPU).
+        "realtime_factor_cpu": round(statistics.median(rtf_cpu), 2),
         "service_ms": round(statistics.median(service), 1),
         "render_only_ms": round(render_only_ms, 1),
         "trajectory_s": round(statistics.median(traj_s), 2),

@@ -26,10 +26,10 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def world_launch(log: Path, scenario: str = "s1_five_pieces", seed: int = 0) -> Iterator[str]:
-    """Run ``roslaunch launch/world.launch`` on a private master; yields its ROS_MASTER_URI and sets
-    it in this process's environment (before ``rospy.init_node``). Stops it (SIGINT, then SIGKILL)
-    on exit."""
+def world_launch(log: Path, scenario: str = "s1_five_pieces", seed: int = 0) -> Iterator[int]:
+    """Run ``roslaunch launch/world.launch`` on a private master; yields the roslaunch process id
+    and sets ROS_MASTER_URI in this process's environment (before
+    ``rospy.init_node``). Stops it (SIGINT, then SIGKILL) on exit."""
     port = free_port()
     uri = f"http://localhost:{port}"
     env = dict(os.environ, ROS_MASTER_URI=uri)
@@ -52,7 +52,7 @@ def world_launch(log: Path, scenario: str = "s1_five_pieces", seed: int = 0) -> 
         )
     os.environ["ROS_MASTER_URI"] = uri
     try:
-        yield uri
+        yield proc.pid
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGINT)
@@ -61,6 +61,26 @@ def world_launch(log: Path, scenario: str = "s1_five_pieces", seed: int = 0) -> 
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
+
+
+def process_cpu_seconds(parent: int, name: str) -> float:
+    """User + system CPU seconds used so far by the child processes of ``parent`` (the roslaunch
+    of :func:`world_launch`: its nodes are its children, each in a session of its own) whose command
+    line contains ``name`` (Linux /proc)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    total = 0.0
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+            cmd = (d / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2 :].split()
+        if int(fields[1]) == parent and name in cmd:  # fields[1]: the parent pid (field 4)
+            total += (int(fields[11]) + int(fields[12])) / tick  # utime, stime (fields 14, 15)
+    return total
 
 
 class SimClient:

@@ -28,6 +28,7 @@ import actionlib
 import numpy as np
 import rospy
 import tf2_ros
+from geometry_msgs.msg import TransformStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
@@ -39,7 +40,7 @@ from dual_arm_htn.msg import (
     PieceState,
 )
 from dual_arm_htn.ros import sim_conversions as conv
-from dual_arm_htn.sim.geometry import transform
+from dual_arm_htn.sim.geometry import matrix_to_quat, transform
 from dual_arm_htn.sim.scenarios import ScenarioError
 from dual_arm_htn.sim.world import SimError, World, load_sim_params
 from dual_arm_htn.srv import (
@@ -116,6 +117,7 @@ class WamDriver:
         self.tf = tf2_ros.TransformBroadcaster()
         self.tf_static = tf2_ros.StaticTransformBroadcaster()
         self._joints = self.world.joint_links()
+        self._origins = self._joint_origins()
         self._last_clock = 0.0
         self._last_state = 0.0
         self._publish_static()
@@ -143,28 +145,46 @@ class WamDriver:
 
     def _publish_state(self) -> None:
         stamp = self.now()
+        moving = []
         for a in ARMS:
-            self.js_pub[a].publish(
-                conv.joint_state(
-                    self.world.arm_joints[a],
-                    self.world.joint_positions(a),
-                    self.world.joint_velocities(a),
-                    stamp,
-                )
-            )
-        poses = self.world.link_poses()
-        msgs = [
-            conv.transform_msg(np.linalg.inv(poses[parent]) @ poses[child], parent, child, stamp)
-            for _, parent, child, moves in self._joints
-            if moves
-        ]
+            q, qd = self.world.joint_positions(a), self.world.joint_velocities(a)
+            self.js_pub[a].publish(conv.joint_state(self.world.arm_joints[a], q, qd, stamp))
+            moving += list(zip(self.world.arm_joints[a], q))
+        # A revolute joint's child frame is its fixed origin turned by q about z: compose the cached
+        # origin with q instead of asking PyBullet for every link (this runs at a wall rate while
+        # the robot moves and would otherwise cost a noticeable share of the simulation's speed).
+        msgs = []
+        for name, q in moving:
+            parent, child, xyz, quat = self._origins[name]
+            t = TransformStamped()
+            t.header.stamp = stamp
+            t.header.frame_id = parent
+            t.child_frame_id = child
+            t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = xyz
+            r = t.transform.rotation
+            r.x, r.y, r.z, r.w = _quat_mul_z(quat, q)
+            msgs.append(t)
         for pid, piece in self.world.pieces.items():
             if not piece.inserted:
                 pos, quat = self.world.piece_pose(pid)
-                msgs.append(
-                    conv.transform_msg(transform(pos, quat), "world", f"piece_{pid}", stamp)
-                )
+                msgs.append(conv.transform_msg(transform(pos, quat), "world", f"piece_{pid}", stamp))
         self.tf.sendTransform(msgs)
+
+    def _joint_origins(self):
+        """joint name -> (parent, child, origin xyz, origin quaternion) of the revolute joints, from
+        PyBullet's link poses at the current configuration with its joint angle taken out."""
+        poses = self.world.link_poses()
+        q = {n: v for a in ARMS for n, v in zip(self.world.arm_joints[a], self.world.joint_positions(a))}
+        out = {}
+        for name, parent, child, moves in self._joints:
+            if not moves:
+                continue
+            rel = np.linalg.inv(poses[parent]) @ poses[child]
+            c, s = math.cos(-q[name]), math.sin(-q[name])
+            rel[:3, :3] = rel[:3, :3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            quat = matrix_to_quat(rel[:3, :3])
+            out[name] = (parent, child, tuple(float(v) for v in rel[:3, 3]), tuple(float(v) for v in quat))
+        return out
 
     def _publish_static(self) -> None:
         poses = self.world.link_poses()
@@ -350,6 +370,13 @@ class WamDriver:
             sim_time=st["sim_time"],
             scenario=st["scenario"],
         )
+
+
+def _quat_mul_z(q, angle: float):
+    """Quaternion (x, y, z, w) ``q`` times a rotation by ``angle`` about z."""
+    x, y, z, w = q
+    s, c = math.sin(angle / 2), math.cos(angle / 2)
+    return (x * c + y * s, y * c - x * s, z * c + w * s, w * c - z * s)
 
 
 def main() -> None:
