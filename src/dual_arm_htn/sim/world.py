@@ -352,6 +352,7 @@ class World:
         self._command(arm, q, np.zeros(N_JOINTS))
 
     def _command(self, arm: str, q: np.ndarray, qd: np.ndarray) -> None:
+        """Set one arm's position-control motors to ``q`` with velocity feed-forward ``qd``."""
         if not hasattr(self, "_motor_args"):
             c = self.params["control"]
             self._motor_args = (
@@ -591,22 +592,38 @@ class World:
         n_ticks = int(math.ceil(times[-1] / self.dt - 1e-9))
         # Per-arm ordering of the commanded columns.
         cols = {a: [names.index(n) for n in self.arm_joints[a]] for a in arms}
-        seg = 0
+        # The whole reference sampled at once (vectorised Hermite), so that a tick only indexes it.
+        tk = np.minimum(np.arange(1, n_ticks + 1) * self.dt, times[-1])
+        seg = np.clip(np.searchsorted(times, tk, side="left") - 1, 0, len(times) - 2)
         coeffs = [
             _hermite_coeffs(times[i], times[i + 1], qs[i], qs[i + 1], vs[i], vs[i + 1])
             for i in range(len(times) - 1)
         ]
+        a_, b_, c_, d_ = (np.array([cf[j] for cf in coeffs])[seg] for j in range(4))
+        t0 = np.array([cf[4] for cf in coeffs])[seg][:, None]
+        h = np.array([cf[5] for cf in coeffs])[seg][:, None]
+        sv = (tk[:, None] - t0) / h
+        ref_q = a_ + sv * (b_ + sv * (c_ + sv * d_))
+        ref_qd = (b_ + sv * (2.0 * c_ + 3.0 * sv * d_)) / h
+        ref = {
+            a: (ref_q[:, cols[a]], ref_q[:, cols[a]].tolist(), ref_qd[:, cols[a]].tolist())
+            for a in arms
+        }
+        motor_idx, forces, kp, kd = self._motor_args
         for k in range(1, n_ticks + 1):
-            t = min(k * self.dt, times[-1])
-            while seg < len(times) - 2 and t > times[seg + 1]:
-                seg += 1
-            a, b, c2, d3, t0, h = coeffs[seg]
-            s = (t - t0) / h
-            q = a + s * (b + s * (c2 + s * d3))
-            qd = (b + s * (2.0 * c2 + 3.0 * s * d3)) / h
             for a in arms:
-                self._hold[a] = q[cols[a]]
-                self._command(a, q[cols[a]], qd[cols[a]])
+                arr, ql, qdl = ref[a]
+                self._hold[a] = arr[k - 1]
+                self._pb_motor(
+                    self.robot,
+                    motor_idx[a],
+                    pb.POSITION_CONTROL,
+                    targetPositions=ql[k - 1],
+                    targetVelocities=qdl[k - 1],
+                    forces=forces,
+                    positionGains=kp,
+                    velocityGains=kd,
+                )
             hit = self._step(k)
             if on_tick:
                 on_tick(self.sim_time)
