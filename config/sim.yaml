@@ -28,9 +28,14 @@ pieces:
   table_friction: 0.5
 camera_noise:
   # The Kinect model; the perception part tunes these (pixel units are 0..255 intensities).
-  pixel_sigma: 3.0                  # std of additive Gaussian noise on every RGB channel
-  blur_sigma: 0.8                   # Gaussian blur of the colour image (px); 0 = none
-  depth_sigma: 0.002                # std of additive Gaussian noise on depth (m)
+  # Calibrated so that the ceiling view is good but not perfect (make bench-perception: table-view
+  # accuracy ~0.9) while the close look stays decisive: the Kinect v1's 640x480 colour stream is
+  # soft -- Bayer demosaicing and 4:2:2 chroma halve the colour resolution that the segmentation
+  # works on -- so a 5 cm piece 1.57 m away (~20 px) loses its 7 mm star points, while at the
+  # close look (~70 px) it does not. Depth: ~5 mm at 1.6 m, the Kinect's quantisation scale there.
+  pixel_sigma: 12.0                 # std of additive Gaussian noise on every RGB channel
+  blur_sigma: 3.8                   # Gaussian blur of the colour image (px); 0 = none
+  depth_sigma: 0.005                # std of additive Gaussian noise on depth (m)
 driver:
   # wam_driver node only (all wall-clock periods).
   clock_period: 0.01                # wall s between /clock messages while the robot moves
