@@ -36,9 +36,12 @@ class TestPerception(unittest.TestCase):
         self.assertEqual(len(res.blobs), len(pieces), [b.colour for b in res.blobs])
         for p in pieces:
             t = np.array([p.pose.position.x, p.pose.position.y, p.pose.position.z])
-            near = min(res.blobs, key=lambda b: math.hypot(b.position.x - t[0], b.position.y - t[1]))
+            near = min(
+                res.blobs, key=lambda b: math.hypot(b.position.x - t[0], b.position.y - t[1])
+            )
             err = np.linalg.norm(np.array([near.position.x, near.position.y, near.position.z]) - t)
-            self.assertLess(err, POSITION_TOLERANCE, f"piece {p.id} ({p.shape}): {err * 1e3:.1f} mm")
+            msg = f"piece {p.id} ({p.shape}): {err * 1e3:.1f} mm"
+            self.assertLess(err, POSITION_TOLERANCE, msg)
             self.assertEqual(near.colour, p.colour, f"piece {p.id}")
             self.assertIn(p.shape, near.shapes)
         # S and P: labelled, P doubly stochastic over each (square) colour block.

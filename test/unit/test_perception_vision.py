@@ -77,7 +77,9 @@ def test_params_checked(puzzle):
         PerceptionParams.from_dict(no_colour, puzzle)
 
 
-@pytest.mark.parametrize("shape", ["octagram", "hexagon", "cross", "trapezoid", "ellipse", "sector"])
+@pytest.mark.parametrize(
+    "shape", ["octagram", "hexagon", "cross", "trapezoid", "ellipse", "sector"]
+)
 @pytest.mark.parametrize("scale_px_per_m", [400.0, 1400.0])
 def test_xor_ranks_true_shape_first(puzzle, shape, scale_px_per_m):
     """A rotated, scaled, noisy mask of one footprint: its own footprint scores best."""

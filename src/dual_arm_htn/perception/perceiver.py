@@ -327,7 +327,8 @@ class Perceiver:
                 d_face = float(np.median(d[face]))
                 centroid = np.array([us.mean() + u0, vs.mean() + v0])
                 centroid += (ru0, rv0)
-                out.append(_Component(colour, face, (u0 + ru0, v0 + rv0), centroid, d_face, len(us)))
+                origin = (u0 + ru0, v0 + rv0)
+                out.append(_Component(colour, face, origin, centroid, d_face, len(us)))
         return out
 
     def _match(self, comp: _Component, camera: Camera, shapes: Sequence[str],
@@ -357,7 +358,7 @@ class Perceiver:
 
     # ---------------------------------------------------------------- table view
     def _table_roi(self, camera: Camera) -> Tuple[int, int, int, int]:
-        """Bounding box of the table top's image (pieces lie on it), with a margin of a few pixels."""
+        """Bounding box of the table top's image (pieces lie on it), with a few pixels' margin."""
         (cx, cy), (sx, sy) = self.world["table"]["center"], self.world["table"]["size"]
         z = self.table_z + self.params.table_face_max_dz
         corners = np.array([[cx + a * sx / 2, cy + b * sy / 2, zz] for a in (-1, 1) for b in (-1, 1)
@@ -476,7 +477,8 @@ class Perceiver:
                 best = comp
         if best is None:
             raise PerceptionError(
-                f"no {colour} piece at the close-look pose: nothing held, or a piece of another colour"
+                f"no {colour} piece at the close-look pose: nothing held, or a piece of another "
+                "colour"
             )
         shapes = self.puzzle.shapes_of(colour)
         matches = self._match(best, camera, shapes, (True, False))

@@ -36,7 +36,8 @@ class SyntheticPiece:
 
 def _fill(img: np.ndarray, pts_px: np.ndarray, value) -> None:
     # Degenerate side quads (edges seen end-on) are skipped: nothing of them is visible.
-    if abs(np.sum(pts_px[:, 0] * np.roll(pts_px[:, 1], -1) - np.roll(pts_px[:, 0], -1) * pts_px[:, 1])) < 1e-6:
+    u, v = pts_px[:, 0], pts_px[:, 1]
+    if abs(np.sum(u * np.roll(v, -1) - np.roll(u, -1) * v)) < 1e-6:
         return
     fill_polygon(img, pts_px, value)
 

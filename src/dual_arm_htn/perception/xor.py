@@ -112,7 +112,8 @@ def best_alignment(
     """Search the footprint's rotation (and optionally its mirror image) for the best XOR score.
 
     Coarse-to-fine: every ``coarse_deg`` over one symmetry period, then around the best angle at a
-    third of the step, repeatedly, down to ``fine_deg``. A shape with symmetry 0 (a circle) is scored at one angle.
+    third of the step, repeatedly, down to ``fine_deg``. A shape with symmetry 0 (a circle) is
+    scored at one angle.
 
     :param mask: bool blob mask (a crop of the image), True on the blob.
     :param origin: (u0, v0) of the crop's top-left pixel in the image.

@@ -59,7 +59,8 @@ def image_to_depth(msg: Image) -> np.ndarray:
     else:
         raise ImageError(f"unsupported depth encoding {msg.encoding!r} (32FC1, 16UC1)")
     dt = dt.newbyteorder(">" if msg.is_bigendian else "<")
-    row = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.step)[:, : msg.width * dt.itemsize]
+    raw = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.step)
+    row = raw[:, : msg.width * dt.itemsize]
     depth = np.ascontiguousarray(row).view(dt).reshape(msg.height, msg.width)
     return depth.astype(np.float32) * np.float32(scale)
 
@@ -94,7 +95,7 @@ def _quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
 
 
 class PerceptionNode:
-    """The node's state: the latest images, the camera, and the perceiver (one request at a time)."""
+    """The node's state: latest images, camera, and the perceiver (one request at a time)."""
 
     def __init__(self):
         raw = rospy.get_param("~")
