@@ -66,10 +66,10 @@ def main(argv=None) -> int:
         rtf, rtf_cpu, traj_s = [], [], []
         for k in range(3):
             start = np.concatenate([client.q("picker"), client.q("catcher")])
-            # One long trajectory (home -> away -> home -> away -> home, about 10 s) so that the
-            # goal/result round trip and the Kinect frame rendered after the result weigh little.
+            # One long trajectory (home -> away -> home, four times: about 21 s) so that the
+            # goal/result round trip and the Kinect frame rendered before the result weigh little.
             pts = []
-            legs = [start, away, home, away, home]
+            legs = [start] + [away, home] * 4
             for a, b in zip(legs[:-1], legs[1:]):
                 leg = ref.joint_move(a, b)
                 t0 = pts[-1][0] if pts else 0.0

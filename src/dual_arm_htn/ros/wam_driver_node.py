@@ -167,14 +167,20 @@ class WamDriver:
         for pid, piece in self.world.pieces.items():
             if not piece.inserted:
                 pos, quat = self.world.piece_pose(pid)
-                msgs.append(conv.transform_msg(transform(pos, quat), "world", f"piece_{pid}", stamp))
+                msgs.append(
+                    conv.transform_msg(transform(pos, quat), "world", f"piece_{pid}", stamp)
+                )
         self.tf.sendTransform(msgs)
 
     def _joint_origins(self):
         """joint name -> (parent, child, origin xyz, origin quaternion) of the revolute joints, from
         PyBullet's link poses at the current configuration with its joint angle taken out."""
         poses = self.world.link_poses()
-        q = {n: v for a in ARMS for n, v in zip(self.world.arm_joints[a], self.world.joint_positions(a))}
+        q = {
+            n: v
+            for a in ARMS
+            for n, v in zip(self.world.arm_joints[a], self.world.joint_positions(a))
+        }
         out = {}
         for name, parent, child, moves in self._joints:
             if not moves:
@@ -183,7 +189,12 @@ class WamDriver:
             c, s = math.cos(-q[name]), math.sin(-q[name])
             rel[:3, :3] = rel[:3, :3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
             quat = matrix_to_quat(rel[:3, :3])
-            out[name] = (parent, child, tuple(float(v) for v in rel[:3, 3]), tuple(float(v) for v in quat))
+            out[name] = (
+                parent,
+                child,
+                tuple(float(v) for v in rel[:3, 3]),
+                tuple(float(v) for v in quat),
+            )
         return out
 
     def _publish_static(self) -> None:
@@ -280,7 +291,7 @@ class WamDriver:
 
         def work():
             self._exec_start = self.world.sim_time
-            wall = time.perf_counter()
+            wall, cpu, cpu_all = time.perf_counter(), time.thread_time(), time.process_time()
             out = self.world.execute(
                 list(traj.joint_names),
                 points,
@@ -288,12 +299,16 @@ class WamDriver:
                 should_stop=self.action.is_preempt_requested,
             )
             wall = time.perf_counter() - wall
+            cpu, cpu_all = time.thread_time() - cpu, time.process_time() - cpu_all
             rospy.loginfo(
-                "execute_trajectory: %s, %.2f sim s in %.2f wall s (x%.1f)%s",
+                "execute_trajectory: %s, %.2f sim s in %.2f wall s (x%.1f; CPU %.2f s in this thread,"
+                " %.2f s in the node)%s",
                 "done" if out[0] else "failed",
                 out[2],
                 wall,
                 out[2] / max(wall, 1e-9),
+                cpu,
+                cpu_all,
                 "" if out[0] else ": " + out[1],
             )
             return out
