@@ -253,7 +253,11 @@ def test_camera_images_and_projection(fresh):
 
 
 def test_camera_noise_is_seeded_and_configurable():
-    a = World("s1_five_pieces", seed=5)
+    a = World(
+        "s1_five_pieces",
+        seed=5,
+        camera_noise={"pixel_sigma": 3.0, "blur_sigma": 0.0, "depth_sigma": 0.002},
+    )
     b = World(
         "s1_five_pieces",
         seed=5,
@@ -267,7 +271,12 @@ def test_camera_noise_is_seeded_and_configurable():
         rb_clean, db_clean, _, _ = b.render_camera(noise=False)
         assert np.array_equal(ra, ra2)  # same seed, same noise
         assert np.array_equal(rb, rb_clean) and np.array_equal(db, db_clean)
-        assert 1.0 < np.abs(ra.astype(float) - rb).mean() < 10.0
+        # Mean |N(0, 3)| = 3 * sqrt(2 / pi) = 2.39, where 0 and 255 do not clip it (the table).
+        mid = np.all((rb > 20) & (rb < 235), axis=2)
+        assert 2.1 < np.abs(ra.astype(float) - rb)[mid].mean() < 2.7
+        ra3, da3, _, _ = a.render_camera()
+        assert not np.array_equal(ra3, ra2)  # a new frame, new noise
+        assert abs(float(np.std(da3 - db_clean)) - 0.002) < 0.0005
     finally:
         a.close()
         b.close()

@@ -274,6 +274,7 @@ class World:
         self.sim_time = 0.0
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
+        self._noise_buf: Dict[str, np.ndarray] = {}
         self.scenario_name = sc.name
         for arm in ARMS:
             self._teleport(arm, np.asarray(self.world_cfg["arms"][arm]["home"], float))
@@ -1084,12 +1085,24 @@ class World:
             out = cv2.GaussianBlur(out, (0, 0), blur)
         sigma = float(n["pixel_sigma"])
         if sigma > 0:
-            out += self.rng.normal(0.0, sigma, out.shape).astype(np.float32)
+            out += sigma * self._noise("rgb", out.shape)
         rgb = np.clip(out + 0.5, 0, 255).astype(np.uint8)
         dsig = float(n["depth_sigma"])
         if dsig > 0:
-            depth = (depth + self.rng.normal(0.0, dsig, depth.shape)).astype(np.float32)
+            depth = (depth + dsig * self._noise("depth", depth.shape)).astype(np.float32)
         return rgb, depth
+
+    def _noise(self, key: str, shape) -> np.ndarray:
+        """Standard normal noise of ``shape`` for one frame: a window at a random offset into a
+        buffer of three frames' worth drawn once per reset (drawing 0.9 M normals for every frame
+        took 15 ms of the ~60 ms frame budget). Every frame is i.i.d. Gaussian pixel by pixel;
+        successive frames are shifted windows of the same buffer, seeded by the reset's seed."""
+        size = int(np.prod(shape))
+        buf = self._noise_buf.get(key)
+        if buf is None or buf.size < 3 * size:
+            buf = self._noise_buf[key] = self.rng.standard_normal(3 * size, dtype=np.float32)
+        off = int(self.rng.integers(0, buf.size - size + 1))
+        return buf[off : off + size].reshape(shape)
 
     def close(self) -> None:
         """Disconnect from PyBullet."""
