@@ -41,7 +41,10 @@ def run_system(scenario: str, strategy: str, seed: int, out: Path, timeout: floa
     log = out / "roslaunch.log"
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
-    cmd = ["roslaunch", "-p", str(port), "--screen", "dual_arm_htn", "system.launch",
+    # The launch file by path: a package-relative lookup crawls the workspace link back into the
+    # package and finds every file twice.
+    launch = Path(__file__).resolve().parents[3] / "launch" / "system.launch"
+    cmd = ["roslaunch", "-p", str(port), "--screen", str(launch),
            f"scenario:={scenario}", f"strategy:={strategy}", f"seed:={seed}", f"out:={out}"]
     t0 = time.monotonic()
     with open(log, "w") as f:

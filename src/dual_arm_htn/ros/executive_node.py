@@ -177,8 +177,10 @@ def save_image(msg: Image, path: Path) -> bool:
     return bool(cv2.imwrite(str(path), img))
 
 
-def save_scene(path: Path, joints: Dict[str, Tuple[float, ...]]) -> bool:
-    """An oblique picture of the ground truth (sim/world_state) rendered in a local PyBullet."""
+def save_scene(path: Path, joints: Dict[str, Tuple[float, ...]], scenario: str, seed: int) -> bool:
+    """An oblique picture of the ground truth (sim/world_state) rendered in a local PyBullet world."""
+    from dual_arm_htn.sim import snapshot
+    from dual_arm_htn.sim.world import World
     from dual_arm_htn.srv import WorldState
 
     try:
@@ -186,16 +188,16 @@ def save_scene(path: Path, joints: Dict[str, Tuple[float, ...]]) -> bool:
     except CallError as e:
         rospy.logwarn(f"executive: no scene picture: {e}")
         return False
-    from dual_arm_htn.sim.snapshot import render_scene_png
-
-    pieces = [
-        {"id": p.id, "shape": p.shape, "inserted": p.inserted,
-         "position": (p.pose.position.x, p.pose.position.y, p.pose.position.z),
-         "quaternion": (p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
-                        p.pose.orientation.w)}
-        for p in ws.pieces
-    ]
-    return render_scene_png(path, joints, pieces)
+    world = World(scenario, seed)
+    try:
+        pieces = [(p.id, (p.pose.position.x, p.pose.position.y, p.pose.position.z),
+                   (p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
+                    p.pose.orientation.w), p.inserted) for p in ws.pieces]
+        snapshot.mirror(world, joints, pieces)
+        snapshot.save_png(path, snapshot.render_scene(world))
+    finally:
+        world.close()
+    return True
 
 
 def _param(name: str, default=None, kind=None):
@@ -245,7 +247,7 @@ def main() -> int:
     except (CallError, RuntimeError) as e:
         rospy.logfatal(f"executive: start-up failed: {e}")
         return 3
-    save_scene(out / "scene_before.png", robot.joints())
+    save_scene(out / "scene_before.png", robot.joints(), scenario, seed)
     from dual_arm_htn.sim import scenarios
 
     # The kit in play (which shapes this puzzle has), as a user would tell the robot: not where the
@@ -258,7 +260,7 @@ def main() -> int:
         rospy.logfatal(f"executive: {e}")
         return 4
     save_image(perception.last_image, out / "perception.png")
-    save_scene(out / "scene_after.png", robot.joints())
+    save_scene(out / "scene_after.png", robot.joints(), scenario, seed)
     (out / "plan.txt").write_text(
         "\n\n".join(f"=== plan {i + 1} ===\n{p}\n\n{t}" for i, (p, t) in
                     enumerate(zip(result.plans, result.trees))) + "\n")
