@@ -268,6 +268,10 @@ class Executive:
             except ValueError as e:
                 result.reason = f"executive: cannot build the planning state: {e}"
                 break
+            if holding is not None and holding in book.examined:
+                # The close look is the best evidence there is: looking again would see the same, so
+                # the re-plan takes its verdict (m14 succeeds for the shape it points to).
+                state.verified[holding] = state.best_shape(holding)
             t0 = time.perf_counter()
             plan: Plan = self.planner.plan_next(state, strategy, rng=rng)
             dt = time.perf_counter() - t0
@@ -322,13 +326,19 @@ class Executive:
                     ok, err, dur = self.robot.execute(seg.trajectory)
                     m.exec_s += dur
                     if not ok:
-                        return self._Outcome("error", f"wam_driver: {step.text()} failed: {err}", holding)
+                        # The arms stopped where they were: plan again from there.
+                        return self._Outcome("replan", f"wam_driver: {step.text()} failed: {err}", holding)
                 elif seg.kind == "gripper":
                     g = self.robot.gripper(seg.command)
                     m.exec_s += g.duration
                     if not g.success:
+                        if seg.command == "open" and not g.held:
+                            # A release that did not fit (misaligned): the piece is back on the
+                            # table; observe again and plan anew.
+                            return self._Outcome("replan", f"wam_driver: {g.error}", None)
                         return self._Outcome("error", f"wam_driver: gripper {seg.command}: {g.error}", holding)
-                    holding = g.held or None
+                    # The driver names pieces by its own ids; the plan's blob is what is held.
+                    holding = (step.piece or holding) if g.held else None
                     if g.inserted:
                         m.inserted += 1
                         shape = plan.shapes.get(g.inserted) or (step.args[1] if len(step.args) > 1 else "")
