@@ -18,7 +18,7 @@ CMAKE_ARGS ?=
 RUN := source $(WS)/devel/setup.bash && export PATH=$(VENV)/bin:$$PATH ROS_HOME=$(ROOT)/build/ros_home \
        PYTHONDONTWRITEBYTECODE=1 &&
 
-.PHONY: all setup build test test-unit test-gtest test-rostest demo bench-sim bench-motion \
+.PHONY: all setup build test test-unit test-gtest test-rostest demo demo-world bench-sim bench-motion \
         bench-perception bench-plan bench-table urdf clean
 
 all: build
@@ -59,6 +59,10 @@ test-rostest: build
 
 demo: build
 	$(RUN) python3 scripts/demo --out $(OUT)/demo
+
+# The simulated world alone: both arms move; out/demo-world/scene.png and kinect.png.
+demo-world: build
+	$(RUN) python3 -c 'import sys; from dual_arm_htn.ros.world_demo import main; sys.exit(main(sys.argv[1:]))' --out $(OUT)/demo-world
 
 bench-sim: build
 	$(RUN) python3 -m dual_arm_htn.benchmark.sim --out $(OUT)/bench

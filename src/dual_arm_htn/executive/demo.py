@@ -1,0 +1,41 @@
+"""``make demo``: the whole system on ``s1_five_pieces`` with strategy F, headless.
+
+Prints one progress line per event (one per piece at least) and the metrics JSON as its last line;
+leaves in the output folder ``scene_before.png``, ``scene_after.png``, ``perception.png``,
+``plan.txt`` (the decomposition trees), ``metrics.json`` and the launch log.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from dual_arm_htn.benchmark.runs import RunFailed, run_system
+
+
+def main(argv=None) -> int:
+    """Run the demo; 0 when the puzzle was solved."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/demo", help="output folder")
+    ap.add_argument("--scenario", default="s1_five_pieces")
+    ap.add_argument("--strategy", default="F")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--timeout", type=float, default=600.0, help="wall seconds")
+    args = ap.parse_args(argv)
+    out = Path(args.out).resolve()
+    print(f"demo: {args.scenario}, strategy {args.strategy}, seed {args.seed}; output in {out}",
+          flush=True)
+
+    def show(line: str) -> None:
+        if line.startswith("[progress]"):
+            print(line[len("[progress] "):], flush=True)
+
+    try:
+        metrics = run_system(args.scenario, args.strategy, args.seed, out, args.timeout, show)
+    except RunFailed as e:
+        print(f"demo: {e}", file=sys.stderr)
+        return 1
+    print(json.dumps(metrics), flush=True)
+    return 0 if metrics["inserted"] == metrics["pieces"] else 1
