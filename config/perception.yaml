@@ -35,11 +35,30 @@ side_depth_tol: 0.012
 coarse_step_deg: 12.0
 fine_step_deg: 1.0
 
-# S from the XOR score x = 1 - |A xor B| / |A or B|: s = exp(-(1 - x) / similarity_temperature), a
-# likelihood-like sharpening (0 = use x itself). Every footprint overlaps every other of similar size
-# by 60-85 %, so raw scores make every row of P nearly flat; the temperature sets how much a score
-# difference counts (0.05: 5 points of overlap = a factor e).
-similarity_temperature: 0.05
+# Like with like: the footprint template is rasterised at the blob's scale and then blurred and
+# thresholded as the camera's colour image is before segmentation. template_blur_px is the sensor
+# model's nominal blur (px, the Kinect colour stream's softness; config/sim.yaml camera_noise
+# blur_sigma models the same sensor); the threshold (coverage fraction at which a blurred edge pixel
+# enters the colour mask) is estimated per blob from the image (its interior and surrounding colours
+# run through the HSV boxes); default_coverage_threshold is used when that estimate is impossible.
+template_blur_px: 3.8
+# Gaussian smoothing (px) of the colour image before segmentation: it averages the pixel noise
+# away so that blob outlines are not ragged; the templates are blurred by the combined blur.
+denoise_blur_px: 1.5
+default_coverage_threshold: 0.5
+
+# S from the XOR score x = 1 - |A xor B| / |A or B|, a likelihood of the footprint given the blob:
+# s = exp(-max(0, similarity_reference_score - x) / T) with T = similarity_temperature *
+# similarity_reference_px / D, D the blob's equivalent diameter (px); similarity_temperature 0 = use
+# x itself. similarity_reference_score: what a correct match scores on these images (~0.92-0.96
+# from the ceiling and at the close look; the cross's thin arms ~0.88), so a correct match has S
+# near 1 at both distances. The temperature is the score deficit per factor e for a blob of the
+# reference size (the ceiling's ~20 px); it shrinks as 1/D because the overlap lost to a pixel of
+# outline noise is ~perimeter/area: from the ceiling, octagram and hexagon differ by 0-2 points
+# (ambiguous), the triangle by ~30 (certain); at the close look (~65 px) 5 points are decisive.
+similarity_temperature: 0.04
+similarity_reference_px: 20.0
+similarity_reference_score: 0.92
 
 # Smallest in-colour similarity (keeps every colour block of S fully positive: total support).
 similarity_floor: 0.001

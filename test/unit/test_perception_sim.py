@@ -51,3 +51,62 @@ def test_close_look_identifies_held_piece(world):
         res = perceiver.examine(rgb, depth, cam, b.id)
         assert res.belief.best(str(b.id)) == p["shape"]
         world.reset("s1_five_pieces", 0)
+
+
+def _htn_thresholds():
+    import yaml
+
+    from dual_arm_htn.config import CONFIG_DIR
+
+    with open(CONFIG_DIR / "htn.yaml") as f:
+        ex = yaml.safe_load(f)["examine"]
+    return float(ex["min_sim"]), float(ex["max_ent"])
+
+
+def _kit_belief(belief, kit, replace=None):
+    """The belief restricted to the scenario's kit of shapes (what the executive plans with), with
+    optionally one row replaced by a close look's similarity."""
+    from dual_arm_htn.perception.belief import Belief
+
+    cols = [c for c in belief.cols if c in kit]
+    S = np.array(belief.S)[:, [belief.cols.index(c) for c in cols]]
+    if replace is not None:
+        row, sim = replace
+        i = belief.rows.index(row)
+        S[i] = [sim.get(c, 0.0) for c in cols]
+    return Belief.from_similarity(belief.rows, cols, S)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_examine_test_from_ceiling_and_close_look(world, seed):
+    """Paper §V-B with config/htn.yaml's thresholds on s1_five_pieces: from the ceiling the triangle
+    and the lone red and blue pieces pass, octagram and hexagon do not (ambiguous); the close look
+    of every piece passes for its own shape and fails for the other shapes of its colour."""
+    from dual_arm_htn.htn.domain import examination_passes
+
+    min_sim, max_ent = _htn_thresholds()
+    world.reset("s1_five_pieces", seed)
+    perceiver = Perceiver(load_params(), world.puzzle, world.world_cfg)
+    obs, cam = _observe(world, perceiver)
+    truth = world.world_state()["pieces"]
+    kit = {p["shape"] for p in truth}
+    belief = _kit_belief(obs.belief, kit)
+    for p in truth:
+        b = min(obs.blobs, key=lambda b: np.linalg.norm(b.position[:2] - p["position"][:2]))
+        row = str(b.id)
+        ok, why = examination_passes(belief, row, p["shape"], min_sim, max_ent)
+        if p["shape"] in ("triangle", "square", "circle"):
+            assert ok, (p["shape"], why)
+        else:
+            assert not ok and belief.entropy(row) >= max_ent, (p["shape"], belief.entropy(row))
+        world.hold_at_close_look(p["id"], use_arm=False)
+        rgb, depth, _, _ = world.render_camera()
+        perceiver.last = obs
+        res = perceiver.examine(rgb, depth, cam, b.id)
+        world.reset("s1_five_pieces", seed)
+        close = _kit_belief(obs.belief, kit, (row, dict(zip(res.shapes, res.similarity))))
+        ok, why = examination_passes(close, row, p["shape"], min_sim, max_ent)
+        assert ok, (p["shape"], why)
+        for other in close.cols:
+            if other != p["shape"] and world.puzzle.shapes[other].colour == p["colour"]:
+                assert not examination_passes(close, row, other, min_sim, max_ent)[0]

@@ -191,3 +191,22 @@ def test_examine_errors(puzzle, camera, perceiver):
         perceiver.examine(rgb, depth, camera, obs.blobs[0].id)
     with pytest.raises(PerceptionError):
         perceiver.observe(rgb[:, :, 0], depth, camera)
+
+
+def test_blurred_template_matches_blurred_blob(puzzle):
+    """A 20-pixel triangle seen through a 3.8 px blur and a high mask threshold (green on the table)
+    loses its corners: the sharp footprint fits it poorly, the template put through the same blur
+    and threshold (cut by the sharp face, as the depth does) fits it well."""
+    import cv2
+
+    tri = puzzle.shapes["triangle"]
+    A = np.array([[0.0, -1.0], [-1.0, 0.0]]) * 388.0  # the ceiling's scale at the top faces
+    centre = np.array([30.3, 29.8])
+    sharp = rasterize(footprint_pixels(tri.polygon, 0.4, False, A, centre), (60, 60))
+    blurred = cv2.GaussianBlur(sharp.astype(np.float32), (0, 0), 4.1)
+    blob = (blurred > 0.55) & sharp
+    plain = best_alignment(blob, (0, 0), centre, tri.polygon, tri.symmetry, A)
+    like = best_alignment(blob, (0, 0), centre, tri.polygon, tri.symmetry, A, blur_px=4.1,
+                          threshold=0.55)
+    assert like.score > 0.95
+    assert like.score > plain.score + 0.1

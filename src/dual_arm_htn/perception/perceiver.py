@@ -43,8 +43,13 @@ class PerceptionParams:
     side_depth_tol: float
     coarse_step_deg: float
     fine_step_deg: float
+    template_blur_px: float
+    denoise_blur_px: float
+    default_coverage_threshold: float
     similarity_floor: float
     similarity_temperature: float
+    similarity_reference_px: float
+    similarity_reference_score: float
     sinkhorn_tol: float
     sinkhorn_max_iter: int
     track_gate: float
@@ -102,6 +107,16 @@ class PerceptionParams:
         for k in positive:
             if not values[k] > 0:
                 raise ConfigError(f"perception parameter {k!r} must be > 0, got {values[k]}")
+        if values["denoise_blur_px"] < 0:
+            raise ConfigError("perception parameter 'denoise_blur_px' must be >= 0")
+        if values["template_blur_px"] < 0:
+            raise ConfigError("perception parameter 'template_blur_px' must be >= 0")
+        if not 0 < values["default_coverage_threshold"] < 1:
+            raise ConfigError("perception parameter 'default_coverage_threshold' must be in (0, 1)")
+        if not values["similarity_reference_px"] > 0:
+            raise ConfigError("perception parameter 'similarity_reference_px' must be > 0")
+        if not 0 < values["similarity_reference_score"] <= 1:
+            raise ConfigError("perception parameter 'similarity_reference_score' must be in (0, 1]")
         if values["similarity_temperature"] < 0:
             raise ConfigError("perception parameter 'similarity_temperature' must be >= 0")
         if not 0 < values["similarity_floor"] < 1:
@@ -196,6 +211,7 @@ class _Component:
     centroid: np.ndarray  # (u, v)
     depth: float
     n_pixels: int
+    threshold: float = 0.5  # coverage fraction at which the camera's blurred colour enters the mask
 
 
 class BlobTracker:
@@ -302,6 +318,7 @@ class Perceiver:
             return []
         rgb = rgb[rv0:rv1, ru0:ru1]
         depth = depth[rv0:rv1, ru0:ru1]
+        rgb = self.denoise(rgb)
         out = []
         for colour, mask in self.colour_masks(rgb).items():
             n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
@@ -326,10 +343,62 @@ class Perceiver:
                     continue
                 d_face = float(np.median(d[face]))
                 centroid = np.array([us.mean() + u0, vs.mean() + v0])
+                th = self._coverage_threshold(depth, labels == lab, (x, y, w, h), d_face)
                 centroid += (ru0, rv0)
                 origin = (u0 + ru0, v0 + rv0)
-                out.append(_Component(colour, face, origin, centroid, d_face, len(us)))
+                out.append(_Component(colour, face, origin, centroid, d_face, len(us), th))
         return out
+
+    def denoise(self, rgb: np.ndarray) -> np.ndarray:
+        """The colour image smoothed by denoise_blur_px before segmentation: the pixel noise would
+        otherwise make a blob's outline ragged by a pixel or so, a large part of a 20-pixel blob."""
+        s = self.params.denoise_blur_px
+        if s <= 0:
+            return rgb
+        return cv2.GaussianBlur(np.ascontiguousarray(rgb), (0, 0), s)
+
+    @property
+    def total_blur_px(self) -> float:
+        """Blur of the image the masks are taken from: the camera's and the denoising's."""
+        return math.hypot(self.params.template_blur_px, self.params.denoise_blur_px)
+
+    def _coverage_threshold(self, depth: np.ndarray, colour_mask: np.ndarray, box,
+                            d_face: float) -> float:
+        """The fraction of a pixel's area that the piece must cover for the camera's (blurred) colour
+        there to enter the colour mask, estimated from the image itself.
+
+        A blurred edge pixel is a mix of the piece's colour and the background's, and the HSV boxes
+        accept it from some coverage on, which depends on the colours (red and yellow on the brown
+        table enter early, green and blue late) and on the light. The depth image is not blurred: its
+        pixels at the face's depth are the face itself, sharp. Blurring that face mask by the image's
+        blur gives each pixel's coverage; the threshold is the coverage level at which as many face
+        pixels are on as the colour mask has on the face.
+        """
+        default = self.params.default_coverage_threshold
+        blur = self.total_blur_px
+        if blur <= 0:
+            return default
+        x, y, w, h = box
+        reach = int(math.ceil(3.0 * blur))
+        H, W = depth.shape
+        u0, v0 = max(0, x - reach), max(0, y - reach)
+        u1, v1 = min(W, x + w + reach), min(H, y + h + reach)
+        d = depth[v0:v1, u0:u1]
+        near = (np.abs(d - d_face) <= self.params.side_depth_tol).astype(np.uint8)
+        on = colour_mask[v0:v1, u0:u1] & (near > 0)
+        k = int(np.count_nonzero(on))
+        if k == 0:
+            return default
+        # Only the depth region connected to the blob (not a neighbouring piece of the same height).
+        n, lab = cv2.connectedComponents(near, connectivity=8)
+        ids = np.unique(lab[on])
+        face = np.isin(lab, ids[ids > 0])
+        cover = cv2.GaussianBlur(face.astype(np.float32), (0, 0), blur,
+                                 borderType=cv2.BORDER_CONSTANT)
+        vals = np.sort(cover[face])
+        if k >= vals.size:
+            return float(min(max(vals[0] - 1e-3, 0.05), 0.95))
+        return float(min(max(0.5 * (vals[-k] + vals[-k - 1]), 0.05), 0.95))
 
     def _match(self, comp: _Component, camera: Camera, shapes: Sequence[str],
                mirror: Tuple[bool, ...]) -> Dict[str, Match]:
@@ -337,17 +406,42 @@ class Perceiver:
         return {
             s: best_alignment(comp.face, comp.origin, comp.centroid, self.puzzle.shapes[s].polygon,
                               self.puzzle.shapes[s].symmetry, a, mirror,
-                              self.params.coarse_step_deg, self.params.fine_step_deg)
+                              self.params.coarse_step_deg, self.params.fine_step_deg,
+                              self.total_blur_px, comp.threshold)
             for s in shapes
         }
 
-    def similarity_row(self, matches: Dict[str, Match], shapes: Sequence[str]) -> np.ndarray:
-        """S entries from the XOR scores: exp(-(1 - score) / temperature) (1 for a perfect overlap;
-        raw scores when the temperature is 0), floored so that the colour block stays positive."""
+    def similarity_row(self, matches: Dict[str, Match], shapes: Sequence[str],
+                       size_px: Optional[float] = None) -> np.ndarray:
+        """S entries from the XOR scores x, a likelihood of the footprint given the blob:
+        exp(-max(0, x_ref - x) / T), floored so that the colour block stays positive (raw scores when
+        the temperature is 0).
+
+        x_ref (similarity_reference_score) is what a correct match scores on a real image (pixels,
+        blur and noise keep it below 1): scores above it are no better evidence, so a correct match
+        gets S near 1 at any distance. The temperature scales with the blob's size: the overlap lost
+        to outline noise of about a pixel is about perimeter / area, i.e. inversely proportional
+        to the blob's diameter, so T = similarity_temperature * similarity_reference_px / size_px. A
+        5-point difference then means little from the ceiling (~20 px) and a lot at the close look
+        (~65 px), which is what the two views can tell.
+
+        :param size_px: the blob's equivalent diameter in pixels (None: the reference size).
+        """
         score = np.array([matches[s].score for s in shapes])
         t = self.params.similarity_temperature
-        sim = np.exp(-(1.0 - score) / t) if t > 0 else score
+        if t > 0:
+            if size_px is not None and size_px > 0:
+                t = t * self.params.similarity_reference_px / float(size_px)
+            deficit = np.maximum(0.0, self.params.similarity_reference_score - score)
+            sim = np.exp(-deficit / t)
+        else:
+            sim = score
         return floor_in_colour(sim, [True] * len(shapes), self.params.similarity_floor)
+
+    @staticmethod
+    def size_px(comp: "_Component") -> float:
+        """Equivalent diameter (px) of a component's face: that of the disc of its area."""
+        return math.sqrt(4.0 * comp.n_pixels / math.pi)
 
     @staticmethod
     def _contour(comp: _Component) -> np.ndarray:
@@ -404,7 +498,7 @@ class Perceiver:
         for k, ((comp, base, area), bid) in enumerate(zip(comps, ids)):
             shapes = self.puzzle.shapes_of(comp.colour)
             matches = self._match(comp, camera, shapes, (False,))
-            sim = self.similarity_row(matches, shapes)
+            sim = self.similarity_row(matches, shapes, self.size_px(comp))
             best = shapes[int(np.argmax(sim))]
             iso = self._isolation(k, outlines, [c.centroid for c, _, _ in comps], camera)
             blobs.append(BlobObservation(bid, comp.colour, base, matches[best].yaw, area, iso,
@@ -482,7 +576,7 @@ class Perceiver:
             )
         shapes = self.puzzle.shapes_of(colour)
         matches = self._match(best, camera, shapes, (True, False))
-        sim = self.similarity_row(matches, shapes)
+        sim = self.similarity_row(matches, shapes, self.size_px(best))
         return tuple(shapes), sim, best, matches
 
     def examine(self, rgb: np.ndarray, depth: np.ndarray, camera: Camera,

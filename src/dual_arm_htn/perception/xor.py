@@ -108,6 +108,8 @@ def best_alignment(
     mirror: Tuple[bool, ...] = (False,),
     coarse_deg: float = 6.0,
     fine_deg: float = 1.0,
+    blur_px: float = 0.0,
+    threshold: float = 0.5,
 ) -> Match:
     """Search the footprint's rotation (and optionally its mirror image) for the best XOR score.
 
@@ -122,6 +124,10 @@ def best_alignment(
     :param symmetry: rotational symmetry order (0 = any rotation).
     :param plane_to_image: 2x2 world-xy-offset -> pixel-offset map at the face's depth.
     :param mirror: which mirror states to try.
+    :param blur_px: Gaussian blur (px) the camera applies to the image before the colour mask is
+        taken; the footprint raster goes through the same blur and ``threshold`` (fraction of full
+        coverage) so that it is compared with the blob like with like (0: the sharp raster).
+    :param threshold: coverage fraction above which a blurred template pixel is on.
     """
     period = symmetry_period(symmetry)
     best = Match(-1.0, 0.0, False)
@@ -130,10 +136,15 @@ def best_alignment(
     px_per_m = math.sqrt(abs(np.linalg.det(plane_to_image)))
     poly = inset(polygon, 0.5 / px_per_m)
     origin = np.asarray(origin, dtype=float)
-    centre = (np.asarray(centroid_px, dtype=float) - origin) * _ONE
+    # The template is drawn into a buffer padded by the blur's reach (3 sigma) so that the blur sees
+    # the whole footprint, then cropped to the mask.
+    pad = int(math.ceil(3.0 * blur_px)) if blur_px > 0 else 0
+    centre = (np.asarray(centroid_px, dtype=float) - origin + pad) * _ONE
     A = plane_to_image * _ONE
-    buf = np.zeros(mask.shape, np.uint8)
+    H, W = mask.shape
+    buf = np.zeros((H + 2 * pad, W + 2 * pad), np.uint8 if pad == 0 else np.float32)
     n_mask = int(np.count_nonzero(mask))
+    level = float(threshold)
 
     def scores(yaws, mirrored: bool):
         """XOR scores of the footprint at several yaws (vertices computed in one go)."""
@@ -147,9 +158,16 @@ def best_alignment(
         for k in range(len(yaws)):
             buf[:] = 0
             cv2.fillPoly(buf, [pts[k].reshape(-1, 1, 2)], 1, lineType=cv2.LINE_8, shift=_SHIFT)
-            tmpl = buf.view(bool)
+            if pad:
+                blurred = cv2.GaussianBlur(buf, (0, 0), blur_px, borderType=cv2.BORDER_CONSTANT)
+                # The blob is the colour mask (of the blurred image) cut by the depth (sharp):
+                # the face's pixels, less those where the blurred colour has not enough of the piece.
+                inner = (slice(pad, pad + H), slice(pad, pad + W))
+                tmpl = (blurred[inner] > level) & (buf[inner] > 0.5)
+            else:
+                tmpl = buf.view(bool)
             inter = int(np.count_nonzero(mask & tmpl))
-            union = n_mask + int(np.count_nonzero(buf)) - inter
+            union = n_mask + int(np.count_nonzero(tmpl)) - inter
             out[k] = inter / union if union else 0.0
         return out
 
