@@ -364,8 +364,8 @@ class Perceiver:
 
     def _coverage_threshold(self, depth: np.ndarray, colour_mask: np.ndarray, box,
                             d_face: float) -> float:
-        """The fraction of a pixel's area that the piece must cover for the camera's (blurred) colour
-        there to enter the colour mask, estimated from the image itself.
+        """The fraction of a pixel's area that the piece must cover for the camera's (blurred)
+        colour there to enter the colour mask, estimated from the image itself.
 
         A blurred edge pixel is a mix of the piece's colour and the background's, and the HSV boxes
         accept it from some coverage on, which depends on the colours (red and yellow on the brown
@@ -414,8 +414,8 @@ class Perceiver:
     def similarity_row(self, matches: Dict[str, Match], shapes: Sequence[str],
                        size_px: Optional[float] = None) -> np.ndarray:
         """S entries from the XOR scores x, a likelihood of the footprint given the blob:
-        exp(-max(0, x_ref - x) / T), floored so that the colour block stays positive (raw scores when
-        the temperature is 0).
+        exp(-max(0, x_ref - x) / T), floored so that the colour block stays positive (raw scores
+        when the temperature is 0).
 
         x_ref (similarity_reference_score) is what a correct match scores on a real image (pixels,
         blur and noise keep it below 1): scores above it are no better evidence, so a correct match

@@ -160,8 +160,8 @@ def best_alignment(
             cv2.fillPoly(buf, [pts[k].reshape(-1, 1, 2)], 1, lineType=cv2.LINE_8, shift=_SHIFT)
             if pad:
                 blurred = cv2.GaussianBlur(buf, (0, 0), blur_px, borderType=cv2.BORDER_CONSTANT)
-                # The blob is the colour mask (of the blurred image) cut by the depth (sharp):
-                # the face's pixels, less those where the blurred colour has not enough of the piece.
+                # The blob is the colour mask (of the blurred image) cut by the depth (sharp): the
+                # face's pixels, less those where the blurred colour has too little of the piece.
                 inner = (slice(pad, pad + H), slice(pad, pad + W))
                 tmpl = (blurred[inner] > level) & (buf[inner] > 0.5)
             else:
