@@ -1,0 +1,144 @@
+// The motion planner core: IK, collision checks, OMPL joint-space planning for one arm or both,
+// straight-line Cartesian moves, time parameterisation and a cache of repeated queries. No ROS.
+#pragma once
+
+#include <ompl/base/SpaceInformation.h>
+#include <ompl/base/Planner.h>
+
+#include <array>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "dual_arm_htn/collision.h"
+#include "dual_arm_htn/kinematics.h"
+#include "dual_arm_htn/robot_model.h"
+#include "dual_arm_htn/trajectory.h"
+
+namespace dual_arm_htn {
+
+/** Everything the planner is configured with (the node fills it from its parameters). */
+struct PlannerConfig {
+  std::array<std::string, 2> base_link{{"world", "world"}};
+  std::array<std::string, 2> tip_link{{"picker_tool", "catcher_tool"}};
+  std::array<Vector7, 2> home{{Vector7::Zero(), Vector7::Zero()}};
+  Vector14 max_velocity = Vector14::Constant(1.0);      // rad/s
+  Vector14 max_acceleration = Vector14::Constant(1.0);  // rad/s^2
+  std::string planner = "RRTConnect";
+  double default_time_limit = 1.0;  // s
+  double range = 0.0;               // planner step (rad); 0 = OMPL's default
+  double simplify_time = 0.05;      // s for shortcutting a sampled path
+  // Collision padding levels (m): [0] exact, [1] the clearance every planned state keeps, the
+  // larger ones let the segment check take long certified steps far from obstacles.
+  std::vector<double> paddings{0.0, 0.004, 0.01, 0.02, 0.04, 0.08};
+  // Link pairs never checked beyond the automatic ones (see config/motion_planner.yaml).
+  std::vector<std::pair<std::string, std::string>> allowed_pairs{
+      {"picker_link_1", "picker_link_3"}, {"catcher_link_1", "catcher_link_3"}};
+  double resample_step = 0.05;            // rad between trajectory points
+  double cartesian_step = 0.01;           // m between IK points of a straight line
+  double cartesian_rot_step = 0.05;       // rad between IK points when the tool turns
+  double cartesian_max_joint_step = 0.2;  // rad: a larger change of a joint between points is a jump
+  double ik_timeout = 0.005;              // s
+  size_t cache_size = 20000;              // entries; the cache is emptied when full
+  unsigned int seed = 0;                  // OMPL's random seed; 0 = OMPL's own
+};
+
+/** A motion/plan query. */
+struct PlanRequest {
+  std::string arm;                // picker | catcher | both
+  std::vector<double> start;      // 7 or 14 (picker first)
+  std::vector<double> goal;       // same size as start, or empty for goal_poses
+  std::vector<Eigen::Isometry3d> goal_poses;  // 1 (one arm) or 2 (both: picker, catcher)
+  std::vector<double> other;      // one arm: the other's 7 joints; empty = its home
+  double time_limit = 0.0;        // s; 0 = default
+};
+
+/** A motion/plan_cartesian query. */
+struct CartesianRequest {
+  std::string arm;
+  std::vector<double> start;
+  std::vector<Eigen::Isometry3d> waypoints;
+  std::vector<double> other;
+  double max_step = 0.0;  // m; 0 = default
+  bool check_collisions = true;  // false: pieces (on the table and held) are ignored
+};
+
+/** The answer to a planning query. */
+struct TrajectoryResult {
+  bool success = false;
+  std::string error;
+  std::vector<std::string> joint_names;
+  std::vector<Eigen::VectorXd> path;  // geometric waypoints (the active joints)
+  TimedPath trajectory;
+  double duration = 0.0;       // s of motion
+  double planning_time = 0.0;  // wall s
+  double fraction = 0.0;       // Cartesian: share of the line achieved
+  bool cached = false;
+};
+
+/** The answer to motion/check_state. */
+struct StateCheckResult {
+  bool success = false;
+  std::string error;
+  bool in_collision = false;
+  std::vector<std::string> contacts;
+};
+
+/**
+ * One planner object per node. Not thread-safe: callers serialise the calls (the node spins on one
+ * thread and holds a lock).
+ */
+class MotionPlanner {
+ public:
+  /** Throws std::runtime_error / std::invalid_argument on an unusable URDF or configuration. */
+  MotionPlanner(const std::string& urdf, const PlannerConfig& config);
+  ~MotionPlanner();
+
+  IkResult computeIk(const std::string& arm, const Eigen::Isometry3d& pose,
+                     const std::vector<double>& seed, double timeout, bool avoid_collisions,
+                     const std::vector<double>& other);
+  TrajectoryResult plan(const PlanRequest& req);
+  TrajectoryResult planCartesian(const CartesianRequest& req);
+  StateCheckResult checkState(const std::vector<double>& picker, const std::vector<double>& catcher);
+  /** Replaces the pieces and the held piece (nullptr: none); returns the new scene version. */
+  int updateScene(const std::vector<PieceObject>& pieces, const HeldPiece* held);
+  int sceneVersion() const { return scene_version_; }
+
+  /**
+   * Whether the straight joint line a -> b is collision-free: every sample is free at a padding
+   * level whose margin covers the distance to the next sample, so the whole segment is certified
+   * free of contact with the exact geometry (no point can move further than the margin).
+   */
+  bool segmentFree(const Vector14& a, const Vector14& b, int active, bool ignore_pieces,
+                   double* last_valid = nullptr);
+  /** Whether a state keeps the planning clearance (padding level 1). */
+  bool stateValid(const Vector14& q, int active, bool ignore_pieces);
+
+  const RobotModel& model() const { return *model_; }
+  CollisionScene& scene() { return *scene_; }
+  ArmKinematics& kinematics(int arm) { return *kin_[arm]; }
+  const PlannerConfig& config() const { return config_; }
+  size_t cacheSize() const { return cache_.size(); }
+
+ private:
+  struct Space;
+  bool parseJoints(const std::vector<double>& v, int arm, const char* what, Vector7* q,
+                   std::string* error) const;
+  bool fullState(const std::string& arm, const std::vector<double>& start,
+                 const std::vector<double>& other, int* active, Vector14* q,
+                 std::string* error) const;
+  std::string collisionText(const Vector14& q, int active, bool ignore_pieces);
+  TrajectoryResult finish(const std::vector<Vector14>& path, int active, double t0);
+
+  PlannerConfig config_;
+  std::unique_ptr<RobotModel> model_;
+  std::unique_ptr<CollisionScene> scene_;
+  std::array<std::unique_ptr<ArmKinematics>, 2> kin_;
+  std::array<std::unique_ptr<Space>, 3> spaces_;  // by active - 1
+  Vector14 base_q_;  // the non-planned joints of the current query
+  int scene_version_ = 0;
+  std::unordered_map<std::string, TrajectoryResult> cache_;
+};
+
+}  // namespace dual_arm_htn

@@ -1,0 +1,607 @@
+#include "dual_arm_htn/motion_planner.h"
+
+#include <ompl/base/MotionValidator.h>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/PathSimplifier.h>
+#include <ompl/geometric/planners/kpiece/KPIECE1.h>
+#include <ompl/geometric/planners/kpiece/LBKPIECE1.h>
+#include <ompl/geometric/planners/prm/PRM.h>
+#include <ompl/geometric/planners/rrt/BiTRRT.h>
+#include <ompl/geometric/planners/rrt/RRT.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+#include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+
+namespace dual_arm_htn {
+
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+namespace {
+
+double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+int activeOf(const std::string& arm) {
+  if (arm == "picker") return kActivePicker;
+  if (arm == "catcher") return kActiveCatcher;
+  if (arm == "both") return kActiveBoth;
+  return 0;
+}
+
+// First joint index and count of the planned joints.
+int offsetOf(int active) { return active == kActiveCatcher ? kArmJoints : 0; }
+int dimOf(int active) { return active == kActiveBoth ? kAllJoints : kArmJoints; }
+
+void put(std::string* key, const void* p, size_t n) { key->append(static_cast<const char*>(p), n); }
+void put(std::string* key, const std::vector<double>& v) {
+  const size_t n = v.size();
+  put(key, &n, sizeof n);
+  put(key, v.data(), n * sizeof(double));
+}
+void put(std::string* key, const Eigen::Isometry3d& t) { put(key, t.data(), 16 * sizeof(double)); }
+
+bool finitePose(const Eigen::Isometry3d& t) { return t.matrix().allFinite(); }
+
+}  // namespace
+
+struct MotionPlanner::Space {
+  int active = 0, dim = 0, offset = 0;
+  ob::StateSpacePtr space;
+  ob::SpaceInformationPtr si;
+  ob::PlannerPtr planner;
+  std::shared_ptr<og::PathSimplifier> simplifier;
+};
+
+namespace {
+
+// OMPL's segment check, replaced by the certified one of MotionPlanner::segmentFree.
+class CertifiedMotionValidator : public ob::MotionValidator {
+ public:
+  CertifiedMotionValidator(ob::SpaceInformation* si, std::function<Vector14(const ob::State*)> full,
+                           std::function<bool(const Vector14&, const Vector14&, double*)> free)
+      : ob::MotionValidator(si), full_(std::move(full)), free_(std::move(free)) {}
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    const bool ok = free_(full_(s1), full_(s2), nullptr);
+    ok ? ++valid_ : ++invalid_;
+    return ok;
+  }
+  bool checkMotion(const ob::State* s1, const ob::State* s2,
+                   std::pair<ob::State*, double>& last_valid) const override {
+    double lv = 0.0;
+    const bool ok = free_(full_(s1), full_(s2), &lv);
+    if (!ok) {
+      last_valid.second = lv;
+      if (last_valid.first) si_->getStateSpace()->interpolate(s1, s2, lv, last_valid.first);
+      ++invalid_;
+    } else {
+      ++valid_;
+    }
+    return ok;
+  }
+
+ private:
+  std::function<Vector14(const ob::State*)> full_;
+  std::function<bool(const Vector14&, const Vector14&, double*)> free_;
+};
+
+ob::PlannerPtr makePlanner(const std::string& name, const ob::SpaceInformationPtr& si, double range) {
+  ob::PlannerPtr p;
+  if (name == "RRTConnect") {
+    auto r = std::make_shared<og::RRTConnect>(si);
+    if (range > 0) r->setRange(range);
+    p = r;
+  } else if (name == "RRT") {
+    auto r = std::make_shared<og::RRT>(si);
+    if (range > 0) r->setRange(range);
+    p = r;
+  } else if (name == "BiTRRT") {
+    auto r = std::make_shared<og::BiTRRT>(si);
+    if (range > 0) r->setRange(range);
+    p = r;
+  } else if (name == "LBKPIECE1") {
+    auto r = std::make_shared<og::LBKPIECE1>(si);
+    if (range > 0) r->setRange(range);
+    p = r;
+  } else if (name == "KPIECE1") {
+    auto r = std::make_shared<og::KPIECE1>(si);
+    if (range > 0) r->setRange(range);
+    p = r;
+  } else if (name == "PRM") {
+    p = std::make_shared<og::PRM>(si);
+  } else {
+    throw std::invalid_argument("unknown planner '" + name +
+                                "' (RRTConnect, RRT, BiTRRT, LBKPIECE1, KPIECE1, PRM)");
+  }
+  p->setup();
+  return p;
+}
+
+}  // namespace
+
+MotionPlanner::MotionPlanner(const std::string& urdf, const PlannerConfig& config)
+    : config_(config) {
+  ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
+  if (config_.seed != 0) ompl::RNG::setSeed(config_.seed);
+  if (!(config_.default_time_limit > 0)) throw std::invalid_argument("default_time_limit must be > 0");
+  if (!(config_.resample_step > 0)) throw std::invalid_argument("resample_step must be > 0");
+  if (!(config_.cartesian_step > 0) || !(config_.cartesian_rot_step > 0) ||
+      !(config_.cartesian_max_joint_step > 0))
+    throw std::invalid_argument("cartesian steps must be > 0");
+  if (!(config_.ik_timeout > 0)) throw std::invalid_argument("ik_timeout must be > 0");
+  if (config_.paddings.size() < 2) throw std::invalid_argument("need at least two padding levels");
+  for (int j = 0; j < kAllJoints; ++j)
+    if (!(config_.max_velocity[j] > 0) || !(config_.max_acceleration[j] > 0))
+      throw std::invalid_argument("joint velocity and acceleration limits must be > 0");
+  model_ = std::make_unique<RobotModel>(urdf);
+  scene_ = std::make_unique<CollisionScene>(*model_, config_.paddings, config_.allowed_pairs);
+  for (int a = 0; a < 2; ++a) {
+    kin_[a] = std::make_unique<ArmKinematics>(*model_, a, config_.base_link[a], config_.tip_link[a]);
+    for (int j = 0; j < kArmJoints; ++j) {
+      const double h = config_.home[a][j];
+      if (!(h >= model_->lower()[a * kArmJoints + j] && h <= model_->upper()[a * kArmJoints + j]))
+        throw std::invalid_argument(std::string(armName(a)) + " home is outside the joint limits");
+    }
+  }
+  base_q_ << config_.home[0], config_.home[1];
+  for (int active = 1; active <= 3; ++active) {
+    auto sp = std::make_unique<Space>();
+    sp->active = active;
+    sp->dim = dimOf(active);
+    sp->offset = offsetOf(active);
+    auto rv = std::make_shared<ob::RealVectorStateSpace>(sp->dim);
+    ob::RealVectorBounds bounds(sp->dim);
+    for (int j = 0; j < sp->dim; ++j) {
+      bounds.setLow(j, model_->lower()[sp->offset + j]);
+      bounds.setHigh(j, model_->upper()[sp->offset + j]);
+    }
+    rv->setBounds(bounds);
+    sp->space = rv;
+    sp->si = std::make_shared<ob::SpaceInformation>(sp->space);
+    const int off = sp->offset, dim = sp->dim;
+    auto full = [this, off, dim](const ob::State* s) {
+      Vector14 q = base_q_;
+      const double* v = s->as<ob::RealVectorStateSpace::StateType>()->values;
+      for (int j = 0; j < dim; ++j) q[off + j] = v[j];
+      return q;
+    };
+    sp->si->setStateValidityChecker(
+        [this, full, active](const ob::State* s) { return stateValid(full(s), active, false); });
+    sp->si->setMotionValidator(std::make_shared<CertifiedMotionValidator>(
+        sp->si.get(), full, [this, active](const Vector14& a, const Vector14& b, double* lv) {
+          return segmentFree(a, b, active, false, lv);
+        }));
+    sp->si->setup();
+    sp->planner = makePlanner(config_.planner, sp->si, config_.range);
+    sp->simplifier = std::make_shared<og::PathSimplifier>(sp->si);
+    spaces_[active - 1] = std::move(sp);
+  }
+}
+
+MotionPlanner::~MotionPlanner() = default;
+
+bool MotionPlanner::stateValid(const Vector14& q, int active, bool ignore_pieces) {
+  return !scene_->inCollision(q, 1, active, ignore_pieces);
+}
+
+bool MotionPlanner::segmentFree(const Vector14& a, const Vector14& b, int active,
+                                bool ignore_pieces, double* last_valid) {
+  if (last_valid) *last_valid = 0.0;
+  const Vector14 d = b - a;
+  const double dist = d.cwiseAbs().cwiseProduct(scene_->reach()).sum();  // bound on point travel (m)
+  const int top = scene_->usableLevels() - 1;
+  int level = 1;
+  double s = 0.0;
+  for (;;) {
+    const Vector14 q = a + s * d;
+    int l = std::min(level + 1, top);
+    while (l >= 1 && scene_->inCollision(q, l, active, ignore_pieces)) --l;
+    if (l < 1) return false;
+    // Free with margin p: every other body is >= 2p away, and no point moves more than p within
+    // a joint-space distance of p / dist along the line, so that stretch is free.
+    if (last_valid) *last_valid = s;
+    if (s >= 1.0 || dist < 1e-12) return true;
+    level = l;
+    s = std::min(1.0, s + scene_->padding(l) / dist);
+  }
+}
+
+bool MotionPlanner::parseJoints(const std::vector<double>& v, int arm, const char* what, Vector7* q,
+                                std::string* error) const {
+  if (v.empty()) {
+    *q = config_.home[arm];
+    return true;
+  }
+  if (v.size() != static_cast<size_t>(kArmJoints)) {
+    *error = std::string(what) + ": expected 7 joint values for the " + armName(arm) + ", got " +
+             std::to_string(v.size());
+    return false;
+  }
+  for (int j = 0; j < kArmJoints; ++j) {
+    const double x = v[j], lo = model_->lower()[arm * kArmJoints + j],
+                 hi = model_->upper()[arm * kArmJoints + j];
+    if (!std::isfinite(x)) {
+      *error = std::string(what) + ": joint " + std::to_string(j + 1) + " is not a finite number";
+      return false;
+    }
+    // A hair outside the limits (rounding by a driver) is clamped, more is an error.
+    if (x < lo - 1e-6 || x > hi + 1e-6) {
+      std::ostringstream os;
+      os << what << ": " << model_->jointNames()[arm * kArmJoints + j] << " = " << x
+         << " is outside its limits [" << lo << ", " << hi << "]";
+      *error = os.str();
+      return false;
+    }
+    (*q)[j] = std::max(lo, std::min(hi, x));
+  }
+  return true;
+}
+
+bool MotionPlanner::fullState(const std::string& arm, const std::vector<double>& start,
+                              const std::vector<double>& other, int* active, Vector14* q,
+                              std::string* error) const {
+  *active = activeOf(arm);
+  if (*active == 0) {
+    *error = "unknown arm '" + arm + "' (picker, catcher or both)";
+    return false;
+  }
+  Vector7 p, c;
+  if (*active == kActiveBoth) {
+    if (start.size() != static_cast<size_t>(kAllJoints)) {
+      *error = "start: expected 14 joint values (picker first) for both arms, got " +
+               std::to_string(start.size());
+      return false;
+    }
+    if (!other.empty()) {
+      *error = "other_joints must be empty when both arms move";
+      return false;
+    }
+    if (!parseJoints({start.begin(), start.begin() + 7}, kPicker, "start", &p, error) ||
+        !parseJoints({start.begin() + 7, start.end()}, kCatcher, "start", &c, error))
+      return false;
+  } else {
+    const int a = *active == kActivePicker ? kPicker : kCatcher;
+    if (start.empty()) {
+      *error = "start: expected 7 joint values for the " + std::string(armName(a)) + ", got 0";
+      return false;
+    }
+    Vector7& mine = a == kPicker ? p : c;
+    Vector7& theirs = a == kPicker ? c : p;
+    if (!parseJoints(start, a, "start", &mine, error) ||
+        !parseJoints(other, 1 - a, "other_joints", &theirs, error))
+      return false;
+  }
+  *q << p, c;
+  return true;
+}
+
+std::string MotionPlanner::collisionText(const Vector14& q, int active, bool ignore_pieces) {
+  std::vector<std::string> contacts;
+  scene_->inCollision(q, 1, active, ignore_pieces, &contacts);
+  std::string s;
+  for (const auto& c : contacts) {
+    std::string pair = c;
+    pair.replace(pair.find(' '), 1, " - ");
+    s += (s.empty() ? "" : ", ") + pair;
+  }
+  if (!scene_->inCollision(q, 0, active, ignore_pieces))
+    s += " (closer than the clearance of " + std::to_string(scene_->padding(1)) + " m)";
+  return s;
+}
+
+IkResult MotionPlanner::computeIk(const std::string& arm, const Eigen::Isometry3d& pose,
+                                  const std::vector<double>& seed, double timeout,
+                                  bool avoid_collisions, const std::vector<double>& other) {
+  IkResult res;
+  const int a = armIndex(arm);
+  if (a < 0) {
+    res.error = "unknown arm '" + arm + "' (picker or catcher)";
+    return res;
+  }
+  if (!finitePose(pose)) {
+    res.error = "pose is not finite";
+    return res;
+  }
+  if (!std::isfinite(timeout) || timeout < 0) {
+    res.error = "timeout must be >= 0 (0 = default)";
+    return res;
+  }
+  Vector7 s, o;
+  if (seed.empty()) {
+    s = 0.5 * (kin_[a]->lower() + kin_[a]->upper());
+  } else if (!parseJoints(seed, a, "seed", &s, &res.error)) {
+    return res;
+  }
+  if (!parseJoints(other, 1 - a, "other_joints", &o, &res.error)) return res;
+  IkOptions opt;
+  opt.timeout = timeout > 0 ? timeout : config_.ik_timeout;
+  const int active = a == kPicker ? kActivePicker : kActiveCatcher;
+  if (avoid_collisions)
+    opt.accept = [this, a, o, active](const Vector7& q) {
+      Vector14 full;
+      if (a == kPicker) full << q, o; else full << o, q;
+      return stateValid(full, active, false);
+    };
+  return kin_[a]->solve(pose, s, opt);
+}
+
+StateCheckResult MotionPlanner::checkState(const std::vector<double>& picker,
+                                           const std::vector<double>& catcher) {
+  StateCheckResult res;
+  Vector7 p, c;
+  if (!parseJoints(picker, kPicker, "picker_joints", &p, &res.error) ||
+      !parseJoints(catcher, kCatcher, "catcher_joints", &c, &res.error))
+    return res;
+  Vector14 q;
+  q << p, c;
+  res.success = true;
+  res.in_collision = scene_->inCollision(q, 0, kActiveBoth, false, &res.contacts);
+  return res;
+}
+
+int MotionPlanner::updateScene(const std::vector<PieceObject>& pieces, const HeldPiece* held) {
+  scene_->setPieces(pieces);
+  scene_->setHeld(held);
+  cache_.clear();
+  return ++scene_version_;
+}
+
+TrajectoryResult MotionPlanner::finish(const std::vector<Vector14>& path, int active, double t0) {
+  TrajectoryResult res;
+  const int off = offsetOf(active), dim = dimOf(active);
+  for (int j = 0; j < dim; ++j) res.joint_names.push_back(model_->jointNames()[off + j]);
+  for (const Vector14& q : path) res.path.push_back(q.segment(off, dim));
+  res.trajectory = parameterize(res.path, config_.max_velocity.segment(off, dim),
+                                config_.max_acceleration.segment(off, dim), config_.resample_step);
+  res.duration = res.trajectory.duration;
+  res.success = true;
+  res.fraction = 1.0;
+  res.planning_time = now() - t0;
+  return res;
+}
+
+TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
+  const double t0 = now();
+  TrajectoryResult fail;
+  auto error = [&](const std::string& e) {
+    fail.error = e;
+    fail.planning_time = now() - t0;
+    return fail;
+  };
+  int active;
+  Vector14 start;
+  if (!fullState(req.arm, req.start, req.other, &active, &start, &fail.error)) return error(fail.error);
+  const int off = offsetOf(active), dim = dimOf(active);
+  if (!std::isfinite(req.time_limit) || req.time_limit < 0)
+    return error("time_limit must be >= 0 (0 = the default)");
+  const double limit = req.time_limit > 0 ? req.time_limit : config_.default_time_limit;
+  if (!req.goal.empty() && !req.goal_poses.empty()) return error("give goal or goal_poses, not both");
+  if (req.goal.empty() && req.goal_poses.empty()) return error("no goal: give goal or goal_poses");
+  for (const auto& p : req.goal_poses)
+    if (!finitePose(p)) return error("goal_poses: a pose is not finite");
+
+  std::string key = "plan";
+  key += req.arm;
+  put(&key, req.start);
+  put(&key, req.goal);
+  for (const auto& p : req.goal_poses) put(&key, p);
+  put(&key, req.other);
+  put(&key, &scene_version_, sizeof scene_version_);
+  auto hit = cache_.find(key);
+  if (hit != cache_.end()) {
+    TrajectoryResult r = hit->second;
+    r.cached = true;
+    r.planning_time = now() - t0;
+    return r;
+  }
+  auto remember = [&](const TrajectoryResult& r) {
+    if (cache_.size() >= config_.cache_size) cache_.clear();
+    cache_[key] = r;
+    return r;
+  };
+
+  base_q_ = start;
+  if (!stateValid(start, active, false))
+    return error("start in collision: " + collisionText(start, active, false));
+  Vector14 goal = start;
+  if (!req.goal.empty()) {
+    if (req.goal.size() != static_cast<size_t>(dim))
+      return error("goal: expected " + std::to_string(dim) + " joint values, got " +
+                   std::to_string(req.goal.size()));
+    Vector7 g;
+    for (int a = 0; a < 2; ++a) {
+      if (!(active & (1 << a))) continue;
+      const int o = active == kActiveBoth ? a * kArmJoints : 0;
+      if (!parseJoints({req.goal.begin() + o, req.goal.begin() + o + kArmJoints}, a, "goal", &g,
+                       &fail.error))
+        return error(fail.error);
+      goal.segment(a * kArmJoints, kArmJoints) = g;
+    }
+  } else {
+    const size_t want = active == kActiveBoth ? 2 : 1;
+    if (req.goal_poses.size() != want)
+      return error("goal_poses: expected " + std::to_string(want) + " pose(s), got " +
+                   std::to_string(req.goal_poses.size()));
+    // IK nearest the start, free of collision with the other arm where it is at that moment;
+    // for both arms the catcher is solved again against the picker's goal if the pair collides.
+    int k = 0;
+    for (int a = 0; a < 2; ++a) {
+      if (!(active & (1 << a))) continue;
+      IkOptions opt;
+      opt.timeout = config_.ik_timeout;
+      const int one = a == kPicker ? kActivePicker : kActiveCatcher;
+      opt.accept = [this, a, one](const Vector7& q) {
+        Vector14 full = base_q_;
+        full.segment(a * kArmJoints, kArmJoints) = q;
+        return stateValid(full, one, false);
+      };
+      IkResult ik = kin_[a]->solve(req.goal_poses[k++], start.segment(a * kArmJoints, kArmJoints), opt);
+      if (!ik.success) return remember(error("goal pose of the " + std::string(armName(a)) + ": " + ik.error));
+      goal.segment(a * kArmJoints, kArmJoints) = ik.q;
+    }
+    if (active == kActiveBoth && !stateValid(goal, active, false)) {
+      IkOptions opt;
+      opt.timeout = config_.ik_timeout;
+      opt.accept = [this, &goal](const Vector7& q) {
+        Vector14 full = goal;
+        full.segment(kArmJoints, kArmJoints) = q;
+        return stateValid(full, kActiveBoth, false);
+      };
+      IkResult ik = kin_[kCatcher]->solve(req.goal_poses[1], start.segment(kArmJoints, kArmJoints), opt);
+      if (ik.success) goal.segment(kArmJoints, kArmJoints) = ik.q;
+    }
+  }
+  if (!stateValid(goal, active, false))
+    return remember(error("goal in collision: " + collisionText(goal, active, false)));
+
+  // Most queries of the task planner are easy: try the straight joint line first.
+  if (segmentFree(start, goal, active, false)) return remember(finish({start, goal}, active, t0));
+
+  Space& sp = *spaces_[active - 1];
+  auto pdef = std::make_shared<ob::ProblemDefinition>(sp.si);
+  ob::ScopedState<> s(sp.space), g(sp.space);
+  for (int j = 0; j < dim; ++j) {
+    s[j] = start[off + j];
+    g[j] = goal[off + j];
+  }
+  pdef->setStartAndGoalStates(s, g);
+  sp.planner->clear();
+  sp.planner->setProblemDefinition(pdef);
+  const double left = limit - (now() - t0);
+  if (left <= 0) return error("time limit of " + std::to_string(limit) + " s spent before planning");
+  const ob::PlannerStatus st = sp.planner->solve(ob::timedPlannerTerminationCondition(left));
+  if (st != ob::PlannerStatus::EXACT_SOLUTION) {
+    // Not cached: a later try with more time may succeed.
+    return error("no collision-free path found by " + config_.planner + " in " +
+                 std::to_string(limit) + " s (" + st.asString() + ")");
+  }
+  auto path = std::static_pointer_cast<og::PathGeometric>(pdef->getSolutionPath());
+  og::PathGeometric simple(*path);
+  sp.simplifier->reduceVertices(simple);
+  sp.simplifier->shortcutPath(simple);
+  sp.simplifier->reduceVertices(simple);
+  std::vector<Vector14> wp;
+  for (size_t i = 0; i < simple.getStateCount(); ++i) {
+    Vector14 q = base_q_;
+    const double* v = simple.getState(i)->as<ob::RealVectorStateSpace::StateType>()->values;
+    for (int j = 0; j < dim; ++j) q[off + j] = v[j];
+    wp.push_back(q);
+  }
+  wp.front() = start;  // exact ends, as requested
+  wp.back() = goal;
+  return remember(finish(wp, active, t0));
+}
+
+TrajectoryResult MotionPlanner::planCartesian(const CartesianRequest& req) {
+  const double t0 = now();
+  TrajectoryResult fail;
+  auto error = [&](const std::string& e) {
+    fail.error = e;
+    fail.planning_time = now() - t0;
+    return fail;
+  };
+  const int a = armIndex(req.arm);
+  if (a < 0) return error("unknown arm '" + req.arm + "' (picker or catcher)");
+  int active;
+  Vector14 start;
+  if (!fullState(req.arm, req.start, req.other, &active, &start, &fail.error)) return error(fail.error);
+  if (req.waypoints.empty()) return error("no waypoints");
+  for (const auto& p : req.waypoints)
+    if (!finitePose(p)) return error("waypoints: a pose is not finite");
+  if (!std::isfinite(req.max_step) || req.max_step < 0) return error("max_step must be >= 0 (0 = default)");
+  const double step = req.max_step > 0 ? req.max_step : config_.cartesian_step;
+  const bool ignore = !req.check_collisions;
+
+  std::string key = "cart";
+  key += req.arm;
+  put(&key, req.start);
+  for (const auto& p : req.waypoints) put(&key, p);
+  put(&key, req.other);
+  put(&key, &step, sizeof step);
+  put(&key, &ignore, sizeof ignore);
+  put(&key, &scene_version_, sizeof scene_version_);
+  auto hit = cache_.find(key);
+  if (hit != cache_.end()) {
+    TrajectoryResult r = hit->second;
+    r.cached = true;
+    r.planning_time = now() - t0;
+    return r;
+  }
+  auto remember = [&](const TrajectoryResult& r) {
+    if (cache_.size() >= config_.cache_size) cache_.clear();
+    cache_[key] = r;
+    return r;
+  };
+  base_q_ = start;
+  if (!stateValid(start, active, ignore))
+    return error("start in collision: " + collisionText(start, active, ignore));
+
+  ArmKinematics& kin = *kin_[a];
+  Eigen::Isometry3d from = kin.forward(start.segment(a * kArmJoints, kArmJoints));
+  // Counting the interpolation points first, so that `fraction` is a share of the whole move.
+  std::vector<int> counts;
+  int total = 0;
+  {
+    Eigen::Isometry3d f = from;
+    for (const auto& to : req.waypoints) {
+      const double dist = (to.translation() - f.translation()).norm();
+      const double ang = Eigen::AngleAxisd(f.linear().transpose() * to.linear()).angle();
+      const int n = std::max(1, static_cast<int>(std::ceil(std::max(dist / step, ang / config_.cartesian_rot_step))));
+      counts.push_back(n);
+      total += n;
+      f = to;
+    }
+  }
+  std::vector<Vector14> path{start};
+  Vector14 q = start;
+  int done = 0;
+  IkOptions opt;
+  opt.timeout = config_.ik_timeout;
+  for (size_t w = 0; w < req.waypoints.size(); ++w) {
+    const Eigen::Isometry3d& to = req.waypoints[w];
+    const Eigen::Quaterniond qa(from.linear()), qb(to.linear());
+    for (int k = 1; k <= counts[w]; ++k) {
+      const double s = static_cast<double>(k) / counts[w];
+      Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+      pose.translation() = (1 - s) * from.translation() + s * to.translation();
+      pose.linear() = qa.slerp(s, qb).toRotationMatrix();
+      const Vector7 prev = q.segment(a * kArmJoints, kArmJoints);
+      IkResult ik = kin.solve(pose, prev, opt);
+      std::string why;
+      if (!ik.success) {
+        why = "no IK solution";
+      } else if ((ik.q - prev).cwiseAbs().maxCoeff() > config_.cartesian_max_joint_step) {
+        why = "a joint jump of " + std::to_string((ik.q - prev).cwiseAbs().maxCoeff()) + " rad";
+      } else {
+        Vector14 next = q;
+        next.segment(a * kArmJoints, kArmJoints) = ik.q;
+        if (!segmentFree(q, next, active, ignore)) {
+          why = "a collision (" + collisionText(next, active, ignore) + ")";
+        } else {
+          q = next;
+          path.push_back(q);
+          ++done;
+          continue;
+        }
+      }
+      fail.fraction = static_cast<double>(done) / total;
+      std::ostringstream os;
+      os << "straight line to waypoint " << w + 1 << " of " << req.waypoints.size() << " blocked by "
+         << why << " after " << static_cast<int>(100 * fail.fraction) << "% of the path";
+      return remember(error(os.str()));
+    }
+    from = to;
+  }
+  return remember(finish(path, active, t0));
+}
+
+}  // namespace dual_arm_htn

@@ -1,0 +1,334 @@
+// Collision checking, time parameterisation and planning on the puzzle scene.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "dual_arm_htn/motion_planner.h"
+#include "dual_arm_htn/puzzle_shapes.h"
+
+using namespace dual_arm_htn;
+
+namespace {
+
+const double kDenseStep = 0.01;  // m: largest point travel between two states of the dense re-check
+
+std::string readUrdf() {
+  std::ifstream f(DUAL_ARM_URDF);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+PlannerConfig testConfig() {
+  PlannerConfig c;
+  const Vector7 home = (Vector7() << 0.0, -1.9, 0.0, 2.9, 0.0, 0.0, 0.0).finished();  // world.yaml
+  c.home = {home, home};
+  c.seed = 42;
+  return c;
+}
+
+// Ten pieces on the picker's half of the table (y > 0), as a scenario lays them out.
+std::vector<PieceObject> puzzlePieces() {
+  std::vector<PieceObject> out;
+  for (int i = 0; i < 10; ++i) {
+    PieceObject p;
+    p.id = std::to_string(i);
+    p.radius = 0.03;
+    p.height = 0.03;
+    p.pose.translation() = Eigen::Vector3d(0.25 + 0.12 * (i % 5), 0.08 + 0.15 * (i / 5), 0.70);
+    out.push_back(p);
+  }
+  return out;
+}
+
+class Planning : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    planner_ = new MotionPlanner(readUrdf(), testConfig());
+    planner_->updateScene(puzzlePieces(), nullptr);
+  }
+  static void TearDownTestSuite() { delete planner_; }
+
+  // A random configuration that keeps the planning clearance.
+  Vector14 randomValid(std::mt19937& rng, int active, const Vector14& base) {
+    const RobotModel& m = planner_->model();
+    for (;;) {
+      Vector14 q = base;
+      for (int j = 0; j < kAllJoints; ++j)
+        if (active & (1 << (j / kArmJoints)))
+          q[j] = std::uniform_real_distribution<double>(m.lower()[j], m.upper()[j])(rng);
+      if (planner_->stateValid(q, kActiveBoth, false)) return q;
+    }
+  }
+
+  // The dense re-check: every state at most kDenseStep of point travel apart along each segment
+  // is checked against the exact geometry, every pair (both arms, static set-up, pieces).
+  bool denseFree(const std::vector<Eigen::VectorXd>& path, int offset, const Vector14& base,
+                 std::string* where) {
+    const Vector14 reach = planner_->scene().reach();
+    for (size_t i = 1; i < path.size(); ++i) {
+      Vector14 a = base, b = base;
+      a.segment(offset, path[i].size()) = path[i - 1];
+      b.segment(offset, path[i].size()) = path[i];
+      const double travel = (b - a).cwiseAbs().cwiseProduct(reach).sum();
+      const int n = std::max(1, static_cast<int>(std::ceil(travel / kDenseStep)));
+      for (int k = 0; k <= n; ++k) {
+        const Vector14 q = a + (b - a) * (static_cast<double>(k) / n);
+        std::vector<std::string> contacts;
+        if (planner_->scene().inCollision(q, 0, kActiveBoth, false, &contacts)) {
+          *where = "segment " + std::to_string(i) + ": " + contacts.front();
+          return false;
+        }
+      }
+    }
+    return true;
+  }
+
+  static MotionPlanner* planner_;
+};
+MotionPlanner* Planning::planner_ = nullptr;
+
+std::vector<double> vec(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
+
+TEST(Trajectory, StraightLineIsATrapezoid) {
+  const Eigen::VectorXd v = Eigen::VectorXd::Constant(2, 1.0), a = Eigen::VectorXd::Constant(2, 1.0);
+  Eigen::VectorXd p0 = Eigen::VectorXd::Zero(2), p1(2), p2(2);
+  p1 << 1.0, 0.0;   // 1 rad: 1 s up to 1 rad/s, 1 s down
+  p2 << 0.5, 0.25;  // 0.5 rad on the slowest joint: triangular, 2 sqrt(0.5) s
+  EXPECT_NEAR(parameterize({p0, p1}, v, a, 0.05).duration, 2.0, 1e-9);
+  const TimedPath tp = parameterize({p0, p2}, v, a, 0.05);
+  EXPECT_NEAR(tp.duration, 2 * std::sqrt(0.5), 1e-9);
+  // Both joints arrive together (synchronised) and the path is followed exactly.
+  for (size_t i = 0; i < tp.q.size(); ++i) EXPECT_NEAR(tp.q[i][1], 0.5 * tp.q[i][0], 1e-12);
+}
+
+TEST(Trajectory, LimitsHoldAndCornersNeedNoStop) {
+  Eigen::VectorXd v(3), a(3);
+  v << 1.0, 0.5, 1.0;
+  a << 1.0, 1.0, 0.5;
+  std::vector<Eigen::VectorXd> wp(3, Eigen::VectorXd::Zero(3));
+  wp[1] << 1.0, 0.5, 0.0;
+  wp[2] << 2.0, 0.6, 0.8;
+  const TimedPath tp = parameterize(wp, v, a, 0.05);
+  EXPECT_DOUBLE_EQ(tp.qd.front().norm(), 0.0);
+  EXPECT_DOUBLE_EQ(tp.qd.back().norm(), 0.0);
+  for (size_t i = 1; i < tp.t.size(); ++i) {
+    const double dt = tp.t[i] - tp.t[i - 1];
+    ASSERT_GT(dt, 0.0);
+    const Eigen::VectorXd vel = (tp.q[i] - tp.q[i - 1]) / dt;  // mean velocity on the piece
+    for (int j = 0; j < 3; ++j) EXPECT_LE(std::abs(vel[j]), v[j] + 1e-9);
+  }
+  // Faster than stopping at the corner: the two segments' own trapezoids added up.
+  const double stop = parameterize({wp[0], wp[1]}, v, a, 0.05).duration +
+                      parameterize({wp[1], wp[2]}, v, a, 0.05).duration;
+  EXPECT_LT(tp.duration, stop);
+}
+
+TEST(PuzzleShapes, EnclosingRadii) {
+  EXPECT_NEAR(footprintRadius(footprint("regular", {6, 0.026, 0.0})), 0.026, 1e-9);
+  EXPECT_NEAR(footprintRadius(footprint("star", {8, 0.028, 0.021})), 0.028, 1e-9);
+  EXPECT_NEAR(footprintRadius(footprint("ellipse", {0.030, 0.019})), 0.030, 1e-9);
+  // A quarter disc of radius 0.042 about its centroid: the arc's ends are farthest.
+  const double r = footprintRadius(footprint("sector", {0.042, 90.0}));
+  EXPECT_GT(r, 0.028);
+  EXPECT_LT(r, 0.042);
+  EXPECT_THROW(footprint("blob", {1.0}), std::invalid_argument);
+}
+
+TEST_F(Planning, HomeIsFreeAndArmsTouchingAreReported) {
+  StateCheckResult r = planner_->checkState({}, {});
+  ASSERT_TRUE(r.success) << r.error;
+  EXPECT_FALSE(r.in_collision) << (r.contacts.empty() ? "" : r.contacts.front());
+  // Both arms stretched horizontally towards each other over the table: the tools meet.
+  const std::vector<double> reach = {0.0, 1.45, 0.0, 0.1, 0.0, 0.0, 0.0};
+  r = planner_->checkState(reach, reach);
+  ASSERT_TRUE(r.success);
+  EXPECT_TRUE(r.in_collision);
+  bool arm_arm = false;
+  for (const auto& c : r.contacts)
+    arm_arm = arm_arm || (c.find("picker_") != std::string::npos && c.find("catcher_") != std::string::npos);
+  EXPECT_TRUE(arm_arm);
+}
+
+TEST_F(Planning, BadRequestsFailWithClearErrors) {
+  PlanRequest r;
+  r.arm = "left";
+  r.start = std::vector<double>(7, 0.0);
+  r.goal = r.start;
+  EXPECT_NE(planner_->plan(r).error.find("unknown arm"), std::string::npos);
+  r.arm = "picker";
+  r.start = std::vector<double>(6, 0.0);
+  EXPECT_NE(planner_->plan(r).error.find("expected 7"), std::string::npos);
+  r.start = {0.0, -1.9, 0.0, 2.9, 0.0, 0.0, NAN};
+  EXPECT_NE(planner_->plan(r).error.find("finite"), std::string::npos);
+  r.start = {0.0, -1.9, 0.0, 2.9, 0.0, 0.0, 9.0};
+  EXPECT_NE(planner_->plan(r).error.find("outside its limits"), std::string::npos);
+  r.start = {0.0, -1.9, 0.0, 2.9, 0.0, 0.0, 0.0};
+  r.goal = r.start;
+  r.time_limit = -1.0;
+  EXPECT_NE(planner_->plan(r).error.find("time_limit"), std::string::npos);
+  r.time_limit = 0.0;
+  r.goal = {0.0, 1.45, 0.0, 0.1, 0.0, 0.0, 0.0};  // into the catcher's arm? no: into the table
+  r.other = {0.0, 1.45, 0.0, 0.1, 0.0, 0.0, 0.0};
+  const TrajectoryResult g = planner_->plan(r);
+  EXPECT_FALSE(g.success);
+  EXPECT_NE(g.error.find("goal in collision: "), std::string::npos) << g.error;
+  EXPECT_NE(g.error.find("catcher_"), std::string::npos) << g.error;
+  r.other.clear();
+  r.goal.clear();
+  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
+  far.translation() = Eigen::Vector3d(3.0, 0.0, 1.0);
+  r.goal_poses = {far};
+  EXPECT_NE(planner_->plan(r).error.find("out of reach"), std::string::npos);
+  const IkResult ik = planner_->computeIk("picker", far, {}, 0.0, false, {});
+  EXPECT_FALSE(ik.success);
+  EXPECT_FALSE(planner_->checkState({1.0}, {}).success);
+  CartesianRequest c;
+  c.arm = "both";
+  c.start = std::vector<double>(7, 0.0);
+  c.waypoints = {far};
+  EXPECT_NE(planner_->planCartesian(c).error.find("unknown arm"), std::string::npos);
+}
+
+TEST_F(Planning, RandomSingleArmQueriesGiveCollisionFreePaths) {
+  std::mt19937 rng(11);
+  Vector14 home;
+  home << planner_->config().home[0], planner_->config().home[1];
+  int ok = 0;
+  const int n = 100;
+  for (int i = 0; i < n; ++i) {
+    const int arm = i % 2;
+    const int active = arm == kPicker ? kActivePicker : kActiveCatcher;
+    const Vector14 s = randomValid(rng, active, home), g = randomValid(rng, active, home);
+    PlanRequest r;
+    r.arm = armName(arm);
+    r.start = vec(s.segment(arm * 7, 7));
+    r.goal = vec(g.segment(arm * 7, 7));
+    r.time_limit = 2.0;
+    const TrajectoryResult res = planner_->plan(r);
+    if (!res.success) continue;
+    ++ok;
+    std::string where;
+    EXPECT_TRUE(denseFree(res.path, arm * 7, home, &where)) << where;
+    EXPECT_LT((res.path.front() - s.segment(arm * 7, 7)).norm(), 1e-12);
+    EXPECT_LT((res.path.back() - g.segment(arm * 7, 7)).norm(), 1e-12);
+    EXPECT_GT(res.duration, 0.0);
+  }
+  EXPECT_GE(ok, 98);
+}
+
+TEST_F(Planning, RandomDualArmQueriesGiveCollisionFreePaths) {
+  std::mt19937 rng(12);
+  Vector14 home;
+  home << planner_->config().home[0], planner_->config().home[1];
+  int ok = 0;
+  for (int i = 0; i < 100; ++i) {
+    const Vector14 s = randomValid(rng, kActiveBoth, home), g = randomValid(rng, kActiveBoth, home);
+    PlanRequest r;
+    r.arm = "both";
+    r.start = vec(s);
+    r.goal = vec(g);
+    r.time_limit = 3.0;
+    const TrajectoryResult res = planner_->plan(r);
+    if (!res.success) continue;
+    ++ok;
+    std::string where;
+    EXPECT_TRUE(denseFree(res.path, 0, home, &where)) << where;
+    EXPECT_EQ(res.joint_names.size(), 14u);
+  }
+  EXPECT_GE(ok, 98);
+}
+
+TEST_F(Planning, DualArmGoalBehindTheOtherArmIsPlannedAround) {
+  // Find a start and goal whose straight joint line makes the arms hit each other.
+  std::mt19937 rng(13);
+  Vector14 home;
+  home << planner_->config().home[0], planner_->config().home[1];
+  Vector14 s, g;
+  bool found = false;
+  for (int i = 0; i < 20000 && !found; ++i) {
+    s = randomValid(rng, kActiveBoth, home);
+    g = randomValid(rng, kActiveBoth, home);
+    for (int k = 1; k < 50 && !found; ++k) {
+      std::vector<std::string> contacts;
+      const Vector14 q = s + (g - s) * (k / 50.0);
+      if (!planner_->scene().inCollision(q, 0, kActiveBoth, false, &contacts)) continue;
+      const std::string& c = contacts.front();
+      found = c.find("picker_") != std::string::npos && c.find("catcher_") != std::string::npos;
+      if (!found) break;  // blocked by something else first
+    }
+  }
+  ASSERT_TRUE(found);
+  ASSERT_FALSE(planner_->segmentFree(s, g, kActiveBoth, false));
+  PlanRequest r;
+  r.arm = "both";
+  r.start = vec(s);
+  r.goal = vec(g);
+  r.time_limit = 5.0;
+  const TrajectoryResult res = planner_->plan(r);
+  ASSERT_TRUE(res.success) << res.error;
+  EXPECT_GT(res.path.size(), 2u);
+  std::string where;
+  EXPECT_TRUE(denseFree(res.path, 0, home, &where)) << where;
+}
+
+TEST_F(Planning, RepeatedQueriesComeFromTheCacheUntilTheSceneChanges) {
+  PlanRequest r;
+  r.arm = "catcher";
+  r.start = vec(planner_->config().home[1]);
+  r.goal = {0.5, -1.0, 0.2, 2.0, 0.1, 0.3, 0.0};
+  const TrajectoryResult a = planner_->plan(r);
+  ASSERT_TRUE(a.success) << a.error;
+  EXPECT_FALSE(a.cached);
+  const TrajectoryResult b = planner_->plan(r);
+  EXPECT_TRUE(b.cached);
+  EXPECT_DOUBLE_EQ(a.duration, b.duration);
+  planner_->updateScene(puzzlePieces(), nullptr);
+  EXPECT_FALSE(planner_->plan(r).cached);
+}
+
+TEST_F(Planning, GoalPoseAndStraightDownCartesianMove) {
+  // Pre-grasp 0.10 m above a piece, tool pointing down, then straight down to the grasp height.
+  Eigen::Isometry3d pre = Eigen::Isometry3d::Identity();
+  pre.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  pre.translation() = Eigen::Vector3d(0.5, 0.2, 0.715 + 0.10);
+  PlanRequest r;
+  r.arm = "picker";
+  r.start = vec(planner_->config().home[0]);
+  r.goal_poses = {pre};
+  const TrajectoryResult m = planner_->plan(r);
+  ASSERT_TRUE(m.success) << m.error;
+  Vector7 at = m.path.back();
+  double ep, er;
+  planner_->kinematics(kPicker).error(at, pre, &ep, &er);
+  EXPECT_LT(ep, 1e-4);
+  Eigen::Isometry3d grasp = pre;
+  grasp.translation().z() -= 0.10;
+  CartesianRequest c;
+  c.arm = "picker";
+  c.start = vec(at);
+  c.waypoints = {grasp, pre};
+  c.check_collisions = false;
+  const TrajectoryResult line = planner_->planCartesian(c);
+  ASSERT_TRUE(line.success) << line.error;
+  EXPECT_DOUBLE_EQ(line.fraction, 1.0);
+  for (const auto& q : line.path) {  // on the vertical line through the piece
+    const Eigen::Vector3d p = planner_->kinematics(kPicker).forward(q).translation();
+    EXPECT_NEAR(p.x(), 0.5, 1e-3);
+    EXPECT_NEAR(p.y(), 0.2, 1e-3);
+  }
+  // Through the table: blocked, with the share achieved.
+  Eigen::Isometry3d below = pre;
+  below.translation().z() = 0.60;
+  c.waypoints = {below};
+  c.check_collisions = true;
+  const TrajectoryResult blocked = planner_->planCartesian(c);
+  EXPECT_FALSE(blocked.success);
+  EXPECT_GT(blocked.fraction, 0.0);
+  EXPECT_LT(blocked.fraction, 1.0);
+  EXPECT_NE(blocked.error.find("collision"), std::string::npos) << blocked.error;
+}
+
+}  // namespace
