@@ -7,3 +7,4 @@ float64 area                 # footprint area in the world (m^2)
 float64 isolation            # distance to the nearest other blob's outline (m)
 string[] shapes              # the shapes of its colour that are still available
 float64[] similarity         # S row over `shapes`, each in [0, 1]
+float64[] yaws               # yaw of the best alignment with each of `shapes` (rad, about world z)

@@ -256,6 +256,9 @@ class Executive:
                 break
             if holding is None:
                 obs = self.perception.observe()
+                if len(obs.rows) < m.pieces - m.inserted and self._clear_view(m):
+                    # Fewer pieces than there must be: the arms hide some; look again from home.
+                    obs = self.perception.observe()
             blobs, S = book.similarity(obs, holding)
             if not S["rows"]:
                 result.solved = m.inserted == m.pieces
@@ -301,6 +304,28 @@ class Executive:
             self.progress("done" if m.inserted == m.pieces else "execute", piece, outcome.message, m)
         m.wall_s = time.perf_counter() - wall0
         return result
+
+    def _clear_view(self, m: Metrics) -> bool:
+        """Move both arms home (they may hide pieces from the ceiling camera); True when they moved."""
+        from dual_arm_htn.config import load_world
+
+        arms = load_world()["arms"]
+        home = tuple(arms["picker"]["home"]) + tuple(arms["catcher"]["home"])
+        q = self.robot.joints()
+        start = tuple(q["picker"]) + tuple(q["catcher"])
+        if max(abs(a - b) for a, b in zip(start, home)) < 0.02:
+            return False
+        t0 = time.perf_counter()
+        res = self.planner.geometry.plan("both", start, goal=home)
+        m.plan_s += time.perf_counter() - t0
+        if not res.success:
+            self.progress("observe", "", f"cannot clear the camera's view: {res.error}", m)
+            return False
+        ok, err, dur = self.robot.execute(res.trajectory)
+        m.exec_s += dur
+        self.progress("observe", "", "arms home to clear the camera's view" if ok else
+                      f"clearing the view failed: {err}", m)
+        return ok
 
     # ---- executing one plan ------------------------------------------------------------------------
     @dataclass

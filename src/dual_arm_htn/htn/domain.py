@@ -341,7 +341,7 @@ class HtnDomain:
 
         def effect(s: State):
             o = s.objects[blob]
-            s.objects[blob] = moved(o, position=(x, y, self.poses.top), yaw=0.0)
+            s.objects[blob] = moved(o, position=(x, y, self.poses.top), yaw=0.0, yaws=())
             iso = _est_isolation(s, blob)
             s.objects[blob] = moved(s.objects[blob], isolation=iso)
             s.holding, s.tool_status = None, "open"

@@ -97,7 +97,7 @@ class Poses:
         sym = self.puzzle.shapes[shape].symmetry if shape in self.puzzle.shapes else 1
         if sym == 0:
             return self.grasp_yaw
-        return min(yaw_options(obj.yaw, sym), key=lambda y: abs(wrap(y - self.grasp_yaw)))
+        return min(yaw_options(obj.yaw_as(shape), sym), key=lambda y: abs(wrap(y - self.grasp_yaw)))
 
     def grasp(self, obj: Obj, shape: str) -> Pose:
         """TCP at the piece's mid-height over its centre."""

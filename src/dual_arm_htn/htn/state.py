@@ -44,6 +44,8 @@ class Obj:
     :param yaw: in-plane orientation of the footprint about world z (rad).
     :param isolation: distance to the nearest other piece's outline (m).
     :param area: footprint area (m^2), used to estimate the piece's radius.
+    :param yaws: (shape, yaw) pairs: the footprint's orientation as each candidate shape (rad); the
+        best alignment of one shape says little about another's (a triangle's yaw is not a square's).
     """
 
     id: str
@@ -52,6 +54,14 @@ class Obj:
     yaw: float = 0.0
     isolation: float = math.inf
     area: float = 0.0
+    yaws: Tuple[Tuple[str, float], ...] = ()
+
+    def yaw_as(self, shape: str) -> float:
+        """The footprint's yaw if it is ``shape`` (the generic ``yaw`` when unknown)."""
+        for s, y in self.yaws:
+            if s == shape:
+                return y
+        return self.yaw
 
     @property
     def radius(self) -> float:
@@ -233,6 +243,8 @@ def _obj(b: Any) -> Obj:
     else:
         xyz = (float(pos.x), float(pos.y), float(pos.z))
     iso = _get(b, "isolation", math.inf)
+    shapes, yaws = _get(b, "shapes", None), _get(b, "yaws", None)
+    per_shape = tuple(zip((str(s) for s in shapes), (float(y) for y in yaws))) if shapes and yaws else ()
     return Obj(
         id=str(_get(b, "id")),
         colour=str(_get(b, "colour", "")),
@@ -240,6 +252,7 @@ def _obj(b: Any) -> Obj:
         yaw=float(_get(b, "yaw", 0.0) or 0.0),
         isolation=float(iso) if iso is not None else math.inf,
         area=float(_get(b, "area", 0.0) or 0.0),
+        yaws=per_shape,
     )
 
 

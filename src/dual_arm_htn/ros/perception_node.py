@@ -209,6 +209,7 @@ class PerceptionNode:
         m.isolation = float(b.isolation)
         m.shapes = list(b.shapes)
         m.similarity = [float(v) for v in b.similarity]
+        m.yaws = [float(b.matches[s].yaw) if s in b.matches else float(b.yaw) for s in b.shapes]
         return m
 
     def observe(self, req) -> ObserveResponse:
