@@ -1,0 +1,34 @@
+# Parameters of the motion_planner node (private namespace). Every one is read and checked at
+# start-up; a missing or bad one stops the node with its name. Units: m, rad, s.
+arms:
+  # KDL chains for IK; poses in requests are in the world frame whatever the base link.
+  picker: {base_link: world, tip_link: picker_tool}
+  catcher: {base_link: world, tip_link: catcher_tool}
+planner:
+  name: RRTConnect      # OMPL planner: RRTConnect, RRT, BiTRRT, LBKPIECE1, KPIECE1 or PRM
+  time_limit: 1.0       # s of wall time per query when the request gives 0
+  range: 0.0            # RRT step (rad); 0 = OMPL's default (a fifth of the space's extent)
+  simplify_time: 0.05   # s (shortcutting is bounded by attempts; kept for planners that need it)
+  seed: 0               # OMPL's random seed; 0 = seeded from the clock
+collision:
+  # Padding levels (m). [0] must be 0: the exact URDF primitives (check_state). [1] is the
+  # clearance every planned state keeps. The larger levels let the segment check take long,
+  # certified steps far from obstacles: a state free at padding p certifies every state whose
+  # points move less than p from it, so a path is collision-free between its checked states too.
+  paddings: [0.0, 0.004, 0.01, 0.02, 0.04, 0.08]
+  # Link pairs never checked besides the automatic ones (one rigid body, adjacent links, pairs of
+  # one arm colliding in all or none of 5000 random configurations). The shoulder: the URDF's
+  # cylinder under J1/J2 and the upper arm's cylinder overlap whenever J2 passes ~1.1 rad, which
+  # the real WAM's shoulder housing allows (the upper arm pivots inside it).
+  allowed_pairs:
+    - [picker_link_1, picker_link_3]
+    - [catcher_link_1, catcher_link_3]
+trajectory:
+  resample_step: 0.05   # rad of joint-space path between trajectory points
+cartesian:
+  step: 0.01            # m between IK points on a straight line (request max_step = 0)
+  rot_step: 0.05        # rad between IK points when the tool turns
+  max_joint_step: 0.2   # rad: a larger change of one joint between two points is a jump (fails)
+ik:
+  timeout: 0.005        # s per IK query when the request gives 0
+cache_size: 20000       # remembered answers; emptied when full and whenever the scene changes

@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<!-- The motion planner node (C++: OMPL, KDL, FCL): services motion/compute_ik, motion/plan,
+     motion/plan_cartesian, motion/check_state, motion/update_scene. Needs robot_description
+     (launch/inc/description.launch.xml). -->
+<launch>
+  <arg name="params" default="$(find dual_arm_htn)/config/motion_planner.yaml"
+       doc="planner parameter file (chains, OMPL planner and time limit, padding, Cartesian steps, IK)"/>
+  <arg name="extra_params" default="$(find dual_arm_htn)/config/motion_planner.yaml"
+       doc="a second parameter file loaded after params (overrides, e.g. a test's time limit)"/>
+  <arg name="output" default="log" doc="screen or log"/>
+
+  <node pkg="dual_arm_htn" type="motion_planner" name="motion_planner" output="$(arg output)" required="true">
+    <rosparam command="load" file="$(arg params)"/>
+    <rosparam command="load" file="$(arg extra_params)"/>
+    <rosparam command="load" file="$(find dual_arm_htn)/config/joint_limits.yaml"/>
+    <rosparam command="load" file="$(find dual_arm_htn)/config/world.yaml" ns="world"/>
+    <rosparam command="load" file="$(find dual_arm_htn)/config/puzzle.yaml" ns="puzzle"/>
+  </node>
+</launch>
