@@ -410,6 +410,10 @@ class HtnDomain:
         """robot_at -> robots_at(home, home), robot_at(arm, pose) (extra: both arms home first, by
         m16..m20, then the arm alone)."""
         other = state.other(arm)
+        if pid == HOME:
+            # Sending both home to send one home would decompose into itself (robots_at -> m19 ->
+            # robot_at(arm, home) -> m22 ...).
+            return "going home"
         if state.at.get(other) == HOME:
             return f"{other} already home"
         return [("robots_at", HOME, HOME), ("robot_at", arm, pid)]

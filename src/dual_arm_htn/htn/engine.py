@@ -139,10 +139,18 @@ def plan(domain: Domain, state: Any, tasks: Sequence[Task], max_expansions: int 
     return Result(True, final, steps, roots, "", counter[0])
 
 
-def _seek(domain: Domain, state: Any, todo: List[Tuple[Task, Node]], counter: List[int], limit: int):
+#: Bound on the decomposition depth (one level per task taken off the agenda, so it stays well inside
+#: Python's recursion limit): deeper means methods that decompose into themselves.
+MAX_DEPTH = 600
+
+
+def _seek(domain: Domain, state: Any, todo: List[Tuple[Task, Node]], counter: List[int], limit: int,
+          depth: int = 0):
     """Achieve ``todo`` in order; returns (state, steps) or a :class:`_Fail`."""
     if not todo:
         return state, []
+    if depth > MAX_DEPTH:
+        return _Fail(f"decomposition deeper than {MAX_DEPTH} at {task_text(todo[0][0])}: a method loop?")
     (task, node), rest = todo[0], todo[1:]
     counter[0] += 1
     if counter[0] > limit:
@@ -157,7 +165,7 @@ def _seek(domain: Domain, state: Any, todo: List[Tuple[Task, Node]], counter: Li
         new_state, step = out
         node.cost = getattr(new_state, "cost", 0.0) - getattr(state, "cost", 0.0)
         node.notes = []
-        tail = _seek(domain, new_state, rest, counter, limit)
+        tail = _seek(domain, new_state, rest, counter, limit, depth + 1)
         if isinstance(tail, _Fail):
             return tail
         return tail[0], [step] + tail[1]
@@ -176,7 +184,7 @@ def _seek(domain: Domain, state: Any, todo: List[Tuple[Task, Node]], counter: Li
             continue
         children = [Node(tuple(t)) for t in sub]
         node.method, node.children = mname, children
-        out = _seek(domain, state, [(c.task, c) for c in children] + rest, counter, limit)
+        out = _seek(domain, state, [(c.task, c) for c in children] + rest, counter, limit, depth + 1)
         if not isinstance(out, _Fail):
             return out
         node.notes.append(f"{mname} rejected: {out.reason}")

@@ -100,9 +100,12 @@ class RosRobot:
         if not done:
             self.action.cancel_goal()
             return False, f"execute_trajectory: no result within {limit:.0f} s", 0.0
+        # The terminal status can arrive before the result message: wait for the result too.
+        wait_until(lambda: self.action.get_result() is not None, 2.0)
         res = self.action.get_result()
         if res is None:
-            return False, "execute_trajectory: goal ended without a result", 0.0
+            return False, (f"execute_trajectory: goal ended ({GoalStatus.to_string(self.action.get_state())}) "
+                           "without a result"), 0.0
         self._wait_joints_after()
         return bool(res.success), res.error, float(res.duration)
 
