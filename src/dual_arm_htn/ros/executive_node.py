@@ -232,7 +232,12 @@ def main() -> int:
 
     pub = rospy.Publisher("htn/progress", Progress, queue_size=20, latch=True)
 
+    shown = []
+
     def progress(phase: str, piece: str, message: str, m: Metrics) -> None:
+        if phase == "plan" and not shown:
+            # The annotated ceiling view of the first observation (every piece on the table).
+            shown.append(save_image(perception.last_image, out / "perception.png"))
         line = (f"[progress] {phase:8s} inserted {m.inserted}/{m.pieces} replans {m.replans} "
                 f"mistakes {m.mistakes} plan {m.plan_s:.2f} s exec {m.exec_s:.1f} s | {message}")
         print(line, flush=True)
@@ -262,7 +267,8 @@ def main() -> int:
     except CallError as e:
         rospy.logfatal(f"executive: {e}")
         return 4
-    save_image(perception.last_image, out / "perception.png")
+    if not shown:
+        save_image(perception.last_image, out / "perception.png")
     save_scene(out / "scene_after.png", robot.joints(), scenario, seed)
     (out / "plan.txt").write_text(
         "\n\n".join(f"=== plan {i + 1} ===\n{p}\n\n{t}" for i, (p, t) in
