@@ -70,8 +70,12 @@ class WorldPerception:
         ]
         return Observation(blobs, [str(r) for r in b.rows], list(b.cols), np.array(b.S), obs.stamp)
 
-    def examine(self, blob: str) -> Dict[str, float]:
-        """Close look at the held piece."""
+    def examine(self, blob: str) -> Tuple[Dict[str, float], float]:
+        """Close look at the held piece: the similarity row and the close view's yaw (as
+        srv/Examine.srv ``yaw``)."""
+        from dual_arm_htn.executive.inhand import close_view_yaw
+
         rgb, depth, cam = self._frame()
         res = self.perceiver.examine(rgb, depth, cam, int(blob))
-        return {s: float(v) for s, v in zip(res.shapes, res.similarity)}
+        row = {s: float(v) for s, v in zip(res.shapes, res.similarity)}
+        return row, close_view_yaw(res, self.perceiver.puzzle)

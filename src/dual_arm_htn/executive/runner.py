@@ -93,8 +93,10 @@ class Perception(Protocol):
     def observe(self) -> Observation:
         """The ceiling view: blobs and S over all shapes of the colours seen."""
 
-    def examine(self, blob: str) -> Dict[str, float]:
-        """The close view of the held blob: shape -> similarity over its colour's shapes."""
+    def examine(self, blob: str) -> Tuple[Dict[str, float], float]:
+        """The close view of the held blob: shape -> similarity over its colour's shapes, and the
+        held piece's yaw in the close view (srv/Examine.srv ``yaw``: the mirrored footprint's yaw
+        about world z, rad; NaN when unknown). A bare dict (no yaw) is accepted too."""
 
 
 @dataclass
@@ -386,12 +388,30 @@ class Executive:
                         return self._Outcome("error", f"wam_driver: dwell: {err}", holding)
                 elif seg.kind == "examine":
                     row = self.perception.examine(seg.blob)
+                    row, view_yaw = row if isinstance(row, tuple) else (row, math.nan)
                     book.examined[seg.blob] = dict(row)
                     belief = state.belief.with_row(seg.blob, {c: row.get(c, 0.0) for c in state.belief.cols})
                     if not self.planner.examination_passes(belief, seg.blob, seg.shape):
                         best = max(row, key=row.get) if row else "?"
                         return self._Outcome("replan", f"examined {seg.blob}: not a {seg.shape} "
                                              f"(close view says {best})", holding)
+                    # The close view measured how the piece sits in the hand: turn the wrist so that
+                    # it arrives aligned with its cavity (executive/inhand.py).
+                    from dual_arm_htn.config import load_puzzle
+                    from dual_arm_htn.executive import inhand
+
+                    shapes = load_puzzle().shapes
+                    sym = shapes[seg.shape].symmetry if seg.shape in shapes else 0
+                    corr, turn = inhand.correct_plan(plan, step, seg, view_yaw,
+                                                     self.robot.joints()["picker"], sym)
+                    if turn is not None:
+                        ok, err, dur = self.robot.execute(turn)
+                        m.exec_s += dur
+                        if not ok:
+                            return self._Outcome("replan", f"wam_driver: in-hand yaw correction of "
+                                                 f"{seg.blob} failed: {err}", holding)
+                    self.progress("examine", seg.blob, f"examined {seg.blob}: {seg.shape}; "
+                                  f"{corr.note}", m)
                 else:
                     return self._Outcome("error", f"executive: unknown segment kind {seg.kind!r}", holding)
         return self._Outcome("done", f"piece {', '.join(plan.order)} done ({m.inserted}/{m.pieces})",

@@ -245,6 +245,10 @@ class HtnDomain:
             ("gripper", "close"),
             ("cart", [self.poses.pre_grasp(obj, shape)], False),
         ]}
+        # What the grasp assumes of the piece's yaw (the executive's in-hand correction compares it
+        # with the close view): the ceiling yaw of the believed shape and the tool yaw taken for it.
+        spec.update(shape=shape, piece_yaw=obj.yaw_as(shape),
+                    grasp_yaw=self.poses.grasp_yaw_of(obj, shape))
 
         def effect(s: State):
             s.holding, s.tool_status = blob, "closed"
@@ -290,7 +294,9 @@ class HtnDomain:
         if state.holding != blob:
             return f"not holding {blob}"
         spec = {"kind": "sequence", "arm": "picker",
-                "items": [("dwell", self.cfg.examine_s), ("examine", blob, shape)]}
+                "items": [("dwell", self.cfg.examine_s), ("examine", blob, shape)],
+                # The tool's pose during the close look (the close view's yaw is relative to it).
+                "look_pose": self.poses.close_look()}
 
         def effect(s: State):
             s.verified[blob] = shape

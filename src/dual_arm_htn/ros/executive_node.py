@@ -160,12 +160,13 @@ class RosPerception:
         S = np.array(r.S.data, dtype=float).reshape(n, m) if n and m else np.zeros((n, m))
         return Observation(list(r.blobs), list(r.S.rows), list(r.S.cols), S, r.stamp)
 
-    def examine(self, blob: str) -> Dict[str, float]:
-        """perception/examine; the close view's shape -> similarity."""
+    def examine(self, blob: str) -> Tuple[Dict[str, float], float]:
+        """perception/examine; the close view's shape -> similarity, and the held piece's yaw in the
+        close view (srv/Examine.srv ``yaw``: mirrored footprint, rad about world z; NaN unknown)."""
         r = self.examine_srv(int(blob))
         if not r.success:
             raise CallError(f"perception/examine: {r.error}")
-        return dict(zip(r.shapes, r.similarity))
+        return dict(zip(r.shapes, r.similarity)), float(r.yaw)
 
 
 def save_image(msg: Image, path: Path) -> bool:

@@ -23,6 +23,7 @@ from geometry_msgs.msg import Point
 from sensor_msgs.msg import CameraInfo, Image
 
 from dual_arm_htn.config import ConfigError, load_puzzle, load_world
+from dual_arm_htn.executive.inhand import close_view_yaw
 from dual_arm_htn.msg import Blob, LabeledMatrix
 from dual_arm_htn.perception.belief import Belief, ScalingError
 from dual_arm_htn.perception.camera import Camera, camera_from_world_yaml
@@ -240,6 +241,7 @@ class PerceptionNode:
                 out = self.perceiver.examine(rgb, depth, cam, int(req.blob_id))
             res.shapes = list(out.shapes)
             res.similarity = [float(v) for v in out.similarity]
+            res.yaw = close_view_yaw(out, self.perceiver.puzzle)
             res.S, res.P = labeled(out.belief, "S"), labeled(out.belief, "P")
             res.success = True
             i = out.belief.rows.index(str(out.blob.id))

@@ -1,0 +1,300 @@
+"""In-hand yaw correction after a close look (no ROS).
+
+The picker grasps a piece with the tool yaw chosen from the ceiling view's yaw of the believed shape.
+From the ceiling a blurred 20-pixel piece's yaw can be 20-30 deg off, more than the 15 deg the
+insertion tolerates; the close look sees the piece large and measures how it really sits in the hand.
+The executive then turns the picker's wrist (joint 7, whose axis is the tool z axis through the TCP)
+by the difference for the rest of the plan, so the piece arrives aligned with its cavity.
+
+Derivation (rotations about world z are ``Rz``; ``F = diag(1, -1, -1)`` is a half turn about x):
+
+- Top grasp (tool z down, tool yaw ``g``): ``R_tool = Rz(g) F``. A piece lying with yaw ``psi`` has
+  ``R_piece = Rz(psi)``, so in the tool frame ``R_tool^T R_piece = F Rz(psi - g)``. The **in-hand
+  yaw** ``e = psi - g`` is the angle from the tool x to the piece x (about the piece's z axis).
+  The plan *assumed* ``e_plan = psi_ceiling(shape) - g`` (a multiple of the symmetry period, since
+  ``g`` is a symmetric equivalent of the ceiling yaw; :func:`assumed_inhand_yaw`).
+- Close look (tool z up, tool yaw ``c``): ``R_tool = Rz(c)``, ``R_piece = Rz(c) F Rz(e)``. A
+  footprint point ``p`` (piece xy) appears at world xy ``Rz(c) M Rz(e) p = Rz(c - e) M p`` with
+  ``M = diag(1, -1)``: the camera sees the footprint mirrored over its x axis and turned by
+  ``c - e``. The perception's close view reports exactly that angle ``v`` (the yaw of the mirrored
+  footprint, srv/Examine.srv ``yaw``), so the **measured** in-hand yaw is ``e = c - v``
+  (:func:`measured_inhand_yaw`).
+- Insertion (tool z down, tool yaw ``i`` chosen for ``e_plan``): ``R_piece = Rz(i) F F Rz(e) =
+  Rz(i + e)``; the plan needs ``i + e_plan``. Turning joint 7 by ``d`` turns the tool about its own
+  z: ``R_tool Rz(d) = Rz(i - d) F`` (tool z points down, so +d about the tool z is -d about world
+  z), and the piece's yaw becomes ``i - d + e``. Aligned when ``d = e - e_plan``, taken modulo the
+  shape's symmetry period (:func:`correction`).
+
+The sign of joint 7 relative to the tool z and the mirror convention of the close view were checked
+in the simulator (test/unit/test_inhand.py: a hexagon grasped 20 deg off does not fit without the
+correction and is inserted with it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
+
+#: The joint whose axis is the picker's tool z axis (the TCP lies on it).
+WRIST_JOINT = "picker_joint_7"
+
+
+@dataclass(frozen=True)
+class InHandParams:
+    """Limits of the correction.
+
+    :param min_deg: smaller corrections are skipped (the insertion tolerates 15 deg; below this the
+        view's own error dominates).
+    :param max_deg: corrections are capped at this magnitude (a larger error is more likely a bad
+        view than a bad grasp; for shapes of symmetry 6 and 8 the wrapped error is at most 30 and
+        22.5 deg anyway).
+    :param joint_limit: |picker_joint_7| limit (rad) every corrected point must respect.
+    :param max_velocity: joint velocity limit (rad/s) of the wrist rotation.
+    :param max_acceleration: joint acceleration limit (rad/s^2) of the wrist rotation.
+    """
+
+    min_deg: float = 2.0
+    max_deg: float = 35.0
+    joint_limit: float = 3.0
+    max_velocity: float = 1.0
+    max_acceleration: float = 1.0
+
+
+@dataclass(frozen=True)
+class Correction:
+    """What the correction decided.
+
+    :param delta: offset added to picker_joint_7 (rad); 0 when skipped.
+    :param error: in-hand yaw error, measured - assumed, wrapped to the symmetry period (rad).
+    :param applied: delta is non-zero.
+    :param note: what was done and why (for the progress message).
+    """
+
+    delta: float
+    error: float
+    applied: bool
+    note: str
+
+
+def symmetry_period(symmetry: int) -> float:
+    """Rotation period (rad) of a shape of this symmetry order; 0 for a circle (any rotation)."""
+    return 0.0 if symmetry <= 0 else 2.0 * math.pi / symmetry
+
+
+def wrap_period(a: float, period: float) -> float:
+    """The equivalent of ``a`` modulo ``period`` of smallest magnitude, in [-period/2, period/2)."""
+    if period <= 0:
+        return 0.0
+    return (a + period / 2.0) % period - period / 2.0
+
+
+def assumed_inhand_yaw(piece_yaw: float, grasp_tool_yaw: float) -> float:
+    """In-hand yaw the plan assumed: ceiling yaw of the believed shape minus the grasp tool yaw."""
+    return piece_yaw - grasp_tool_yaw
+
+
+def measured_inhand_yaw(look_tool_yaw: float, view_yaw: float) -> float:
+    """In-hand yaw from the close view: close-look tool yaw minus the mirrored footprint's yaw."""
+    return look_tool_yaw - view_yaw
+
+
+def tool_yaw_of_quat(q: Sequence[float]) -> float:
+    """Yaw about world z of the x axis of a frame with quaternion (x, y, z, w)."""
+    x, y, z, w = (float(v) for v in q)
+    return math.atan2(2.0 * (x * y + z * w), 1.0 - 2.0 * (y * y + z * z))
+
+
+def correction(assumed: float, measured: float, symmetry: int, wrist: Sequence[float] = (),
+               params: InHandParams = InHandParams()) -> Correction:
+    """The joint-7 offset that turns the held piece from ``measured`` to ``assumed`` in-hand yaw.
+
+    :param assumed: in-hand yaw the plan assumed (rad, :func:`assumed_inhand_yaw`).
+    :param measured: in-hand yaw the close view measured (rad, :func:`measured_inhand_yaw`).
+    :param symmetry: the shape's symmetry order (0: a circle, nothing to correct).
+    :param wrist: the picker_joint_7 values the offset will be added to (current and remaining
+        points): the chosen symmetric equivalent keeps them all within ``joint_limit``.
+    """
+    period = symmetry_period(symmetry)
+    if period == 0.0:
+        return Correction(0.0, 0.0, False, "round piece: no yaw to correct")
+    err = wrap_period(measured - assumed, period)
+    deg = math.degrees(err)
+    if abs(deg) < params.min_deg:
+        return Correction(0.0, err, False, f"in-hand yaw off by {deg:.1f} deg: no correction")
+    d = err
+    note = ""
+    cap = math.radians(params.max_deg)
+    if abs(d) > cap:
+        d = math.copysign(cap, d)
+        note = f" (capped at {params.max_deg:.0f} deg)"
+    q = np.asarray(list(wrist), dtype=float)
+    # Equivalents d + k period, smallest first: the first that keeps joint 7 within its limits.
+    for k in sorted(range(-symmetry, symmetry + 1), key=lambda k: abs(d + k * period)):
+        cand = d + k * period
+        if q.size == 0 or np.all(np.abs(q + cand) <= params.joint_limit):
+            if k:
+                note += f" (+{k} x {math.degrees(period):.0f} deg for the joint limits)"
+            return Correction(cand, err, True, f"in-hand yaw off by {deg:.1f} deg: wrist turned by "
+                              f"{math.degrees(cand):.1f} deg{note}")
+    return Correction(0.0, err, False, f"in-hand yaw off by {deg:.1f} deg: no wrist turn keeps "
+                      f"picker_joint_7 within +-{params.joint_limit} rad")
+
+
+def wrist_column(trajectory: Trajectory) -> Optional[int]:
+    """Index of picker_joint_7 in the trajectory's joints, or None when the picker does not move."""
+    names = list(trajectory.joint_names)
+    return names.index(WRIST_JOINT) if WRIST_JOINT in names else None
+
+
+def offset_wrist(trajectory: Trajectory, delta: float) -> Trajectory:
+    """The trajectory with ``delta`` added to every point's picker_joint_7 (unchanged when the picker
+    is not in it). Velocities are unchanged: a constant offset does not alter them."""
+    j = wrist_column(trajectory)
+    if j is None or delta == 0.0:
+        return trajectory
+    pts = []
+    for p in trajectory.points:
+        q = list(p.positions)
+        q[j] += delta
+        pts.append(replace(p, positions=tuple(q)))
+    return Trajectory(trajectory.joint_names, tuple(pts))
+
+
+def wrist_turn(joint_names: Sequence[str], q: Sequence[float], delta: float,
+               params: InHandParams = InHandParams(), dt: float = 0.05) -> Trajectory:
+    """A trajectory that turns only picker_joint_7 of the current joints ``q`` by ``delta`` (trapezoidal
+    or triangular velocity profile under the joint limits, sampled every ``dt`` s).
+
+    :param joint_names: the picker's 7 joint names, in the order of ``q``.
+    """
+    names = tuple(joint_names)
+    j = names.index(WRIST_JOINT)
+    q0 = np.asarray(q, dtype=float)
+    dist, vmax, amax = abs(delta), params.max_velocity, params.max_acceleration
+    t_acc = vmax / amax
+    if dist < vmax * t_acc:  # never reaches full speed
+        t_acc = math.sqrt(dist / amax)
+        v_peak, total = amax * t_acc, 2.0 * t_acc
+    else:
+        v_peak, total = vmax, 2.0 * t_acc + (dist - vmax * t_acc) / vmax
+    n = max(2, int(math.ceil(total / dt)))
+    sign = 1.0 if delta >= 0 else -1.0
+    pts = []
+    for i in range(n + 1):
+        t = total * i / n
+        if t < t_acc:
+            s, v = 0.5 * amax * t * t, amax * t
+        elif t > total - t_acc:
+            r = total - t
+            s, v = dist - 0.5 * amax * r * r, amax * r
+        else:
+            s, v = 0.5 * amax * t_acc * t_acc + v_peak * (t - t_acc), v_peak
+        if i == n:
+            s, v = dist, 0.0
+        qi, vi = q0.copy(), np.zeros_like(q0)
+        qi[j] += sign * s
+        vi[j] = sign * v
+        pts.append(TrajectoryPoint(tuple(qi.tolist()), tuple(vi.tolist()), float(t)))
+    return Trajectory(names, tuple(pts))
+
+
+def mirrored_view_yaw(yaw: float, mirrored: bool, polygon: np.ndarray, symmetry: int) -> float:
+    """The close view's yaw in the mirrored convention of srv/Examine.srv.
+
+    The close view's match may take the direct footprint for a mirror-symmetric shape (same outline):
+    ``Rz(y) p`` then equals ``Rz(y - t) M p`` where ``M p = Rz(t) p`` (as sets) for the footprint's
+    mirror image; ``t`` is found on the polygon's vertices. Returns ``yaw`` when ``mirrored``, NaN when
+    the shape is not mirror-symmetric (a direct match cannot come from a base face).
+    """
+    if mirrored or symmetry == 0:
+        return float(yaw)
+    p = np.asarray(polygon, dtype=float)
+    m = p * np.array([1.0, -1.0])
+    scale = float(np.max(np.linalg.norm(p, axis=1)))
+    best_t, best_d = 0.0, math.inf
+    for t in np.radians(np.arange(0.0, 360.0, 0.25)):
+        c, s = math.cos(t), math.sin(t)
+        r = p @ np.array([[c, s], [-s, c]])
+        d = float(np.max(np.min(np.linalg.norm(m[:, None, :] - r[None, :, :], axis=2), axis=1)))
+        if d < best_d:
+            best_t, best_d = float(t), d
+    if best_d > 0.02 * scale:
+        return float("nan")
+    return float(wrap_period(yaw - best_t, symmetry_period(symmetry)) % symmetry_period(symmetry))
+
+
+
+def close_view_yaw(result, puzzle) -> float:
+    """srv/Examine.srv ``yaw`` of a perception ExamineResult: the mirrored-footprint yaw of its best
+    shape (NaN when unknown).
+
+    :param result: :class:`~dual_arm_htn.perception.perceiver.ExamineResult`.
+    :param puzzle: the :class:`~dual_arm_htn.config.Puzzle` (footprints and symmetries).
+    """
+    if len(result.shapes) == 0:
+        return float("nan")
+    best = result.shapes[int(np.argmax(result.similarity))]
+    m = result.blob.matches.get(best)
+    if m is None:
+        return float("nan")
+    shape = puzzle.shapes[best]
+    return mirrored_view_yaw(m.yaw, m.mirrored, shape.polygon, shape.symmetry)
+
+
+def correct_plan(plan, step, segment, view_yaw: float, joints: Sequence[float], symmetry: int,
+                 params: InHandParams = InHandParams()) -> Tuple[Correction, Optional[Trajectory]]:
+    """Plan the in-hand correction after a passed close look and apply it to the rest of ``plan``.
+
+    The assumed in-hand yaw is the pick step's (``piece_yaw - grasp_yaw`` of its spec, when it grasped
+    the piece as the examined shape); otherwise 0, which is what the insertion pose assumes (tool x
+    along the piece x, modulo the symmetry). The close-look tool yaw is the examine step's
+    ``look_pose``. When a correction is made, every picker trajectory of the plan after ``segment``
+    gets ``delta`` on picker_joint_7 (in place: the plan's later segments are replaced), and the
+    returned trajectory turns the wrist there from ``joints`` (run it first). Steps still symbolic
+    (strategies A-C compute their motions later) are not corrected.
+
+    :param plan: the :class:`~dual_arm_htn.htn.plan.Plan` being executed.
+    :param step: its examine step (holds ``segment``); :param segment: the examine segment.
+    :param view_yaw: the close view's yaw (srv/Examine.srv ``yaw``; NaN: no correction).
+    :param joints: the picker's current 7 joints (picker_joint_1..7).
+    :param symmetry: symmetry order of the examined shape.
+    :returns: the decision and the wrist turn to run (None when nothing is to be done).
+    """
+    look = step.spec.get("look_pose") if isinstance(step.spec, dict) else None
+    if look is None or not math.isfinite(view_yaw):
+        return Correction(0.0, 0.0, False, "in-hand yaw unknown: no correction"), None
+    assumed = 0.0
+    steps = list(plan.steps)
+    k = next((i for i, s in enumerate(steps) if s is step), len(steps))
+    for s in steps[:k]:
+        sp = s.spec if isinstance(s.spec, dict) else {}
+        if (s.op == "pick" and s.piece in ("", segment.blob) and sp.get("shape") == segment.shape
+                and "piece_yaw" in sp and "grasp_yaw" in sp):
+            assumed = assumed_inhand_yaw(float(sp["piece_yaw"]), float(sp["grasp_yaw"]))
+    measured = measured_inhand_yaw(tool_yaw_of_quat(look.orientation), view_yaw)
+    # The remaining picker trajectories: after the examine segment in its step, then later steps.
+    later = []
+    j = next((i for i, g in enumerate(step.segments) if g is segment), len(step.segments))
+    later += [(step, i) for i in range(j + 1, len(step.segments))]
+    for s in steps[k + 1:]:
+        later += [(s, i) for i in range(len(s.segments))]
+    later = [(s, i) for s, i in later if s.segments[i].kind == "trajectory"
+             and s.segments[i].trajectory is not None
+             and wrist_column(s.segments[i].trajectory) is not None]
+    wrist = [float(joints[6])]
+    for s, i in later:
+        t = s.segments[i].trajectory
+        wrist += [p.positions[wrist_column(t)] for p in t.points]
+    corr = correction(assumed, measured, symmetry, wrist, params)
+    if not corr.applied:
+        return corr, None
+    for s, i in later:
+        g = s.segments[i]
+        s.segments[i] = replace(g, trajectory=offset_wrist(g.trajectory, corr.delta))
+    names = tuple(f"picker_joint_{n}" for n in range(1, 8))
+    return corr, wrist_turn(names, joints, corr.delta, params)
