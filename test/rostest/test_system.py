@@ -47,7 +47,10 @@ class SystemRun(unittest.TestCase):
             self.assertEqual(end.inserted, end.pieces)
         self.assertLessEqual(end.mistakes, int(rospy.get_param("~max_mistakes", 0)))
         self.assertGreaterEqual(end.mistakes, int(rospy.get_param("~min_mistakes", 0)))
-        self.assertGreaterEqual(end.replans, int(rospy.get_param("~min_replans", 0)))
+        if end.replans >= 0:  # -1: an automaton (A, B) has no planner to re-plan
+            self.assertGreaterEqual(end.replans, int(rospy.get_param("~min_replans", 0)))
+        else:
+            self.assertIn(rospy.get_param("~strategy", ""), ("A", "B"))
         # Ground truth agrees with what the executive counted.
         rospy.wait_for_service("sim/world_state", timeout=10.0)
         ws = rospy.ServiceProxy("sim/world_state", WorldState)()

@@ -298,6 +298,9 @@ class Executive:
                 result.reason = outcome.message
                 self.progress("failed", piece, outcome.message, m)
                 break
+            if outcome.kind == "look":
+                self.progress("observe", piece, outcome.message, m)
+                continue
             if outcome.kind in ("replan", "mistake"):
                 if m.replans is not None:
                     m.replans += 1
@@ -332,7 +335,7 @@ class Executive:
     # ---- executing one plan ------------------------------------------------------------------------
     @dataclass
     class _Outcome:
-        kind: str  # "done" (plan finished), "replan", "mistake", "error"
+        kind: str  # "done" (plan finished), "look" (observe, plan on), "replan", "mistake", "error"
         message: str
         holding: Optional[str] = None
 
@@ -414,5 +417,9 @@ class Executive:
                                   f"{corr.note}", m)
                 else:
                     return self._Outcome("error", f"executive: unknown segment kind {seg.kind!r}", holding)
+            if step.op == "push":
+                # The plan predicted where the push leaves the piece; the world decides. Look again
+                # before grasping (a planned observation, not a re-plan).
+                return self._Outcome("look", f"pushed {step.piece}: observe again", holding)
         return self._Outcome("done", f"piece {', '.join(plan.order)} done ({m.inserted}/{m.pieces})",
                              holding)

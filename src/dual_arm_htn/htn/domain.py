@@ -494,7 +494,11 @@ class HtnDomain:
         return [("move_j_both", HOME, HOME), ("move_j_both", p1, p2)]
 
     def m19(self, state: State, p1: PoseId, p2: PoseId):
-        """robots_at -> catcher first, then the picker (one arm at a time)."""
+        """robots_at -> catcher first, then the picker (one arm at a time); strategies that go home
+        frequently send the picker home before the catcher moves (they check no collisions)."""
+        if self.options.home_between and state.at.get("picker") not in (HOME, p1):
+            return [("robot_at", "picker", HOME), ("robot_at", "catcher", p2),
+                    ("robot_at", "picker", p1)]
         return [("robot_at", "catcher", p2), ("robot_at", "picker", p1)]
 
     def m20(self, state: State, p1: PoseId, p2: PoseId):

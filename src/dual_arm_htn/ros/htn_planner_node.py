@@ -138,6 +138,12 @@ class HtnPlannerNode:
             except ValueError as e:
                 resp.success, resp.error = False, f"observation: {e}"
                 return resp
+            unknown = [p for p in req.pieces if p not in state.pieces()]
+            if unknown:
+                resp.success = False
+                resp.error = (f"unknown piece(s) {', '.join(unknown)}: the observed blobs are "
+                              f"{', '.join(state.pieces()) or 'none'}")
+                return resp
             plan: Plan = self.planner.plan_sequence(state, strategy, list(req.pieces) or None)
         return self.response(plan, resp)
 

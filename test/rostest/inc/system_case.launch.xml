@@ -20,6 +20,7 @@
         time-limit="280.0">
     <param name="timeout" value="260.0"/>
     <param name="out" value="$(arg out)"/>
+    <param name="strategy" value="$(arg strategy)"/>
     <param name="max_mistakes" value="$(arg max_mistakes)"/>
     <param name="min_mistakes" value="$(arg min_mistakes)"/>
     <param name="min_replans" value="$(arg min_replans)"/>
