@@ -258,7 +258,7 @@ class Executive:
                 break
             if holding is None:
                 obs = self.perception.observe()
-                if len(obs.rows) < m.pieces - m.inserted and self._clear_view(m):
+                if len(obs.rows) < m.pieces - m.inserted and self._clear_view(m, obs, book, strategy):
                     # Fewer pieces than there must be: the arms hide some; look again from home.
                     obs = self.perception.observe()
             blobs, S = book.similarity(obs, holding)
@@ -310,10 +310,21 @@ class Executive:
         m.wall_s = time.perf_counter() - wall0
         return result
 
-    def _clear_view(self, m: Metrics) -> bool:
+    def _clear_view(self, m: Metrics, obs: Observation, book: BeliefBook, strategy: str) -> bool:
         """Move both arms home (they may hide pieces from the ceiling camera); True when they moved."""
         from dual_arm_htn.config import load_world
+        from dual_arm_htn.htn.state import State
 
+        if getattr(self.planner, "geometry", None) is None:
+            return False
+        # The planning scene may still hold what the last plan predicted (a piece in the gripper):
+        # show it what is on the table now, and an empty gripper.
+        blobs, S = book.similarity(obs)
+        if S["rows"]:
+            try:
+                self.planner.domain(strategy).sync_scene(State.from_observation(blobs, S, self.robot.joints()))
+            except ValueError:
+                pass  # an unplannable observation: plan the way home all the same
         arms = load_world()["arms"]
         home = tuple(arms["picker"]["home"]) + tuple(arms["catcher"]["home"])
         q = self.robot.joints()
