@@ -68,6 +68,9 @@ bench-sim: build
 	$(RUN) python3 -m dual_arm_htn.benchmark.sim --out $(OUT)/bench
 
 bench-motion: build
+	@# TRAC-IK (PyPI pytracik) is the benchmark's reference only, never needed by the tests.
+	@$(VENV)/bin/python3 -c "import trac_ik" 2>/dev/null || $(VENV)/bin/pip install -q pytracik || \
+	  echo "pytracik could not be installed: the TRAC-IK figures will be null"
 	$(RUN) python3 -m dual_arm_htn.benchmark.motion --ws $(WS) --out $(OUT)/bench
 
 bench-perception: build

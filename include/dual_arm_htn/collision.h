@@ -4,6 +4,7 @@
 #include <fcl/geometry/collision_geometry.h>
 #include <fcl/narrowphase/collision_object.h>
 
+#include <cstdint>
 #include <memory>
 #include <set>
 #include <string>
@@ -66,6 +67,13 @@ class CollisionScene {
   bool inCollision(const Vector14& q, int level, int active = kActiveBoth, bool ignore_pieces = false,
                    std::vector<std::string>* contacts = nullptr);
   /**
+   * The largest share of the joint step `dq` that can be taken from q with no contact: for each
+   * checked pair, a lower bound on its exact distance (the gap of the axis-aligned boxes, or FCL's
+   * distance when they overlap) divided by how fast the joints that move one body but not the
+   * other can close it. Returns -1 on a contact or a pair closer than `keep` (m).
+   */
+  double safeStep(const Vector14& q, const Vector14& dq, int active, bool ignore_pieces, double keep);
+  /**
    * Per joint, a bound on the distance of any point moved by that joint from its axis (m), so a
    * joint-space step dq moves no point by more than sum_i reach_i |dq_i|.
    */
@@ -83,6 +91,7 @@ class CollisionScene {
     int group = 0;   // rigid group (links joined by fixed joints share one)
     int arm = -1;    // -1: never moves
     bool piece = false;
+    uint32_t joints = 0;  // bit i: joint i moves the body
     double bound = 0.0;  // radius of a sphere around `local`'s origin enclosing the exact shape
     Eigen::Isometry3d local = Eigen::Isometry3d::Identity();  // in the link frame (or world)
     std::vector<std::unique_ptr<fcl::CollisionObjectd>> obj;  // per level

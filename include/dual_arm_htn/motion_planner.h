@@ -106,9 +106,10 @@ class MotionPlanner {
   int sceneVersion() const { return scene_version_; }
 
   /**
-   * Whether the straight joint line a -> b is collision-free: every sample is free at a padding
-   * level whose margin covers the distance to the next sample, so the whole segment is certified
-   * free of contact with the exact geometry (no point can move further than the margin).
+   * Whether the straight joint line a -> b is collision-free, certified (conservative advancement):
+   * at each sample a lower bound on the distance between the bodies limits the step to the next
+   * one so that no contact can happen in between; a sample closer than the planning clearance
+   * (padding level 1) to a still body, or twice that between moving bodies, fails the line.
    */
   bool segmentFree(const Vector14& a, const Vector14& b, int active, bool ignore_pieces,
                    double* last_valid = nullptr);

@@ -4,6 +4,7 @@
 #include <fcl/geometry/shape/cylinder.h>
 #include <fcl/geometry/shape/sphere.h>
 #include <fcl/narrowphase/collision.h>
+#include <fcl/narrowphase/distance.h>
 
 #include <random>
 #include <stdexcept>
@@ -159,6 +160,8 @@ void CollisionScene::addBody(const std::string& name, int link, const Geometry& 
   if (link >= 0) {
     b.group = group_of_link_[link];
     b.arm = model_.links()[link].arm;
+    for (int l = link; l >= 0; l = model_.links()[l].parent)
+      if (model_.links()[l].joint >= 0) b.joints |= 1u << model_.links()[l].joint;
   }
   for (double pad : paddings_)
     b.obj.push_back(std::make_unique<fcl::CollisionObjectd>(makeShape(g, pad)));
@@ -274,6 +277,41 @@ bool CollisionScene::inCollision(const Vector14& q, int level, int active, bool 
     if (!dup) contacts->push_back(pair);
   }
   return hit;
+}
+
+double CollisionScene::safeStep(const Vector14& q, const Vector14& dq, int active,
+                                bool ignore_pieces, double keep) {
+  model_.forward(q, &frames_);
+  for (Body& b : bodies_) {
+    if (b.arm < 0) continue;
+    fcl::CollisionObjectd* o = b.obj[0].get();
+    o->setTransform(frames_[b.link] * b.local);
+    o->computeAABB();
+  }
+  // Per joint, how far its motion along dq can move any point it carries.
+  double rate[kAllJoints];
+  for (int i = 0; i < kAllJoints; ++i) rate[i] = reach_[i] * std::abs(dq[i]);
+  double best = 1.0;
+  fcl::DistanceRequestd req;
+  for (const auto& [a, b] : pairs_[active - 1]) {  // level 0: exact shapes
+    const Body &ba = bodies_[a], &bb = bodies_[b];
+    if (ignore_pieces && (ba.piece || bb.piece)) continue;
+    // Joints shared by both bodies move them together and do not change their distance.
+    double r = 0.0;
+    for (uint32_t m = ba.joints ^ bb.joints; m; m &= m - 1) r += rate[__builtin_ctz(m)];
+    const fcl::CollisionObjectd *oa = ba.obj[0].get(), *ob = bb.obj[0].get();
+    const fcl::AABBd &ea = oa->getAABB(), &eb = ob->getAABB();
+    const double g = (ea.min_ - eb.max_).cwiseMax(eb.min_ - ea.max_).cwiseMax(0.0).norm();
+    if (g >= keep && g >= best * r) continue;  // this pair allows the whole current step
+    double d = g;
+    if (g < keep) {
+      fcl::DistanceResultd res;
+      d = fcl::distance(oa, ob, req, res);
+      if (d < keep) return -1.0;
+    }
+    if (r > 0.0) best = std::min(best, d / r);
+  }
+  return best;
 }
 
 std::vector<std::string> CollisionScene::allowedPairs() const {

@@ -27,3 +27,7 @@ install(TARGETS ${PROJECT_NAME}_motion motion_planner
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+
+# Benchmark binary (make bench-motion runs it through dual_arm_htn.benchmark.motion).
+add_executable(bench_motion src/motion_planner/bench_motion.cpp)
+target_link_libraries(bench_motion ${PROJECT_NAME}_motion)

@@ -197,21 +197,17 @@ bool MotionPlanner::segmentFree(const Vector14& a, const Vector14& b, int active
                                 bool ignore_pieces, double* last_valid) {
   if (last_valid) *last_valid = 0.0;
   const Vector14 d = b - a;
-  const double dist = d.cwiseAbs().cwiseProduct(scene_->reach()).sum();  // bound on point travel (m)
-  const int top = scene_->usableLevels() - 1;
-  int level = 1;
+  const double keep = scene_->padding(1);
   double s = 0.0;
   for (;;) {
     const Vector14 q = a + s * d;
-    int l = std::min(level + 1, top);
-    while (l >= 1 && scene_->inCollision(q, l, active, ignore_pieces)) --l;
-    if (l < 1) return false;
-    // Free with margin p: every other body is >= 2p away, and no point moves more than p within
-    // a joint-space distance of p / dist along the line, so that stretch is free.
+    // The share of the remaining step that no contact can interrupt (conservative advancement).
+    const double step = scene_->safeStep(q, (1.0 - s) * d, active, ignore_pieces, keep);
+    if (step < 0.0) return false;  // touching, or closer than the planning clearance
     if (last_valid) *last_valid = s;
-    if (s >= 1.0 || dist < 1e-12) return true;
-    level = l;
-    s = std::min(1.0, s + scene_->padding(l) / dist);
+    if (s >= 1.0) return true;
+    // Every pair is >= keep apart, so each step moves some point by >= keep: the walk ends.
+    s = step >= 1.0 ? 1.0 : s + (1.0 - s) * step;
   }
 }
 
