@@ -8,14 +8,14 @@ planner:
   name: RRTConnect      # OMPL planner: RRTConnect, RRT, BiTRRT, LBKPIECE1, KPIECE1 or PRM
   time_limit: 1.0       # s of wall time per query when the request gives 0
   range: 0.0            # RRT step (rad); 0 = OMPL's default (a fifth of the space's extent)
-  simplify_time: 0.05   # s (shortcutting is bounded by attempts; kept for planners that need it)
   seed: 0               # OMPL's random seed; 0 = seeded from the clock
 collision:
-  # Padding levels (m). [0] must be 0: the exact URDF primitives (check_state). [1] is the
-  # clearance every planned state keeps. The larger levels let the segment check take long,
-  # certified steps far from obstacles: a state free at padding p certifies every state whose
-  # points move less than p from it, so a path is collision-free between its checked states too.
-  paddings: [0.0, 0.004, 0.01, 0.02, 0.04, 0.08]
+  # Clearance every planned state keeps (m): states are checked with each URDF primitive inflated
+  # by it (check_state uses the exact primitives). Segments are checked by conservative
+  # advancement: at each sample a lower bound on every checked pair's distance, divided by how fast
+  # the joints between the pair can close it, sets the step to the next sample, so a returned path
+  # is collision-free between its samples too; a segment closer than this to anything fails.
+  clearance: 0.004
   # Link pairs never checked besides the automatic ones (one rigid body, adjacent links, pairs of
   # one arm colliding in all or none of 5000 random configurations). The shoulder: the URDF's
   # cylinder under J1/J2 and the upper arm's cylinder overlap whenever J2 passes ~1.1 rad, which

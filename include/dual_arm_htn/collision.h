@@ -18,8 +18,8 @@ namespace dual_arm_htn {
 /** A piece on the table, modelled as the cylinder enclosing its footprint. */
 struct PieceObject {
   std::string id;
-  double radius = 0.0;  // m
-  double height = 0.0;  // m
+  double radius = 0.0;                                     // m
+  double height = 0.0;                                     // m
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // base centre in the world, z = axis
 };
 
@@ -64,15 +64,16 @@ class CollisionScene {
    * pieces and the held one), for moves that touch pieces on purpose. `contacts` (if given)
    * collects every colliding pair as "a b"; otherwise the check stops at the first contact.
    */
-  bool inCollision(const Vector14& q, int level, int active = kActiveBoth, bool ignore_pieces = false,
-                   std::vector<std::string>* contacts = nullptr);
+  bool inCollision(const Vector14& q, int level, int active = kActiveBoth,
+                   bool ignore_pieces = false, std::vector<std::string>* contacts = nullptr);
   /**
    * The largest share of the joint step `dq` that can be taken from q with no contact: for each
    * checked pair, a lower bound on its exact distance (the gap of the axis-aligned boxes, or FCL's
    * distance when they overlap) divided by how fast the joints that move one body but not the
    * other can close it. Returns -1 on a contact or a pair closer than `keep` (m).
    */
-  double safeStep(const Vector14& q, const Vector14& dq, int active, bool ignore_pieces, double keep);
+  double safeStep(const Vector14& q, const Vector14& dq, int active, bool ignore_pieces,
+                  double keep);
   /**
    * Per joint, a bound on the distance of any point moved by that joint from its axis (m), so a
    * joint-space step dq moves no point by more than sum_i reach_i |dq_i|.
@@ -87,12 +88,12 @@ class CollisionScene {
  private:
   struct Body {
     std::string name;
-    int link = -1;   // robot link carrying the body; -1: fixed in the world (pieces)
-    int group = 0;   // rigid group (links joined by fixed joints share one)
-    int arm = -1;    // -1: never moves
+    int link = -1;  // robot link carrying the body; -1: fixed in the world (pieces)
+    int group = 0;  // rigid group (links joined by fixed joints share one)
+    int arm = -1;   // -1: never moves
     bool piece = false;
     uint32_t joints = 0;  // bit i: joint i moves the body
-    double bound = 0.0;  // radius of a sphere around `local`'s origin enclosing the exact shape
+    double bound = 0.0;   // radius of a sphere around `local`'s origin enclosing the exact shape
     Eigen::Isometry3d local = Eigen::Isometry3d::Identity();  // in the link frame (or world)
     std::vector<std::unique_ptr<fcl::CollisionObjectd>> obj;  // per level
   };

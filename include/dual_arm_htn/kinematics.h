@@ -3,12 +3,11 @@
 // solver under random restarts as the numeric fallback.
 #pragma once
 
+#include <functional>
 #include <kdl/chain.hpp>
 #include <kdl/chainfksolverpos_recursive.hpp>
 #include <kdl/chainiksolverpos_lma.hpp>
 #include <kdl/chainjnttojacsolver.hpp>
-
-#include <functional>
 #include <memory>
 #include <random>
 #include <string>
@@ -20,11 +19,11 @@ namespace dual_arm_htn {
 
 /** Options of one IK query. */
 struct IkOptions {
-  double timeout = 0.005;          // s of wall time for the whole query
-  double position_tolerance = 1e-5;  // m
+  double timeout = 0.005;               // s of wall time for the whole query
+  double position_tolerance = 1e-5;     // m
   double orientation_tolerance = 1e-5;  // rad
-  int q3_samples = 256;            // grid of the redundant joint J3 for the closed-form solver
-  bool numeric_fallback = true;    // KDL restarts when the closed form finds nothing
+  int q3_samples = 256;                 // grid of the redundant joint J3 for the closed-form solver
+  bool numeric_fallback = true;         // KDL restarts when the closed form finds nothing
   // Extra acceptance test (e.g. collision-free); empty: accept every solution within limits.
   std::function<bool(const Vector7&)> accept;
 };
@@ -85,7 +84,7 @@ class ArmKinematics {
   // Product-of-exponentials model at the zero configuration (world frame).
   bool closed_form_ = false;
   Eigen::Vector3d w_[kArmJoints], r_[kArmJoints];
-  Eigen::Isometry3d m_inv_;       // inverse tip pose at q = 0
+  Eigen::Isometry3d m_inv_;  // inverse tip pose at q = 0
   Eigen::Vector3d shoulder_, wrist_, wrist_off_;
 };
 

@@ -2,8 +2,8 @@
 // straight-line Cartesian moves, time parameterisation and a cache of repeated queries. No ROS.
 #pragma once
 
-#include <ompl/base/SpaceInformation.h>
 #include <ompl/base/Planner.h>
+#include <ompl/base/SpaceInformation.h>
 
 #include <array>
 #include <memory>
@@ -28,30 +28,30 @@ struct PlannerConfig {
   std::string planner = "RRTConnect";
   double default_time_limit = 1.0;  // s
   double range = 0.0;               // planner step (rad); 0 = OMPL's default
-  double simplify_time = 0.05;      // s for shortcutting a sampled path
-  // Collision padding levels (m): [0] exact, [1] the clearance every planned state keeps, the
-  // larger ones let the segment check take long certified steps far from obstacles.
-  std::vector<double> paddings{0.0, 0.004, 0.01, 0.02, 0.04, 0.08};
+  // Clearance (m) every planned state keeps: states are checked with every primitive inflated by
+  // it, and a planned segment never comes closer than it to anything.
+  double clearance = 0.004;
   // Link pairs never checked beyond the automatic ones (see config/motion_planner.yaml).
   std::vector<std::pair<std::string, std::string>> allowed_pairs{
       {"picker_link_1", "picker_link_3"}, {"catcher_link_1", "catcher_link_3"}};
-  double resample_step = 0.05;            // rad between trajectory points
-  double cartesian_step = 0.01;           // m between IK points of a straight line
-  double cartesian_rot_step = 0.05;       // rad between IK points when the tool turns
-  double cartesian_max_joint_step = 0.2;  // rad: a larger change of a joint between points is a jump
-  double ik_timeout = 0.005;              // s
-  size_t cache_size = 20000;              // entries; the cache is emptied when full
-  unsigned int seed = 0;                  // OMPL's random seed; 0 = OMPL's own
+  double resample_step = 0.05;       // rad between trajectory points
+  double cartesian_step = 0.01;      // m between IK points of a straight line
+  double cartesian_rot_step = 0.05;  // rad between IK points when the tool turns
+  double cartesian_max_joint_step =
+      0.2;                    // rad: a larger change of a joint between points is a jump
+  double ik_timeout = 0.005;  // s
+  size_t cache_size = 20000;  // entries; the cache is emptied when full
+  unsigned int seed = 0;      // OMPL's random seed; 0 = OMPL's own
 };
 
 /** A motion/plan query. */
 struct PlanRequest {
-  std::string arm;                // picker | catcher | both
-  std::vector<double> start;      // 7 or 14 (picker first)
-  std::vector<double> goal;       // same size as start, or empty for goal_poses
+  std::string arm;                            // picker | catcher | both
+  std::vector<double> start;                  // 7 or 14 (picker first)
+  std::vector<double> goal;                   // same size as start, or empty for goal_poses
   std::vector<Eigen::Isometry3d> goal_poses;  // 1 (one arm) or 2 (both: picker, catcher)
-  std::vector<double> other;      // one arm: the other's 7 joints; empty = its home
-  double time_limit = 0.0;        // s; 0 = default
+  std::vector<double> other;                  // one arm: the other's 7 joints; empty = its home
+  double time_limit = 0.0;                    // s; 0 = default
 };
 
 /** A motion/plan_cartesian query. */
@@ -60,7 +60,7 @@ struct CartesianRequest {
   std::vector<double> start;
   std::vector<Eigen::Isometry3d> waypoints;
   std::vector<double> other;
-  double max_step = 0.0;  // m; 0 = default
+  double max_step = 0.0;         // m; 0 = default
   bool check_collisions = true;  // false: pieces (on the table and held) are ignored
 };
 
@@ -100,7 +100,8 @@ class MotionPlanner {
                      const std::vector<double>& other);
   TrajectoryResult plan(const PlanRequest& req);
   TrajectoryResult planCartesian(const CartesianRequest& req);
-  StateCheckResult checkState(const std::vector<double>& picker, const std::vector<double>& catcher);
+  StateCheckResult checkState(const std::vector<double>& picker,
+                              const std::vector<double>& catcher);
   /** Replaces the pieces and the held piece (nullptr: none); returns the new scene version. */
   int updateScene(const std::vector<PieceObject>& pieces, const HeldPiece* held);
   int sceneVersion() const { return scene_version_; }
@@ -137,7 +138,7 @@ class MotionPlanner {
   std::unique_ptr<CollisionScene> scene_;
   std::array<std::unique_ptr<ArmKinematics>, 2> kin_;
   std::array<std::unique_ptr<Space>, 3> spaces_;  // by active - 1
-  Vector14 base_q_;  // the non-planned joints of the current query
+  Vector14 base_q_;                               // the non-planned joints of the current query
   int scene_version_ = 0;
   std::unordered_map<std::string, TrajectoryResult> cache_;
 };

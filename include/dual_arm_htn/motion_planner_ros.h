@@ -21,7 +21,8 @@ namespace dual_arm_htn {
 /**
  * Services (relative to `nh`): motion/compute_ik, motion/plan, motion/plan_cartesian,
  * motion/check_state, motion/update_scene. Parameters are read from `pnh` (see
- * config/motion_planner.yaml); the constructor throws std::runtime_error naming a missing or bad one.
+ * config/motion_planner.yaml); the constructor throws std::runtime_error naming a missing or bad
+ * one.
  */
 class MotionPlannerServices {
  public:

@@ -26,16 +26,17 @@ int armIndex(const std::string& name);
 struct Geometry {
   enum Type { kBox, kCylinder, kSphere };
   Type type = kSphere;
-  Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box: x y z; cylinder: radius, length; sphere: r
+  Eigen::Vector3d size =
+      Eigen::Vector3d::Zero();  // box: x y z; cylinder: radius, length; sphere: r
   Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();
 };
 
 /** One link of the tree; its frame follows from its parent's by origin * rotation(joint). */
 struct Link {
   std::string name;
-  int parent = -1;                                          // index of the parent link; -1: root
+  int parent = -1;                                           // index of the parent link; -1: root
   Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();  // joint origin in the parent frame
-  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();          // joint axis in the joint frame
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();           // joint axis in the joint frame
   int joint = -1;  // index into the 14 arm joints (picker 0..6, catcher 7..13); -1: fixed
   int arm = -1;    // arm whose joints move this link; -1: fixed to the world
   std::vector<Geometry> geometry;

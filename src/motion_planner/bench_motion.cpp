@@ -94,7 +94,8 @@ int main(int argc, char** argv) {
       Vector14 q = base;
       for (int j = 0; j < kAllJoints; ++j)
         if (active & (1 << (j / kArmJoints)))
-          q[j] = std::uniform_real_distribution<double>(mp.model().lower()[j], mp.model().upper()[j])(rng);
+          q[j] = std::uniform_real_distribution<double>(mp.model().lower()[j],
+                                                        mp.model().upper()[j])(rng);
       if (mp.stateValid(q, kActiveBoth, false)) return q;
     }
   };
@@ -136,7 +137,8 @@ int main(int argc, char** argv) {
   for (int i = 0; i < 20000; ++i) {
     Vector14 q;
     for (int j = 0; j < kAllJoints; ++j)
-      q[j] = std::uniform_real_distribution<double>(mp.model().lower()[j], mp.model().upper()[j])(rng);
+      q[j] =
+          std::uniform_real_distribution<double>(mp.model().lower()[j], mp.model().upper()[j])(rng);
     states.push_back(q);
   }
   int colliding = 0;
@@ -146,7 +148,8 @@ int main(int argc, char** argv) {
   const double checks_per_s = 5 * states.size() / (now() - t0);
 
   std::printf(
-      "{\"ik_solve_rate\": %.5f, \"ik_mean_ms\": %.5f, \"ik_p95_ms\": %.5f, \"plan_one_median_ms\": "
+      "{\"ik_solve_rate\": %.5f, \"ik_mean_ms\": %.5f, \"ik_p95_ms\": %.5f, "
+      "\"plan_one_median_ms\": "
       "%.3f, \"plan_one_p95_ms\": %.3f, \"plan_both_median_ms\": %.3f, \"plan_both_p95_ms\": %.3f, "
       "\"plan_success_rate\": %.4f, \"plan_straight_share\": %.3f, \"state_checks_per_s\": %.0f, "
       "\"state_colliding_share\": %.3f, \"ik_samples\": %d, \"plan_queries\": %d}\n",

@@ -48,14 +48,16 @@ Geometry pieceGeometry(double radius, double height) {
 
 }  // namespace
 
-CollisionScene::CollisionScene(const RobotModel& model, const std::vector<double>& paddings,
-                               const std::vector<std::pair<std::string, std::string>>& allowed_links,
-                               const std::string& held_link)
+CollisionScene::CollisionScene(
+    const RobotModel& model, const std::vector<double>& paddings,
+    const std::vector<std::pair<std::string, std::string>>& allowed_links,
+    const std::string& held_link)
     : model_(model), paddings_(paddings) {
   for (const auto& [a, b] : allowed_links) {
     const int ia = model.linkIndex(a), ib = model.linkIndex(b);
     if (ia < 0 || ib < 0)
-      throw std::runtime_error("allowed collision pair: no link '" + (ia < 0 ? a : b) + "' in the URDF");
+      throw std::runtime_error("allowed collision pair: no link '" + (ia < 0 ? a : b) +
+                               "' in the URDF");
     allowed_links_.emplace(std::min(ia, ib), std::max(ia, ib));
   }
   if (paddings_.empty() || paddings_[0] != 0.0)
@@ -71,10 +73,12 @@ CollisionScene::CollisionScene(const RobotModel& model, const std::vector<double
     const Link& l = links[i];
     // A link moved by no joint is its own group (so an arm's first link is adjacent to its base
     // only); a link fixed to a moving one rides in that one's group.
-    group_of_link_[i] = (l.joint >= 0 || l.arm < 0) ? static_cast<int>(i) : group_of_link_[l.parent];
+    group_of_link_[i] =
+        (l.joint >= 0 || l.arm < 0) ? static_cast<int>(i) : group_of_link_[l.parent];
   }
   for (size_t i = 0; i < links.size(); ++i)
-    for (const Geometry& g : links[i].geometry) addBody(links[i].name, static_cast<int>(i), g, false);
+    for (const Geometry& g : links[i].geometry)
+      addBody(links[i].name, static_cast<int>(i), g, false);
   n_robot_bodies_ = bodies_.size();
   model.forward(Vector14::Zero(), &frames_);
   for (Body& b : bodies_)
@@ -175,7 +179,9 @@ bool CollisionScene::allowed(const Body& a, const Body& b) const {
       allowed_links_.count({std::min(a.link, b.link), std::max(a.link, b.link)}))
     return true;
   const auto& links = model_.links();
-  auto parent_group = [&](int g) { return links[g].parent >= 0 ? group_of_link_[links[g].parent] : -1; };
+  auto parent_group = [&](int g) {
+    return links[g].parent >= 0 ? group_of_link_[links[g].parent] : -1;
+  };
   if (parent_group(a.group) == b.group || parent_group(b.group) == a.group) return true;
   return false;
 }
@@ -204,7 +210,8 @@ void CollisionScene::setHeld(const HeldPiece* held) {
   has_held_ = held != nullptr;
   if (held) {
     if (!(held->radius > 0.0) || !(held->height > 0.0))
-      throw std::invalid_argument("held piece '" + held->id + "' needs a positive radius and height");
+      throw std::invalid_argument("held piece '" + held->id +
+                                  "' needs a positive radius and height");
     Geometry g = pieceGeometry(held->radius, held->height);
     g.origin = held->pose_in_tool * g.origin;
     addBody("held_" + held->id, held_link_, g, true);

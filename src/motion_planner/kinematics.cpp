@@ -1,14 +1,13 @@
 #include "dual_arm_htn/kinematics.h"
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <kdl/chainjnttojacsolver.hpp>
 #include <kdl/frames.hpp>
 #include <kdl/jntarray.hpp>
 #include <kdl/tree.hpp>
 #include <kdl_parser/kdl_parser.hpp>
-
-#include <chrono>
-#include <algorithm>
-#include <cmath>
-#include <kdl/chainjnttojacsolver.hpp>
 #include <stdexcept>
 
 namespace dual_arm_htn {
@@ -133,8 +132,8 @@ ArmKinematics::ArmKinematics(const RobotModel& model, int arm, const std::string
     throw std::runtime_error("chain '" + base + "' -> '" + tip + "' does not have 7 joints");
   for (int j = 0; j < kArmJoints; ++j) {
     if (names[j] != model.jointNames()[arm * kArmJoints + j])
-      throw std::runtime_error("chain '" + base + "' -> '" + tip + "' is not the " +
-                               armName(arm) + " arm (joint " + names[j] + ")");
+      throw std::runtime_error("chain '" + base + "' -> '" + tip + "' is not the " + armName(arm) +
+                               " arm (joint " + names[j] + ")");
     lower_[j] = model.lower()[arm * kArmJoints + j];
     upper_[j] = model.upper()[arm * kArmJoints + j];
   }
@@ -214,7 +213,8 @@ bool ArmKinematics::closedForm(const Eigen::Isometry3d& pose, double q3,
     double t1[2], t2[2];
     const int n12 = pk2(w_[0], w_[1], shoulder_, e34 * wrist_, wt, t1, t2);
     for (int i12 = 0; i12 < n12; ++i12) {
-      const Eigen::Isometry3d e14 = screw(w_[0], r_[0], t1[i12]) * screw(w_[1], r_[1], t2[i12]) * e34;
+      const Eigen::Isometry3d e14 =
+          screw(w_[0], r_[0], t1[i12]) * screw(w_[1], r_[1], t2[i12]) * e34;
       const Eigen::Isometry3d gw = e14.inverse() * gd;  // = e5 e6 e7, fixes the wrist centre
       const Eigen::Vector3d p7 = wrist_ + w_[6];
       double t5[2], t6[2];
@@ -250,7 +250,8 @@ bool ArmKinematics::polish(Vector7* q, const Eigen::Isometry3d& pose) const {
     if (e.head<3>().norm() < 1e-12 && e.tail<3>().norm() < 1e-12) break;
     jac_->JntToJac(jq, jac);
     const Eigen::Matrix<double, 6, 7> j = jac.data;
-    const Eigen::Matrix<double, 6, 6> jjt = j * j.transpose() + 1e-10 * Eigen::Matrix<double, 6, 6>::Identity();
+    const Eigen::Matrix<double, 6, 6> jjt =
+        j * j.transpose() + 1e-10 * Eigen::Matrix<double, 6, 6>::Identity();
     *q += j.transpose() * jjt.ldlt().solve(e);
   }
   return true;

@@ -94,7 +94,8 @@ class CertifiedMotionValidator : public ob::MotionValidator {
   std::function<bool(const Vector14&, const Vector14&, double*)> free_;
 };
 
-ob::PlannerPtr makePlanner(const std::string& name, const ob::SpaceInformationPtr& si, double range) {
+ob::PlannerPtr makePlanner(const std::string& name, const ob::SpaceInformationPtr& si,
+                           double range) {
   ob::PlannerPtr p;
   if (name == "RRTConnect") {
     auto r = std::make_shared<og::RRTConnect>(si);
@@ -132,20 +133,23 @@ MotionPlanner::MotionPlanner(const std::string& urdf, const PlannerConfig& confi
     : config_(config) {
   ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
   if (config_.seed != 0) ompl::RNG::setSeed(config_.seed);
-  if (!(config_.default_time_limit > 0)) throw std::invalid_argument("default_time_limit must be > 0");
+  if (!(config_.default_time_limit > 0))
+    throw std::invalid_argument("default_time_limit must be > 0");
   if (!(config_.resample_step > 0)) throw std::invalid_argument("resample_step must be > 0");
   if (!(config_.cartesian_step > 0) || !(config_.cartesian_rot_step > 0) ||
       !(config_.cartesian_max_joint_step > 0))
     throw std::invalid_argument("cartesian steps must be > 0");
   if (!(config_.ik_timeout > 0)) throw std::invalid_argument("ik_timeout must be > 0");
-  if (config_.paddings.size() < 2) throw std::invalid_argument("need at least two padding levels");
+  if (!(config_.clearance > 0)) throw std::invalid_argument("clearance must be > 0");
   for (int j = 0; j < kAllJoints; ++j)
     if (!(config_.max_velocity[j] > 0) || !(config_.max_acceleration[j] > 0))
       throw std::invalid_argument("joint velocity and acceleration limits must be > 0");
   model_ = std::make_unique<RobotModel>(urdf);
-  scene_ = std::make_unique<CollisionScene>(*model_, config_.paddings, config_.allowed_pairs);
+  scene_ = std::make_unique<CollisionScene>(*model_, std::vector<double>{0.0, config_.clearance},
+                                            config_.allowed_pairs);
   for (int a = 0; a < 2; ++a) {
-    kin_[a] = std::make_unique<ArmKinematics>(*model_, a, config_.base_link[a], config_.tip_link[a]);
+    kin_[a] =
+        std::make_unique<ArmKinematics>(*model_, a, config_.base_link[a], config_.tip_link[a]);
     for (int j = 0; j < kArmJoints; ++j) {
       const double h = config_.home[a][j];
       if (!(h >= model_->lower()[a * kArmJoints + j] && h <= model_->upper()[a * kArmJoints + j]))
@@ -324,7 +328,10 @@ IkResult MotionPlanner::computeIk(const std::string& arm, const Eigen::Isometry3
   if (avoid_collisions)
     opt.accept = [this, a, o, active](const Vector7& q) {
       Vector14 full;
-      if (a == kPicker) full << q, o; else full << o, q;
+      if (a == kPicker)
+        full << q, o;
+      else
+        full << o, q;
       return stateValid(full, active, false);
     };
   return kin_[a]->solve(pose, s, opt);
@@ -375,12 +382,14 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
   };
   int active;
   Vector14 start;
-  if (!fullState(req.arm, req.start, req.other, &active, &start, &fail.error)) return error(fail.error);
+  if (!fullState(req.arm, req.start, req.other, &active, &start, &fail.error))
+    return error(fail.error);
   const int off = offsetOf(active), dim = dimOf(active);
   if (!std::isfinite(req.time_limit) || req.time_limit < 0)
     return error("time_limit must be >= 0 (0 = the default)");
   const double limit = req.time_limit > 0 ? req.time_limit : config_.default_time_limit;
-  if (!req.goal.empty() && !req.goal_poses.empty()) return error("give goal or goal_poses, not both");
+  if (!req.goal.empty() && !req.goal_poses.empty())
+    return error("give goal or goal_poses, not both");
   if (req.goal.empty() && req.goal_poses.empty()) return error("no goal: give goal or goal_poses");
   for (const auto& p : req.goal_poses)
     if (!finitePose(p)) return error("goal_poses: a pose is not finite");
@@ -440,8 +449,10 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
         full.segment(a * kArmJoints, kArmJoints) = q;
         return stateValid(full, one, false);
       };
-      IkResult ik = kin_[a]->solve(req.goal_poses[k++], start.segment(a * kArmJoints, kArmJoints), opt);
-      if (!ik.success) return remember(error("goal pose of the " + std::string(armName(a)) + ": " + ik.error));
+      IkResult ik =
+          kin_[a]->solve(req.goal_poses[k++], start.segment(a * kArmJoints, kArmJoints), opt);
+      if (!ik.success)
+        return remember(error("goal pose of the " + std::string(armName(a)) + ": " + ik.error));
       goal.segment(a * kArmJoints, kArmJoints) = ik.q;
     }
     if (active == kActiveBoth && !stateValid(goal, active, false)) {
@@ -452,7 +463,8 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
         full.segment(kArmJoints, kArmJoints) = q;
         return stateValid(full, kActiveBoth, false);
       };
-      IkResult ik = kin_[kCatcher]->solve(req.goal_poses[1], start.segment(kArmJoints, kArmJoints), opt);
+      IkResult ik =
+          kin_[kCatcher]->solve(req.goal_poses[1], start.segment(kArmJoints, kArmJoints), opt);
       if (ik.success) goal.segment(kArmJoints, kArmJoints) = ik.q;
     }
   }
@@ -473,7 +485,8 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
   sp.planner->clear();
   sp.planner->setProblemDefinition(pdef);
   const double left = limit - (now() - t0);
-  if (left <= 0) return error("time limit of " + std::to_string(limit) + " s spent before planning");
+  if (left <= 0)
+    return error("time limit of " + std::to_string(limit) + " s spent before planning");
   const ob::PlannerStatus st = sp.planner->solve(ob::timedPlannerTerminationCondition(left));
   if (st != ob::PlannerStatus::EXACT_SOLUTION) {
     // Not cached: a later try with more time may succeed.
@@ -509,11 +522,13 @@ TrajectoryResult MotionPlanner::planCartesian(const CartesianRequest& req) {
   if (a < 0) return error("unknown arm '" + req.arm + "' (picker or catcher)");
   int active;
   Vector14 start;
-  if (!fullState(req.arm, req.start, req.other, &active, &start, &fail.error)) return error(fail.error);
+  if (!fullState(req.arm, req.start, req.other, &active, &start, &fail.error))
+    return error(fail.error);
   if (req.waypoints.empty()) return error("no waypoints");
   for (const auto& p : req.waypoints)
     if (!finitePose(p)) return error("waypoints: a pose is not finite");
-  if (!std::isfinite(req.max_step) || req.max_step < 0) return error("max_step must be >= 0 (0 = default)");
+  if (!std::isfinite(req.max_step) || req.max_step < 0)
+    return error("max_step must be >= 0 (0 = default)");
   const double step = req.max_step > 0 ? req.max_step : config_.cartesian_step;
   const bool ignore = !req.check_collisions;
 
@@ -551,7 +566,8 @@ TrajectoryResult MotionPlanner::planCartesian(const CartesianRequest& req) {
     for (const auto& to : req.waypoints) {
       const double dist = (to.translation() - f.translation()).norm();
       const double ang = Eigen::AngleAxisd(f.linear().transpose() * to.linear()).angle();
-      const int n = std::max(1, static_cast<int>(std::ceil(std::max(dist / step, ang / config_.cartesian_rot_step))));
+      const int n = std::max(
+          1, static_cast<int>(std::ceil(std::max(dist / step, ang / config_.cartesian_rot_step))));
       counts.push_back(n);
       total += n;
       f = to;
@@ -591,8 +607,9 @@ TrajectoryResult MotionPlanner::planCartesian(const CartesianRequest& req) {
       }
       fail.fraction = static_cast<double>(done) / total;
       std::ostringstream os;
-      os << "straight line to waypoint " << w + 1 << " of " << req.waypoints.size() << " blocked by "
-         << why << " after " << static_cast<int>(100 * fail.fraction) << "% of the path";
+      os << "straight line to waypoint " << w + 1 << " of " << req.waypoints.size()
+         << " blocked by " << why << " after " << static_cast<int>(100 * fail.fraction)
+         << "% of the path";
       return remember(error(os.str()));
     }
     from = to;

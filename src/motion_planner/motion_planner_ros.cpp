@@ -53,8 +53,8 @@ Eigen::Isometry3d toEigen(const geometry_msgs::Pose& p, bool* ok) {
   Eigen::Quaterniond q(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z);
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   const double n = q.norm();
-  *ok = std::isfinite(n) && n > 1e-6 && std::isfinite(p.position.x) && std::isfinite(p.position.y) &&
-        std::isfinite(p.position.z);
+  *ok = std::isfinite(n) && n > 1e-6 && std::isfinite(p.position.x) &&
+        std::isfinite(p.position.y) && std::isfinite(p.position.z);
   if (!*ok) return t;
   t.linear() = q.normalized().toRotationMatrix();
   t.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
@@ -78,7 +78,8 @@ void fill(const TrajectoryResult& r, trajectory_msgs::JointTrajectory* msg) {
 }  // namespace
 
 MotionPlannerServices::MotionPlannerServices(ros::NodeHandle nh, ros::NodeHandle pnh) {
-  const std::string desc_param = pnh.param<std::string>("robot_description_param", "robot_description");
+  const std::string desc_param =
+      pnh.param<std::string>("robot_description_param", "robot_description");
   std::string urdf;
   if (!nh.getParam(desc_param, urdf) || urdf.empty())
     throw std::runtime_error("no URDF in parameter " + nh.resolveName(desc_param));
@@ -90,7 +91,8 @@ MotionPlannerServices::MotionPlannerServices(ros::NodeHandle nh, ros::NodeHandle
     cfg.tip_link[a] = need<std::string>(pnh, "arms/" + arm + "/tip_link");
     XmlRpc::XmlRpcValue home;
     const std::string hp = "world/arms/" + arm + "/home";
-    if (!pnh.getParam(hp, home)) throw std::runtime_error("missing parameter " + pnh.resolveName(hp));
+    if (!pnh.getParam(hp, home))
+      throw std::runtime_error("missing parameter " + pnh.resolveName(hp));
     const std::vector<double> h = toList(home, pnh.resolveName(hp));
     if (h.size() != static_cast<size_t>(kArmJoints))
       throw std::runtime_error("parameter " + pnh.resolveName(hp) + " needs 7 values");
@@ -98,21 +100,31 @@ MotionPlannerServices::MotionPlannerServices(ros::NodeHandle nh, ros::NodeHandle
     for (int j = 0; j < kArmJoints; ++j) {
       const std::string jn = arm + "_joint_" + std::to_string(j + 1);
       cfg.max_velocity[a * kArmJoints + j] = positive(pnh, "joint_limits/" + jn + "/max_velocity");
-      cfg.max_acceleration[a * kArmJoints + j] = positive(pnh, "joint_limits/" + jn + "/max_acceleration");
+      cfg.max_acceleration[a * kArmJoints + j] =
+          positive(pnh, "joint_limits/" + jn + "/max_acceleration");
     }
   }
   cfg.planner = need<std::string>(pnh, "planner/name");
   cfg.default_time_limit = positive(pnh, "planner/time_limit");
   cfg.range = number(pnh, "planner/range");
   if (cfg.range < 0) throw std::runtime_error("parameter planner/range must be >= 0");
-  cfg.simplify_time = positive(pnh, "planner/simplify_time");
   const int seed = need<int>(pnh, "planner/seed");
   if (seed < 0) throw std::runtime_error("parameter planner/seed must be >= 0");
   cfg.seed = static_cast<unsigned>(seed);
-  XmlRpc::XmlRpcValue pads;
-  if (!pnh.getParam("collision/paddings", pads))
-    throw std::runtime_error("missing parameter " + pnh.resolveName("collision/paddings"));
-  cfg.paddings = toList(pads, "collision/paddings");
+  cfg.clearance = positive(pnh, "collision/clearance");
+  XmlRpc::XmlRpcValue pairs;
+  if (!pnh.getParam("collision/allowed_pairs", pairs) ||
+      pairs.getType() != XmlRpc::XmlRpcValue::TypeArray)
+    throw std::runtime_error("missing parameter " + pnh.resolveName("collision/allowed_pairs"));
+  cfg.allowed_pairs.clear();
+  for (int i = 0; i < pairs.size(); ++i) {
+    if (pairs[i].getType() != XmlRpc::XmlRpcValue::TypeArray || pairs[i].size() != 2 ||
+        pairs[i][0].getType() != XmlRpc::XmlRpcValue::TypeString ||
+        pairs[i][1].getType() != XmlRpc::XmlRpcValue::TypeString)
+      throw std::runtime_error("parameter collision/allowed_pairs: each entry is [link_a, link_b]");
+    cfg.allowed_pairs.emplace_back(static_cast<std::string>(pairs[i][0]),
+                                   static_cast<std::string>(pairs[i][1]));
+  }
   cfg.resample_step = positive(pnh, "trajectory/resample_step");
   cfg.cartesian_step = positive(pnh, "cartesian/step");
   cfg.cartesian_rot_step = positive(pnh, "cartesian/rot_step");
@@ -128,14 +140,17 @@ MotionPlannerServices::MotionPlannerServices(ros::NodeHandle nh, ros::NodeHandle
   } catch (const std::exception& e) {
     throw std::runtime_error(std::string("cannot set up the planner: ") + e.what());
   }
-  servers_.push_back(nh.advertiseService("motion/compute_ik", &MotionPlannerServices::computeIk, this));
+  servers_.push_back(
+      nh.advertiseService("motion/compute_ik", &MotionPlannerServices::computeIk, this));
   servers_.push_back(nh.advertiseService("motion/plan", &MotionPlannerServices::plan, this));
   servers_.push_back(
       nh.advertiseService("motion/plan_cartesian", &MotionPlannerServices::planCartesian, this));
-  servers_.push_back(nh.advertiseService("motion/check_state", &MotionPlannerServices::checkState, this));
-  servers_.push_back(nh.advertiseService("motion/update_scene", &MotionPlannerServices::updateScene, this));
-  ROS_INFO("motion_planner ready: %s, %zu allowed link pairs, closed-form IK %s/%s", cfg.planner.c_str(),
-           planner_->scene().allowedPairs().size(),
+  servers_.push_back(
+      nh.advertiseService("motion/check_state", &MotionPlannerServices::checkState, this));
+  servers_.push_back(
+      nh.advertiseService("motion/update_scene", &MotionPlannerServices::updateScene, this));
+  ROS_INFO("motion_planner ready: %s, %zu allowed link pairs, closed-form IK %s/%s",
+           cfg.planner.c_str(), planner_->scene().allowedPairs().size(),
            planner_->kinematics(kPicker).hasClosedForm() ? "on" : "off",
            planner_->kinematics(kCatcher).hasClosedForm() ? "on" : "off");
 }
@@ -227,7 +242,8 @@ bool MotionPlannerServices::plan(PlanMotion::Request& req, PlanMotion::Response&
   return true;
 }
 
-bool MotionPlannerServices::planCartesian(PlanCartesian::Request& req, PlanCartesian::Response& res) {
+bool MotionPlannerServices::planCartesian(PlanCartesian::Request& req,
+                                          PlanCartesian::Response& res) {
   std::lock_guard<std::mutex> lock(mutex_);
   CartesianRequest cr;
   cr.arm = req.arm;

@@ -34,7 +34,8 @@ RobotModel::RobotModel(const std::string& urdf_xml) : urdf_(urdf_xml) {
   if (!model) throw std::runtime_error("robot_description is not a valid URDF");
   for (int a = 0; a < 2; ++a)
     for (int j = 0; j < kArmJoints; ++j)
-      joint_names_[a * kArmJoints + j] = std::string(armName(a)) + "_joint_" + std::to_string(j + 1);
+      joint_names_[a * kArmJoints + j] =
+          std::string(armName(a)) + "_joint_" + std::to_string(j + 1);
   std::map<std::string, int> joint_index;
   for (int i = 0; i < kAllJoints; ++i) joint_index[joint_names_[i]] = i;
 
@@ -88,8 +89,9 @@ RobotModel::RobotModel(const std::string& urdf_xml) : urdf_(urdf_xml) {
           break;
         }
         default:
-          throw std::runtime_error("link '" + ul->name +
-                                   "': only box, cylinder and sphere collision geometry is supported");
+          throw std::runtime_error(
+              "link '" + ul->name +
+              "': only box, cylinder and sphere collision geometry is supported");
       }
       link.geometry.push_back(g);
     }

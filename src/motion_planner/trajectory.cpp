@@ -53,14 +53,17 @@ TimedPath parameterize(const std::vector<Eigen::VectorXd>& waypoints, const Eige
       if (std::abs(du[j]) > 1e-12) lim = std::min(lim, std::sqrt(amax[j] * l / std::abs(du[j])));
     v[k] = lim;
   }
-  for (size_t k = 0; k < m; ++k) v[k + 1] = std::min(v[k + 1], std::sqrt(v[k] * v[k] + 2 * as[k] * len[k]));
-  for (size_t k = m; k-- > 0;) v[k] = std::min(v[k], std::sqrt(v[k + 1] * v[k + 1] + 2 * as[k] * len[k]));
+  for (size_t k = 0; k < m; ++k)
+    v[k + 1] = std::min(v[k + 1], std::sqrt(v[k] * v[k] + 2 * as[k] * len[k]));
+  for (size_t k = m; k-- > 0;)
+    v[k] = std::min(v[k], std::sqrt(v[k + 1] * v[k + 1] + 2 * as[k] * len[k]));
   // Time of each piece: accelerate, cruise at the piece's limit if it is reached, decelerate.
   out.t.assign(n, 0.0);
   std::vector<double> acc(m, 0.0);
   for (size_t k = 0; k < m; ++k) {
     const double a = as[k], v0 = v[k], v1 = v[k + 1], l = len[k];
-    const double peak = std::min(vs[k], std::sqrt(std::max(0.0, a * l + 0.5 * (v0 * v0 + v1 * v1))));
+    const double peak =
+        std::min(vs[k], std::sqrt(std::max(0.0, a * l + 0.5 * (v0 * v0 + v1 * v1))));
     const double d_up = std::max(0.0, (peak * peak - v0 * v0) / (2 * a));
     const double d_down = std::max(0.0, (peak * peak - v1 * v1) / (2 * a));
     const double cruise = std::max(0.0, l - d_up - d_down);
@@ -73,7 +76,9 @@ TimedPath parameterize(const std::vector<Eigen::VectorXd>& waypoints, const Eige
   out.qd.resize(n);
   out.qdd.resize(n);
   for (size_t k = 0; k < n; ++k) {
-    const Eigen::VectorXd dir = k == 0 ? u[0] : k == m ? u[m - 1] : Eigen::VectorXd(0.5 * (u[k - 1] + u[k]));
+    const Eigen::VectorXd dir = k == 0   ? u[0]
+                                : k == m ? u[m - 1]
+                                         : Eigen::VectorXd(0.5 * (u[k - 1] + u[k]));
     out.qd[k] = v[k] * dir;
     const double sdd = k < m ? acc[k] : acc[m - 1];
     out.qdd[k] = sdd * dir;

@@ -25,7 +25,8 @@ std::string readUrdf() {
 }
 
 // The WAM's DH table (Barrett's manual; a, alpha, d per joint), mounted as in config/world.yaml.
-Eigen::Isometry3d dhForward(const Vector7& q, const Eigen::Vector3d& mount, double yaw, double tool) {
+Eigen::Isometry3d dhForward(const Vector7& q, const Eigen::Vector3d& mount, double yaw,
+                            double tool) {
   const double a[7] = {0, 0, 0.045, -0.045, 0, 0, 0};
   const double alpha[7] = {-M_PI / 2, M_PI / 2, -M_PI / 2, M_PI / 2, -M_PI / 2, M_PI / 2, 0};
   const double d[7] = {0, 0, 0.55, 0, 0.3, 0, 0.06};
@@ -84,7 +85,8 @@ TEST_F(Kinematics, MatchesTheDhTableEverywhere) {
       Vector7 q;
       for (int j = 0; j < 7; ++j)
         q[j] = std::uniform_real_distribution<double>(k.lower()[j], k.upper()[j])(rng);
-      const Eigen::Isometry3d a = k.forward(q), b = dhForward(q, mount, yaw, arm == kPicker ? 0.12 : 0.20);
+      const Eigen::Isometry3d a = k.forward(q),
+                              b = dhForward(q, mount, yaw, arm == kPicker ? 0.12 : 0.20);
       ASSERT_LT((a.translation() - b.translation()).norm(), 1e-5);
       ASSERT_LT(Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle(), 1e-5);
     }
@@ -98,7 +100,8 @@ TEST_F(Kinematics, ClosedFormIsUsedOnTheWam) {
   std::mt19937 rng(2);
   for (int i = 0; i < 100; ++i) {
     Vector7 q;
-    for (int j = 0; j < 7; ++j) q[j] = std::uniform_real_distribution<double>(k.lower()[j], k.upper()[j])(rng);
+    for (int j = 0; j < 7; ++j)
+      q[j] = std::uniform_real_distribution<double>(k.lower()[j], k.upper()[j])(rng);
     std::vector<Vector7> sols;
     ASSERT_TRUE(k.closedForm(k.forward(q), q[2], &sols));
     ASSERT_FALSE(sols.empty());
@@ -129,7 +132,10 @@ TEST_F(Kinematics, RoundTripOnRandomCollisionFreeConfigurations) {
         seed[j] = std::uniform_real_distribution<double>(k.lower()[j], k.upper()[j])(rng);
       }
       Vector14 full;
-      if (arm == kPicker) full << q, home; else full << home, q;
+      if (arm == kPicker)
+        full << q, home;
+      else
+        full << home, q;
       if (scene.inCollision(full, 0)) continue;
       ++trials;
       const Eigen::Isometry3d pose = k.forward(q);

@@ -93,7 +93,8 @@ MotionPlanner* Planning::planner_ = nullptr;
 std::vector<double> vec(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
 
 TEST(Trajectory, StraightLineIsATrapezoid) {
-  const Eigen::VectorXd v = Eigen::VectorXd::Constant(2, 1.0), a = Eigen::VectorXd::Constant(2, 1.0);
+  const Eigen::VectorXd v = Eigen::VectorXd::Constant(2, 1.0),
+                        a = Eigen::VectorXd::Constant(2, 1.0);
   Eigen::VectorXd p0 = Eigen::VectorXd::Zero(2), p1(2), p2(2);
   p1 << 1.0, 0.0;   // 1 rad: 1 s up to 1 rad/s, 1 s down
   p2 << 0.5, 0.25;  // 0.5 rad on the slowest joint: triangular, 2 sqrt(0.5) s
@@ -148,7 +149,8 @@ TEST_F(Planning, HomeIsFreeAndArmsTouchingAreReported) {
   EXPECT_TRUE(r.in_collision);
   bool arm_arm = false;
   for (const auto& c : r.contacts)
-    arm_arm = arm_arm || (c.find("picker_") != std::string::npos && c.find("catcher_") != std::string::npos);
+    arm_arm = arm_arm ||
+              (c.find("picker_") != std::string::npos && c.find("catcher_") != std::string::npos);
   EXPECT_TRUE(arm_arm);
 }
 

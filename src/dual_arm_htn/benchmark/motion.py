@@ -58,8 +58,9 @@ def run_tracik(samples: int, seed: int = 2024) -> Optional[dict]:
         from trac_ik import TracIK
     except ImportError:
         return None
-    solver = TracIK("world", "picker_tool", str(URDF), timeout=TIMEOUT, epsilon=EPSILON,
-                    solver_type="Speed")
+    solver = TracIK(
+        "world", "picker_tool", str(URDF), timeout=TIMEOUT, epsilon=EPSILON, solver_type="Speed"
+    )
     lower, upper = solver.joint_limits
     mid = 0.5 * (lower + upper)
     rng = np.random.default_rng(seed)
@@ -80,15 +81,25 @@ def main(argv=None) -> int:
     ap.add_argument("--ws", required=True, help="catkin workspace with the built motion planner")
     ap.add_argument("--out", default="out/bench", help="folder for motion.json")
     ap.add_argument("--ik-samples", type=int, default=10000, help="IK queries for each solver")
-    ap.add_argument("--plan-queries", type=int, default=200,
-                    help="single-arm queries (half as many dual-arm ones follow)")
+    ap.add_argument(
+        "--plan-queries",
+        type=int,
+        default=200,
+        help="single-arm queries (half as many dual-arm ones follow)",
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result = run_core(Path(args.ws), args.ik_samples, args.plan_queries)
     tracik = run_tracik(args.ik_samples)
-    result.update(tracik or {"tracik_solve_rate": None, "tracik_mean_ms": None,
-                             "tracik_note": "pytracik not installed"})
+    result.update(
+        tracik
+        or {
+            "tracik_solve_rate": None,
+            "tracik_mean_ms": None,
+            "tracik_note": "pytracik not installed",
+        }
+    )
     result["load_average"] = round(os.getloadavg()[0], 2)
     result["cpus"] = os.cpu_count()
     line = json.dumps(result)
