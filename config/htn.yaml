@@ -4,11 +4,12 @@ examine:
   # The examine test of paper section V-B: the ceiling view identifies a blob as `shape` when
   # S[blob, shape] > min_sim, normalised entropy of P[blob, :] < max_ent and argmax P[blob, :] = shape.
   # Values for perception's S (config/perception.yaml): a correct match has S ~0.25-1 from the
-  # ceiling and ~0.05-1 at the close look (the cross's thin arms are the lowest), a wrong one of
-  # the close look < 0.01, the floor 0.001; so min_sim only rejects footprints that do not fit.
+  # ceiling and ~0.005-1 at the close look (the cross's thin arms are the lowest: its S falls fast
+  # with the close look's sharper temperature), the floor is 0.001; so min_sim only rejects
+  # footprints that do not fit at all, and the entropy and argmax tests tell the shapes apart.
   # max_ent 0.5: an octagram/hexagon pair seen from the ceiling leaves H ~0.64 (ambiguous, must be
   # examined), the triangle ~0.03, the close look of any shape < 0.45.
-  min_sim: 0.02         # similarity threshold, in [0, 1]
+  min_sim: 0.002        # similarity threshold, in [0, 1]
   max_ent: 0.5          # normalised-entropy threshold, in [0, 1]
 costs:
   gripper_s: 1.0        # simulated seconds of one gripper command (open or close)

@@ -59,6 +59,12 @@ default_coverage_threshold: 0.5
 similarity_temperature: 0.04
 similarity_reference_px: 20.0
 similarity_reference_score: 0.92
+# T shrinks as (similarity_reference_px / D) ** similarity_size_exponent. 1.5 rather than 1: the
+# evidence of the close look must survive the scaling. When the only other blob of a colour is
+# ambiguous (its row [1, 1]), Sinkhorn gives the examined blob the odds sqrt(1 / s_wrong): with
+# exponent 1 a clear close look (s_wrong ~0.03) left P ~0.85 / 0.15, entropy 0.62, and the
+# examination failed although the view was unambiguous; with 1.5 (s_wrong ~0.002) P ~0.96.
+similarity_size_exponent: 1.5
 
 # Smallest in-colour similarity (keeps every colour block of S fully positive: total support).
 similarity_floor: 0.001

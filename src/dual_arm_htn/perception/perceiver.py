@@ -50,6 +50,7 @@ class PerceptionParams:
     similarity_temperature: float
     similarity_reference_px: float
     similarity_reference_score: float
+    similarity_size_exponent: float
     sinkhorn_tol: float
     sinkhorn_max_iter: int
     track_gate: float
@@ -117,6 +118,8 @@ class PerceptionParams:
             raise ConfigError("perception parameter 'similarity_reference_px' must be > 0")
         if not 0 < values["similarity_reference_score"] <= 1:
             raise ConfigError("perception parameter 'similarity_reference_score' must be in (0, 1]")
+        if not 0 <= values["similarity_size_exponent"] <= 3:
+            raise ConfigError("perception parameter 'similarity_size_exponent' must be in [0, 3]")
         if values["similarity_temperature"] < 0:
             raise ConfigError("perception parameter 'similarity_temperature' must be >= 0")
         if not 0 < values["similarity_floor"] < 1:
@@ -431,7 +434,7 @@ class Perceiver:
         t = self.params.similarity_temperature
         if t > 0:
             if size_px is not None and size_px > 0:
-                t = t * self.params.similarity_reference_px / float(size_px)
+                t = t * (self.params.similarity_reference_px / float(size_px)) ** self.params.similarity_size_exponent
             deficit = np.maximum(0.0, self.params.similarity_reference_score - score)
             sim = np.exp(-deficit / t)
         else:
