@@ -67,7 +67,8 @@ int pk3(const Eigen::Vector3d& w, const Eigen::Vector3d& r, const Eigen::Vector3
   const double nu = u.norm(), nv = v.norm();
   if (nu < 1e-12 || nv < 1e-12) return 0;
   double ca = (nu * nu + nv * nv - dp2) / (2 * nu * nv);
-  if (ca > 1.0 + 1e-9 || ca < -1.0 - 1e-9) return 0;
+  // The fully stretched elbow is a double root: allow for the URDF's rounding (polished later).
+  if (ca > 1.0 + 1e-5 || ca < -1.0 - 1e-5) return 0;
   ca = std::max(-1.0, std::min(1.0, ca));
   const double a = std::acos(ca);
   t[0] = t0 - a;
