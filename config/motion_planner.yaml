@@ -26,6 +26,9 @@ collision:
 trajectory:
   resample_step: 0.05   # rad of joint-space path between trajectory points
 cartesian:
+  # A request with check_collisions: false ignores every piece (those on the table and the held
+  # one) for pick, push and insert, whose fingers or held piece touch pieces or the sphere on
+  # purpose; the arms, the table and the sphere are still checked.
   step: 0.01            # m between IK points on a straight line (request max_step = 0)
   rot_step: 0.05        # rad between IK points when the tool turns
   max_joint_step: 0.2   # rad: a larger change of one joint between two points is a jump (fails)
