@@ -39,6 +39,11 @@ def wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+#: Distance from the TCP to the outer face of a finger along the tool x axis (m): the open fingers
+#: of urdf/dual_arm_setup.urdf stand at +-0.046 m and are 0.012 m thick.
+FINGER_REACH = 0.052
+
+
 def _rz3(yaw: float) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
@@ -113,24 +118,43 @@ class Poses:
     def push_plan(self, state: State, blob: str) -> Tuple[List[Pose], np.ndarray, float]:
         """The 4 push stages, the push direction (unit xy) and the distance the piece moves (m).
 
-        Pushes away from the nearest other piece, far enough to exceed ``isolation_min``.
+        The piece is pushed SIDEWAYS to the line joining it to its nearest neighbour: the gap
+        between the two is too narrow for a finger (that is why it must be pushed), so the pusher
+        cannot get between them to push the piece straight away. Of the two sideways directions the
+        one whose end point is farther from every other piece (and the table's edges) is taken. The
+        tool's x axis points along the push, so the leading finger meets the piece's side at the
+        piece's mid-height, 1.5 cm after the descent; the piece then moves until its centre is far
+        enough from the neighbour's for ``isolation_min`` plus ``push_margin`` of clearance.
         """
         obj = state.objects[blob]
         p = np.array(obj.position[:2])
         others = [o for b, o in state.objects.items() if b != blob and b != state.holding]
-        if others:
+        if not others:
+            direction, dist = np.array([1.0, 0.0]), self.push_margin
+        else:
             near = min(others, key=lambda o: np.linalg.norm(np.array(o.position[:2]) - p) - o.radius)
             d = p - np.array(near.position[:2])
-            direction = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-6 else np.array([1.0, 0.0])
-        else:
-            direction = np.array([1.0, 0.0])
-        iso = obj.isolation if math.isfinite(obj.isolation) else self.isolation_min
-        dist = max(0.0, self.isolation_min - iso) + self.push_margin
+            c_now = float(np.linalg.norm(d))
+            away = d / c_now if c_now > 1e-6 else np.array([1.0, 0.0])
+            # Centre distance at which the outlines are isolation_min (+ margin) apart.
+            c_need = obj.radius + near.radius + self.isolation_min + self.push_margin
+            dist = math.sqrt(max(0.0, c_need ** 2 - c_now ** 2)) + self.push_margin
+            side = np.array([-away[1], away[0]])
+            (cx, cy), (sx, sy) = self.world["table"]["center"], self.world["table"]["size"]
+
+            def room(u: np.ndarray) -> float:
+                end = p + u * dist
+                edge = min(end[0] - (cx - sx / 2), (cx + sx / 2) - end[0], end[1] - max(cy, 0.0),
+                           (cy + sy / 2) - end[1])
+                clear = min(np.linalg.norm(np.array(o.position[:2]) - end) - o.radius for o in others)
+                return min(edge, clear)
+
+            direction = max((side, -side), key=room)
         z = self._base_z(obj) + self.h / 2
-        # Fingers across the push direction; start just behind the piece's outline.
-        yaw = math.atan2(direction[1], direction[0]) + math.pi / 2
-        behind = p - direction * (obj.radius + 0.03)
-        ahead = behind + direction * dist
+        yaw = math.atan2(direction[1], direction[0])
+        # The leading finger's front is FINGER_REACH ahead of the TCP along tool x.
+        behind = p - direction * (obj.radius + FINGER_REACH + 0.015)
+        ahead = behind + direction * (0.015 + dist)
         stages = [
             tool_down((*behind, z + self.approach), yaw),
             tool_down((*behind, z), yaw),
