@@ -107,6 +107,7 @@ class BeliefBook:
     inserted_shapes: List[str] = field(default_factory=list)
     examined: Dict[str, Dict[str, float]] = field(default_factory=dict)
     ruled_out: Dict[str, List[str]] = field(default_factory=dict)
+    misfits: List[str] = field(default_factory=list)
 
     def similarity(self, obs: Observation, held: Optional[str] = None) -> Tuple[list, dict]:
         """The blobs to plan with and S as a LabeledMatrix-like dict.
@@ -273,6 +274,7 @@ class Executive:
             except ValueError as e:
                 result.reason = f"executive: cannot build the planning state: {e}"
                 break
+            state.must_examine = tuple(b for b in book.misfits if b in state.objects)
             if holding is not None and holding in book.examined:
                 # The close look is the best evidence there is: looking again would see the same, so
                 # the re-plan takes its verdict (m14 succeeds for the shape it points to).
@@ -376,6 +378,7 @@ class Executive:
                         if seg.command == "open" and not g.held:
                             # A release that did not fit (misaligned): the piece is back on the
                             # table; observe again and plan anew.
+                            book.misfits.append(step.piece)
                             return self._Outcome("replan", f"wam_driver: {g.error}", None)
                         return self._Outcome("error", f"wam_driver: gripper {seg.command}: {g.error}", holding)
                     # The driver names pieces by its own ids; the plan's blob is what is held.

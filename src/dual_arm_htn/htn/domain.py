@@ -389,17 +389,26 @@ class HtnDomain:
         """robot_at: empty when already there."""
         return [] if state.at.get(arm) == pid else f"{arm} at {pose_text(state.at.get(arm, ()))}"
 
+    def _other_in_the_way(self, state: State, arm: str, pid: PoseId) -> str:
+        """Strategies that check no geometry (home_between) move an arm to a pose only while the other
+        is home -- except the picker's insertion pose, which needs the catcher presenting the cavity."""
+        if not self.options.home_between or pid == HOME or pid[0] == "pre-ungrasp":
+            return ""
+        other = state.other(arm)
+        return "" if state.at.get(other) == HOME else f"strategy moves an arm only while the {other} is home"
+
     def m7(self, state: State, arm: str, pid: PoseId):
         """robot_at -> move_j_one(pose)."""
         if self.options.home_between and state.at.get(arm) != HOME and pid != HOME:
             return "strategy moves an arm to a pose only from home"
-        return [("move_j_one", arm, pid)]
+        return self._other_in_the_way(state, arm, pid) or [("move_j_one", arm, pid)]
 
     def m8(self, state: State, arm: str, pid: PoseId):
         """robot_at -> move_j_one(home), move_j_one(pose)."""
         if state.at.get(arm) == HOME or pid == HOME:
             return "already at home / going home"
-        return [("move_j_one", arm, HOME), ("move_j_one", arm, pid)]
+        return self._other_in_the_way(state, arm, pid) or [("move_j_one", arm, HOME),
+                                                           ("move_j_one", arm, pid)]
 
     def m21(self, state: State, arm: str, pid: PoseId):
         """robot_at -> move_j_both: the arm to the pose while the other goes home (extra: the other
@@ -464,6 +473,8 @@ class HtnDomain:
             return []
         if self.options.examine == "always":
             return "strategy always examines"
+        if blob in state.must_examine:
+            return "its last insertion did not fit: the ceiling's pose of it is wrong"
         ok, why = examination_passes(state, blob, shape, self.cfg.min_sim, self.cfg.max_ent)
         return [] if ok else why
 

@@ -82,6 +82,8 @@ class State:
     :ivar belief: S and P with row labels (blob ids) and column labels (``available_shapes``).
     :ivar verified: blob -> shape confirmed by a (planned) examination.
     :ivar inserted: blob ids inserted in this plan, in order.
+    :ivar must_examine: blobs whose ceiling view proved wrong about their pose (a release that did
+        not fit): they get a close look however certain their shape seems.
     :ivar cost: accumulated expected execution time (simulated s).
     """
 
@@ -93,6 +95,7 @@ class State:
     belief: Belief
     verified: Dict[str, str] = field(default_factory=dict)
     inserted: Tuple[str, ...] = ()
+    must_examine: Tuple[str, ...] = ()
     cost: float = 0.0
 
     # ---- paper names -------------------------------------------------------------------------
@@ -121,6 +124,7 @@ class State:
             at=dict(self.at),
             belief=self.belief,
             verified=dict(self.verified),
+            must_examine=self.must_examine,
             inserted=self.inserted,
             cost=self.cost,
         )
