@@ -5,23 +5,16 @@ from __future__ import annotations
 
 import json
 import os
-import signal
-import socket
 import subprocess
 import time
 from pathlib import Path
 from typing import Callable, Optional
 
+from dual_arm_htn.ros.launching import free_port, launch_file, stop_launch
+
 
 class RunFailed(RuntimeError):
     """The system run produced no metrics (the message says why and where the log is)."""
-
-
-def free_port() -> int:
-    """A TCP port free on localhost now (for a run's own ROS master)."""
-    with socket.socket() as s:
-        s.bind(("localhost", 0))
-        return s.getsockname()[1]
 
 
 def run_system(scenario: str, strategy: str, seed: int, out: Path, timeout: float = 600.0,
@@ -41,9 +34,7 @@ def run_system(scenario: str, strategy: str, seed: int, out: Path, timeout: floa
     log = out / "roslaunch.log"
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
-    # The launch file by path: a package-relative lookup crawls the workspace link back into the
-    # package and finds every file twice.
-    launch = Path(__file__).resolve().parents[3] / "launch" / "system.launch"
+    launch = launch_file("system.launch")
     cmd = ["roslaunch", "-p", str(port), "--screen", str(launch),
            f"scenario:={scenario}", f"strategy:={strategy}", f"seed:={seed}", f"out:={out}"]
     t0 = time.monotonic()
@@ -59,13 +50,7 @@ def run_system(scenario: str, strategy: str, seed: int, out: Path, timeout: floa
                 if time.monotonic() - t0 > timeout:
                     break
         finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGINT)
-                try:
-                    proc.wait(20)
-                except subprocess.TimeoutExpired:
-                    os.killpg(proc.pid, signal.SIGKILL)
-                    proc.wait()
+            stop_launch(proc)
     if not metrics_file.exists():
         raise RunFailed(f"{scenario}/{strategy}/seed {seed}: no metrics after "
                         f"{time.monotonic() - t0:.0f} s; see {log}")

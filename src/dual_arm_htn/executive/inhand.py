@@ -39,6 +39,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
+from dual_arm_htn.profiles import trapezoidal_profile
 
 #: The joint whose axis is the picker's tool z axis (the TCP lies on it).
 WRIST_JOINT = "picker_joint_7"
@@ -175,27 +176,10 @@ def wrist_turn(joint_names: Sequence[str], q: Sequence[float], delta: float,
     names = tuple(joint_names)
     j = names.index(WRIST_JOINT)
     q0 = np.asarray(q, dtype=float)
-    dist, vmax, amax = abs(delta), params.max_velocity, params.max_acceleration
-    t_acc = vmax / amax
-    if dist < vmax * t_acc:  # never reaches full speed
-        t_acc = math.sqrt(dist / amax)
-        v_peak, total = amax * t_acc, 2.0 * t_acc
-    else:
-        v_peak, total = vmax, 2.0 * t_acc + (dist - vmax * t_acc) / vmax
-    n = max(2, int(math.ceil(total / dt)))
+    _, samples = trapezoidal_profile(abs(delta), params.max_velocity, params.max_acceleration, dt)
     sign = 1.0 if delta >= 0 else -1.0
     pts = []
-    for i in range(n + 1):
-        t = total * i / n
-        if t < t_acc:
-            s, v = 0.5 * amax * t * t, amax * t
-        elif t > total - t_acc:
-            r = total - t
-            s, v = dist - 0.5 * amax * r * r, amax * r
-        else:
-            s, v = 0.5 * amax * t_acc * t_acc + v_peak * (t - t_acc), v_peak
-        if i == n:
-            s, v = dist, 0.0
+    for t, s, v in samples:
         qi, vi = q0.copy(), np.zeros_like(q0)
         qi[j] += sign * s
         vi[j] = sign * v

@@ -5,24 +5,14 @@ from __future__ import annotations
 
 import contextlib
 import os
-import signal
-import socket
 import subprocess
 import threading
-import time
 from pathlib import Path
 from typing import Dict, Iterator, Optional, Sequence
 
 import numpy as np
 
-PKG_ROOT = Path(__file__).resolve().parents[3]
-
-
-def free_port() -> int:
-    """A TCP port free on localhost now (for a private ROS master)."""
-    with socket.socket() as s:
-        s.bind(("localhost", 0))
-        return s.getsockname()[1]
+from dual_arm_htn.ros.launching import free_port, launch_file, stop_launch
 
 
 @contextlib.contextmanager
@@ -35,13 +25,11 @@ def world_launch(log: Path, scenario: str = "s1_five_pieces", seed: int = 0) -> 
     env = dict(os.environ, ROS_MASTER_URI=uri)
     log = Path(log)
     log.parent.mkdir(parents=True, exist_ok=True)
-    # The launch file by path: `roslaunch dual_arm_htn world.launch` would search the package folder,
-    # which contains the catkin workspace's link back to it.
     cmd = [
         "roslaunch",
         "-p",
         str(port),
-        str(PKG_ROOT / "launch" / "world.launch"),
+        str(launch_file("world.launch")),
         f"scenario:={scenario}",
         f"seed:={seed}",
         "output:=log",
@@ -54,13 +42,7 @@ def world_launch(log: Path, scenario: str = "s1_five_pieces", seed: int = 0) -> 
     try:
         yield proc.pid
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)
-            try:
-                proc.wait(20)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
+        stop_launch(proc)
 
 
 def process_cpu_seconds(parent: int, name: str) -> float:

@@ -12,6 +12,7 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from dual_arm_htn.profiles import trapezoidal_profile
 from dual_arm_htn.sim.geometry import matrix_to_quat, quat_to_matrix
 from dual_arm_htn.sim.world import World
 
@@ -121,25 +122,7 @@ def joint_move(
     if dist < 1e-9:
         return [(0.0, q0, np.zeros_like(q0)), (dt, q1, np.zeros_like(q0))]
     # Path parameter s in [0, dist] along the worst joint; other joints scale with it.
-    t_acc = vmax / amax
-    if dist < vmax * t_acc:  # triangular
-        t_acc = math.sqrt(dist / amax)
-        v_peak = amax * t_acc
-        total = 2 * t_acc
-    else:
-        v_peak = vmax
-        total = 2 * t_acc + (dist - vmax * t_acc) / vmax
-    n = max(2, int(math.ceil(total / dt)))
-    pts = []
-    for i in range(n + 1):
-        t = total * i / n
-        if t < t_acc:
-            s, v = 0.5 * amax * t * t, amax * t
-        elif t > total - t_acc:
-            r = total - t
-            s, v = dist - 0.5 * amax * r * r, amax * r
-        else:
-            s, v = 0.5 * amax * t_acc * t_acc + v_peak * (t - t_acc), v_peak
-        pts.append((t, q0 + d * (s / dist), d * (v / dist)))
+    total, samples = trapezoidal_profile(dist, vmax, amax, dt)
+    pts = [(t, q0 + d * (s / dist), d * (v / dist)) for t, s, v in samples]
     pts[-1] = (total, q1, np.zeros_like(q0))
     return pts
