@@ -1,8 +1,8 @@
 """Time parameterisation of a straight move under velocity and acceleration limits (pure Python).
 
-Shared by the simulation's reference joint moves (:func:`dual_arm_htn.sim.reference.joint_move`) and
-the executive's wrist turn (:func:`dual_arm_htn.executive.inhand.wrist_turn`); kept apart from both so
-that the executive does not import the simulation (PyBullet).
+Shared by the simulation's reference joint moves (:func:`dual_arm_htn.sim.reference.joint_move`)
+and the executive's wrist turn (:func:`dual_arm_htn.executive.inhand.wrist_turn`); kept apart from
+both so that the executive does not import the simulation (PyBullet).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ def trapezoidal_profile(
     :param vmax: speed limit of the parameter (> 0).
     :param amax: acceleration limit of the parameter (> 0).
     :param dt: wanted sampling period (s); the duration is split into at least 2 equal steps.
-    :returns: ``(total, samples)``: the duration and the samples ``(t, s, v)`` at ``t = total * i / n``
-        for ``i = 0..n``; the last is exactly ``s = dist, v = 0``.
+    :returns: ``(total, samples)``: the duration and the samples ``(t, s, v)`` at
+        ``t = total * i / n`` for ``i = 0..n``; the last is exactly ``s = dist, v = 0``.
     """
     t_acc = vmax / amax
     if dist < vmax * t_acc:  # never reaches full speed
