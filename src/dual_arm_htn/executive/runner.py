@@ -322,11 +322,14 @@ class Executive:
         # The planning scene may still hold what the last plan predicted (a piece in the gripper):
         # show it what is on the table now, and an empty gripper.
         blobs, S = book.similarity(obs)
-        if S["rows"]:
-            try:
-                self.planner.domain(strategy).sync_scene(State.from_observation(blobs, S, self.robot.joints()))
-            except ValueError:
-                pass  # an unplannable observation: plan the way home all the same
+        try:
+            if not S["rows"]:
+                raise ValueError("nothing seen")
+            self.planner.domain(strategy).sync_scene(State.from_observation(blobs, S, self.robot.joints()))
+        except ValueError:
+            # Nothing plannable in view (the arms may hide the last pieces): an empty table and
+            # gripper for the way home.
+            self.planner.geometry.update_scene([])
         arms = load_world()["arms"]
         home = tuple(arms["picker"]["home"]) + tuple(arms["catcher"]["home"])
         q = self.robot.joints()
