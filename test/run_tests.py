@@ -91,13 +91,13 @@ def main() -> int:
             add(xml, b, rc)
     if args.only in (None, "rostest"):
         for t in sorted((ROOT / "test/rostest").glob("*.test")):
-            d = res / "rostest"
+            d = res / "rostest" / t.stem  # one folder per file: its results are all in it
             # The file's full path, not "dual_arm_htn <name>": rostest's package lookup walks the
             # package following symlinks, and build/ws/src/dual_arm_htn links back to the package,
             # so it finds every file several times and refuses ("multiple files named ...").
             rc = run(["rostest", "--results-base-dir", str(d), str(t)],
                      res / f"rostest-{t.stem}.log", 900)
-            xmls = list(d.glob(f"**/*{t.stem}*.xml"))
+            xmls = list(d.glob("**/*.xml"))
             # rostest writes one summary file and one per test node; count the node files.
             nodes = [x for x in xmls if not x.name.startswith("rostest-")] or xmls
             if not nodes:

@@ -3,7 +3,7 @@
 simulator's ground truth.
 
 Private params: ``timeout`` (wall s), ``expect_solved``, ``max_mistakes``, ``min_mistakes``,
-``min_replans``, ``expect_ops`` (operators that must appear in the executed plans, e.g. ["push"]),
+``min_replans``, ``replan_because`` (text a re-plan's reason must contain), ``expect_ops`` (operators that must appear in the executed plans, e.g. ["push"]),
 ``out`` (the executive's output folder).
 """
 
@@ -67,6 +67,11 @@ class SystemRun(unittest.TestCase):
         plans = (out / "plan.txt").read_text()
         for op in rospy.get_param("~expect_ops", []):
             self.assertIn(f"{op}(", plans, f"no {op} in the executed plans")
+        why = rospy.get_param("~replan_because", "")
+        if why:
+            # The re-plans were caused by what the test expects (e.g. a failed examination).
+            reasons = [e.message for e in self.events if e.phase == "replan"]
+            self.assertTrue(any(why in r for r in reasons), f"no re-plan because of {why!r}: {reasons}")
 
 
 if __name__ == "__main__":
