@@ -132,6 +132,10 @@ class MotionPlanner {
                  std::string* error) const;
   std::string collisionText(const Vector14& q, int active, bool ignore_pieces);
   TrajectoryResult finish(const std::vector<Vector14>& path, int active, double t0);
+  // The cache of answers (keyed on the request and the scene version): a hit, stamped with this
+  // query's planning time, or false; and storing an answer (the cache is emptied when full).
+  bool cacheLookup(const std::string& key, double t0, TrajectoryResult* out) const;
+  TrajectoryResult cacheStore(const std::string& key, const TrajectoryResult& r);
 
   PlannerConfig config_;
   std::unique_ptr<RobotModel> model_;

@@ -372,6 +372,21 @@ TrajectoryResult MotionPlanner::finish(const std::vector<Vector14>& path, int ac
   return res;
 }
 
+bool MotionPlanner::cacheLookup(const std::string& key, double t0, TrajectoryResult* out) const {
+  auto hit = cache_.find(key);
+  if (hit == cache_.end()) return false;
+  *out = hit->second;
+  out->cached = true;
+  out->planning_time = now() - t0;
+  return true;
+}
+
+TrajectoryResult MotionPlanner::cacheStore(const std::string& key, const TrajectoryResult& r) {
+  if (cache_.size() >= config_.cache_size) cache_.clear();
+  cache_[key] = r;
+  return r;
+}
+
 TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
   const double t0 = now();
   TrajectoryResult fail;
@@ -401,18 +416,9 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
   for (const auto& p : req.goal_poses) put(&key, p);
   put(&key, req.other);
   put(&key, &scene_version_, sizeof scene_version_);
-  auto hit = cache_.find(key);
-  if (hit != cache_.end()) {
-    TrajectoryResult r = hit->second;
-    r.cached = true;
-    r.planning_time = now() - t0;
-    return r;
-  }
-  auto remember = [&](const TrajectoryResult& r) {
-    if (cache_.size() >= config_.cache_size) cache_.clear();
-    cache_[key] = r;
-    return r;
-  };
+  TrajectoryResult hit;
+  if (cacheLookup(key, t0, &hit)) return hit;
+  auto remember = [&](const TrajectoryResult& r) { return cacheStore(key, r); };
 
   base_q_ = start;
   if (!stateValid(start, active, false))
@@ -540,18 +546,9 @@ TrajectoryResult MotionPlanner::planCartesian(const CartesianRequest& req) {
   put(&key, &step, sizeof step);
   put(&key, &ignore, sizeof ignore);
   put(&key, &scene_version_, sizeof scene_version_);
-  auto hit = cache_.find(key);
-  if (hit != cache_.end()) {
-    TrajectoryResult r = hit->second;
-    r.cached = true;
-    r.planning_time = now() - t0;
-    return r;
-  }
-  auto remember = [&](const TrajectoryResult& r) {
-    if (cache_.size() >= config_.cache_size) cache_.clear();
-    cache_[key] = r;
-    return r;
-  };
+  TrajectoryResult hit;
+  if (cacheLookup(key, t0, &hit)) return hit;
+  auto remember = [&](const TrajectoryResult& r) { return cacheStore(key, r); };
   base_q_ = start;
   if (!stateValid(start, active, ignore))
     return error("start in collision: " + collisionText(start, active, ignore));
