@@ -62,9 +62,13 @@ class Service:
                 self._proxy.close()
             self._proxy = None
 
-    def __call__(self, *args, timeout: Optional[float] = None, **kwargs):
-        """Call the service; :raises CallError: on time-out, a dead server or a transport error."""
-        limit = self.timeout if timeout is None else timeout
+    def __call__(self, *args, **kwargs):
+        """Call the service with the request's fields (all of them passed on, so a field named
+        ``timeout`` is the request's, not the call's: the wall deadline is ``self.timeout``).
+
+        :raises CallError: on time-out, a dead server or a transport error.
+        """
+        limit = self.timeout
         for attempt in (0, 1):
             proxy = self._get()
             fut = self._pool.submit(proxy, *args, **kwargs)
