@@ -94,29 +94,27 @@ class CertifiedMotionValidator : public ob::MotionValidator {
   std::function<bool(const Vector14&, const Vector14&, double*)> free_;
 };
 
+// An OMPL planner whose RRT step (range) is set when given (> 0); OMPL's default otherwise.
+template <class P>
+ob::PlannerPtr withRange(const ob::SpaceInformationPtr& si, double range) {
+  auto p = std::make_shared<P>(si);
+  if (range > 0) p->setRange(range);
+  return p;
+}
+
 ob::PlannerPtr makePlanner(const std::string& name, const ob::SpaceInformationPtr& si,
                            double range) {
   ob::PlannerPtr p;
   if (name == "RRTConnect") {
-    auto r = std::make_shared<og::RRTConnect>(si);
-    if (range > 0) r->setRange(range);
-    p = r;
+    p = withRange<og::RRTConnect>(si, range);
   } else if (name == "RRT") {
-    auto r = std::make_shared<og::RRT>(si);
-    if (range > 0) r->setRange(range);
-    p = r;
+    p = withRange<og::RRT>(si, range);
   } else if (name == "BiTRRT") {
-    auto r = std::make_shared<og::BiTRRT>(si);
-    if (range > 0) r->setRange(range);
-    p = r;
+    p = withRange<og::BiTRRT>(si, range);
   } else if (name == "LBKPIECE1") {
-    auto r = std::make_shared<og::LBKPIECE1>(si);
-    if (range > 0) r->setRange(range);
-    p = r;
+    p = withRange<og::LBKPIECE1>(si, range);
   } else if (name == "KPIECE1") {
-    auto r = std::make_shared<og::KPIECE1>(si);
-    if (range > 0) r->setRange(range);
-    p = r;
+    p = withRange<og::KPIECE1>(si, range);
   } else if (name == "PRM") {
     p = std::make_shared<og::PRM>(si);
   } else {
