@@ -3,8 +3,10 @@
 physics:
   time_step: 0.004166666666666667   # 1/240 s: PyBullet's default step, the control rate too
   gravity: -9.81
-  solver_iterations: 20             # fewer than PyBullet's 50: the pieces rest and slide, no stacks
-  self_check_every: 4               # ticks between the explicit same-arm / own-pedestal checks
+  solver_iterations: 10             # fewer than PyBullet's 50: the pieces rest and slide, no stacks
+  self_check_every: 4               # ticks between the explicit end-effector / shoulder checks
+  freeze_check_every: 12            # ticks between checks that thaw / freeze resting pieces
+  freeze_margin: 0.15               # m: a robot part this near thaws a piece (3 m/s x 12 ticks)
 control:
   # PyBullet POSITION_CONTROL motors with velocity feed-forward from the trajectory.
   position_gain: 0.6
@@ -39,7 +41,7 @@ camera_noise:
 driver:
   # wam_driver node only (all wall-clock periods).
   clock_period: 0.01                # wall s between /clock messages while the robot moves
-  state_period: 0.02                # wall s between joint states / TF while the robot moves
+  state_period: 0.04                # wall s between joint states / TF while the robot moves
   idle_rate: 10.0                   # Hz of /clock, joint states and TF while idle
   scenario: s1_five_pieces          # scenario loaded at start-up
   seed: 0

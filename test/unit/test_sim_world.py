@@ -222,6 +222,26 @@ def test_slow_finger_sweep_pushes_a_piece(fresh):
     assert abs(moved[0] - base[0]) < 0.02
 
 
+def test_resting_pieces_freeze_and_thaw_when_the_hand_comes_near(fresh):
+    w = fresh
+    assert all(p.frozen for p in w.pieces.values())  # settled at reset
+    before = {pid: w.piece_pose(pid)[0] for pid in w.pieces}
+    pre, _ = ref.grasp_configs(w, "0")
+    ok, err, _ = w.execute(w.arm_joints["picker"], ref.joint_move(w.joint_positions("picker"), pre))
+    assert ok, err
+    assert not w.pieces["0"].frozen  # the hand 10 cm above it
+    home = np.asarray(w.world_cfg["arms"]["picker"]["home"], float)
+    ok, err, _ = w.execute(w.arm_joints["picker"], ref.joint_move(pre, home))
+    assert ok, err
+    w.dwell(0.5)
+    assert all(p.frozen for p in w.pieces.values())
+    for pid, pos in before.items():
+        assert np.linalg.norm(w.piece_pose(pid)[0] - pos) < 1e-3, pid
+    # A teleported arm thaws what it lands next to at once.
+    w.set_joint_positions("picker", pre)
+    assert not w.pieces["0"].frozen
+
+
 def test_dwell_advances_sim_time_only(fresh):
     q = fresh.joint_positions("picker")
     assert fresh.dwell(1.0) == pytest.approx(1.0, abs=fresh.dt)
@@ -250,6 +270,50 @@ def test_camera_images_and_projection(fresh):
         want = np.array(w.puzzle.rgb(st["colour"])) * 255
         assert np.argmax(px) == np.argmax(want) or st["colour"] == "yellow", (st, px)
         assert abs(float(depth[int(round(v)), int(round(u))]) - pc[2]) < 0.01
+
+
+def test_ceiling_view_draws_the_table_in_one_colour(fresh):
+    """The pictures come from the render-only copy: with the physics' merged fixed links (several
+    materials on one part), TinyRenderer drew the table top in stripes."""
+    w = fresh
+    rgb, _, k, t = w.render_camera(noise=False)
+    t_inv = np.linalg.inv(t)
+    top = float(w.world_cfg["table"]["top_z"])
+    # A patch of the table top away from the s1 pieces (which lie at y > 0.05).
+    uv = []
+    for x in np.linspace(0.25, 0.75, 6):
+        for y in np.linspace(-0.35, -0.1, 4):
+            pc = t_inv @ np.array([x, y, top, 1.0])
+            uv.append(np.round((k @ (pc[:3] / pc[2]))[:2]).astype(int))
+    px = np.array([rgb[v, u] for u, v in uv], float)
+    assert px.std(axis=0).max() < 3.0, px
+    assert np.abs(px.mean(axis=0) - np.array([0.62, 0.48, 0.33]) * 255).max() < 40
+
+
+def test_robot_collisions_name_the_urdf_links(fresh):
+    w = fresh
+    # The picker's elbow bent down through the table top: the gripper (merged into link 7 in the
+    # physics) meets the table (merged into the base).
+    w.set_joint_positions("picker", [0.0, 1.9, 0.0, 0.0, 0.0, 0.0, 0.0])
+    hit = w.in_collision()
+    assert hit and "picker_gripper_link" in hit and "table" in hit, hit
+    w.set_joint_positions("picker", w.world_cfg["arms"]["picker"]["home"])
+    assert w.in_collision() is None
+
+
+def test_fixed_frames_ride_on_their_moving_links(fresh):
+    w = fresh
+    q = w.joint_positions("picker") + np.array([0.3, 0.2, -0.2, -0.3, 0.4, -0.3, 0.6])
+    w.set_joint_positions("picker", q)
+    t7, tool = w.link_pose("picker_link_7"), w.link_pose("picker_tool")
+    # picker_tool is 12 cm along link 7's z (the URDF's picker_tool_joint), whatever the pose.
+    assert np.allclose(tool[:3, :3], t7[:3, :3], atol=1e-9)
+    assert np.allclose(tool[:3, 3], t7[:3, 3] + 0.12 * t7[:3, 2], atol=1e-6)
+    poses = w.link_poses()
+    assert set(poses) == set(w.urdf.links)
+    assert np.allclose(poses["picker_tool"], tool, atol=1e-9)
+    cam = poses["kinect_rgb_optical_frame"]
+    assert np.allclose(cam[:3, 3], [0.5, 0.2, 2.3], atol=1e-6)  # on the ceiling, fixed
 
 
 def test_camera_noise_is_seeded_and_configurable():

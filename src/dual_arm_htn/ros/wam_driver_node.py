@@ -22,6 +22,7 @@ import queue
 import threading
 import time
 import traceback
+import warnings
 from typing import Callable, Dict, Optional
 
 import actionlib
@@ -31,6 +32,7 @@ import tf2_ros
 from geometry_msgs.msg import TransformStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
+from tf2_msgs.msg import TFMessage
 
 from dual_arm_htn.config import ARMS
 from dual_arm_htn.msg import (
@@ -57,6 +59,14 @@ from dual_arm_htn.srv import (
 CAMERA_FRAME = "kinect_rgb_optical_frame"
 #: /clock at start-up (s): some ROS code treats time 0 as "not initialised".
 CLOCK_START = 1.0
+
+
+def _sync_publisher(topic: str, msg_type) -> rospy.Publisher:
+    """A publisher that writes in the caller's thread (rospy's ``queue_size=None``; its warning that
+    this is deliberate is silenced)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntaxWarning)
+        return rospy.Publisher(topic, msg_type, queue_size=None)
 
 
 class DriverParams:
@@ -105,16 +115,17 @@ class WamDriver:
         self.world = World(params.scenario, params.seed, **sim_overrides)
         self.clock_offset = CLOCK_START
         self.jobs: "queue.Queue[_Job]" = queue.Queue()
-        self.clock_pub = rospy.Publisher("/clock", Clock, queue_size=10)
-        self.js_pub = {
-            a: rospy.Publisher(f"{a}/joint_states", JointState, queue_size=10) for a in ARMS
-        }
+        # The small messages published while the robot moves go out synchronously, from this
+        # thread: a queued publisher wakes a writer thread per message and subscriber, and every
+        # wake-up takes the interpreter lock from the simulation (a sixth of its speed).
+        self.clock_pub = _sync_publisher("/clock", Clock)
+        self.js_pub = {a: _sync_publisher(f"{a}/joint_states", JointState) for a in ARMS}
+        self.tf_pub = _sync_publisher("/tf", TFMessage)
         self.rgb_pub = rospy.Publisher("kinect/rgb/image_raw", Image, queue_size=1, latch=True)
         self.depth_pub = rospy.Publisher("kinect/depth/image_raw", Image, queue_size=1, latch=True)
         self.info_pub = rospy.Publisher(
             "kinect/rgb/camera_info", CameraInfo, queue_size=1, latch=True
         )
-        self.tf = tf2_ros.TransformBroadcaster()
         self.tf_static = tf2_ros.StaticTransformBroadcaster()
         self._joints = self.world.joint_links()
         self._origins = self._joint_origins()
@@ -170,7 +181,7 @@ class WamDriver:
                 msgs.append(
                     conv.transform_msg(transform(pos, quat), "world", f"piece_{pid}", stamp)
                 )
-        self.tf.sendTransform(msgs)
+        self.tf_pub.publish(TFMessage(transforms=msgs))
 
     def _joint_origins(self):
         """joint name -> (parent, child, origin xyz, origin quaternion) of the revolute joints, from

@@ -9,7 +9,7 @@ from typing import Dict, Iterable, Optional, Sequence, Tuple
 
 import numpy as np
 
-from dual_arm_htn.sim.world import World, render_view
+from dual_arm_htn.sim.world import World
 
 #: Default oblique camera: in front of the table (world +x), above, looking at the space between the
 #: arms, so that both arms, the sphere and the pieces are in view.
@@ -26,9 +26,7 @@ def render_scene(
     fov_deg: float = 48.0,
 ) -> np.ndarray:
     """An oblique RGB view of the world (HxWx3 uint8), with shadows."""
-    rgb, _ = render_view(
-        world._p, eye, target, (0, 0, 1), width, height, fov_deg, 0.05, 8.0, shadow=True
-    )
+    rgb, _ = world.render_view(eye, target, (0, 0, 1), width, height, fov_deg, 0.05, 8.0, shadow=True)
     return rgb
 
 

@@ -7,6 +7,10 @@ motors; the pieces are dynamic bodies with friction, so a finger swept against o
 is a fixed constraint between the picker's tool frame and the piece (no finger contact model), and a
 release at a cavity is decided by the insertion rule of :meth:`World.gripper`.
 
+The physics merges the URDF's fixed links into the moving links that carry them (a third off every
+step); a static twin of the fixed set-up carries the pieces and meets the arms, and the pictures are
+drawn from a render-only copy (:mod:`dual_arm_htn.sim.scenery`).
+
 Used by the ``wam_driver`` node, the tests and the perception benchmark; not thread-safe (PyBullet is
 not): call it from one thread.
 """
@@ -38,9 +42,13 @@ from dual_arm_htn.sim.geometry import (
     wrap_symmetric,
     yaw_quat,
 )
+from dual_arm_htn.sim.scenery import Scenery
+from dual_arm_htn.sim.urdf_tree import UrdfTree
 
 URDF_PATH = Path(__file__).resolve().parents[3] / "urdf" / "dual_arm_setup.urdf"
 SIM_YAML = "sim.yaml"
+#: Robot parts overlapping by more than this (m) are in collision (contact slop is not).
+PENETRATION = 1e-4
 
 
 class SimError(ValueError):
@@ -76,6 +84,8 @@ class _Piece:
     body: int
     inserted: bool = False
     static: bool = False  # floating at the close-look pose without the arm (mass 0)
+    frozen: bool = False  # at rest with no robot part near: static until something comes near
+    box: Optional[np.ndarray] = None  # its AABB (2x3) while frozen
     pick_pose: Optional[Tuple[np.ndarray, np.ndarray]] = None  # base pose when last grasped
     last_pose: Optional[Tuple[np.ndarray, np.ndarray]] = None  # kept once the body is removed
 
@@ -115,6 +125,7 @@ class World:
         self.puzzle: Puzzle = load_puzzle()
         self.world_cfg = load_world()
         self._hold: Dict[str, np.ndarray] = {}
+        self._scenery: Optional[Scenery] = None
         with _quiet():  # PyBullet prints its build banner and URDF warnings on fd 1
             self._p = bullet_client.BulletClient(connection_mode=pb.DIRECT)
         ph = self.params["physics"]
@@ -122,12 +133,23 @@ class World:
         self._p.setTimeStep(self.dt)
         self._p.setGravity(0, 0, float(ph["gravity"]))
         self._p.setPhysicsEngineParameter(numSolverIterations=int(ph["solver_iterations"]))
-        flags = pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS
+        self._ticks = 0
+        self._freeze_every = int(ph["freeze_check_every"])
+        self._freeze_margin = float(ph["freeze_margin"])
+        # The fixed links merge into their moving parents (see _index_robot); self-collision is
+        # between parts that are not ancestor and descendant: the picker's links and the catcher's.
+        flags = (
+            pb.URDF_MERGE_FIXED_LINKS
+            | pb.URDF_USE_IMPLICIT_CYLINDER
+            | pb.URDF_USE_SELF_COLLISION
+            | pb.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS
+        )
         with _quiet():
             self.robot = self._p.loadURDF(str(URDF_PATH), useFixedBase=True, flags=flags)
         self._bind()
         self._index_robot()
-        self._make_support()
+        self._make_fixed_twin()
+        self._build_collision_pairs()
         self._make_piece_shapes()
         self.pieces: Dict[str, _Piece] = {}
         self.sim_time = 0.0
@@ -141,22 +163,36 @@ class World:
     # Set-up
     # ----------------------------------------------------------------------------------------------
     def _index_robot(self) -> None:
+        """Name the robot's parts.
+
+        PyBullet merges the URDF's fixed links into their moving parents: the articulated body has
+        14 links instead of 26, and every constraint row of the solver costs about half.
+        ``self.link`` maps every URDF link to the PyBullet link index of the rigid part that
+        carries it (-1: the base, i.e. world, table, pedestals, bases, camera), ``self._offset`` to
+        its frame in that part's frame (the identity for the moving links themselves).
+        """
         p = self._p
+        self.urdf = tree = UrdfTree.from_file(URDF_PATH)
         self.joint_index: Dict[str, int] = {}
-        self.link: Dict[str, int] = {"world": -1}
         self.limits: Dict[str, Tuple[float, float]] = {}
-        self.link_parent: Dict[str, str] = {}
-        names = {-1: "world"}
+        parts = {tree.root: -1}
         for j in range(p.getNumJoints(self.robot)):
             info = p.getJointInfo(self.robot, j)
-            child = info[12].decode()
-            names[j] = child
-            self.link[child] = j
-            self.link_parent[child] = names.get(info[16], "world")
+            parts[info[12].decode()] = j
             if info[2] == pb.JOINT_REVOLUTE:
                 self.joint_index[info[1].decode()] = j
                 self.limits[info[1].decode()] = (info[8], info[9])
-            # Joints without motors would otherwise resist with PyBullet's default velocity motor.
+        self.link: Dict[str, int] = {}
+        self._offset: Dict[str, np.ndarray] = {}
+        self._members: Dict[int, Dict[str, np.ndarray]] = {}  # part -> {URDF link: frame in it}
+        for name in tree.links:
+            carrier, t = tree.carrier(name, parts)
+            self.link[name] = parts[carrier]
+            self._offset[name] = t
+            self._members.setdefault(parts[carrier], {})[name] = t
+        self._part_name = {idx: name for name, idx in parts.items()}
+        self._moving_parts = sorted(j for j in self._members if j >= 0)
+        self.link_parent: Dict[str, str] = {n: tree.parent(n) for n in tree.links if n != tree.root}
         self.arm_joints = {
             arm: [f"{arm}_joint_{i}" for i in range(1, N_JOINTS + 1)] for arm in ARMS
         }
@@ -164,55 +200,69 @@ class World:
             missing = [n for n in self.arm_joints[arm] if n not in self.joint_index]
             if missing:
                 raise SimError(f"URDF lacks joints {missing}")
-        self.tool_link = {"picker": self.link["picker_tool"], "catcher": self.link["catcher_tool"]}
-        self._link_name = {v: k for k, v in self.link.items()}
-        self._build_collision_pairs()
+
+    def _make_fixed_twin(self) -> None:
+        """A static body with the collision primitives of the fixed set-up (table top and legs,
+        pedestals, arm bases, camera), where the URDF's base part has them.
+
+        The arms cannot collide with the robot's own base part (it is every link's ancestor, and the
+        physics leaves ancestors out) and the pieces must not rest on it (the multibody is always
+        awake, its motors run: pieces on it could never sleep). So the robot's base part collides
+        with nothing, and this twin carries the pieces and meets the arms: the physics reports an
+        arm touching the table or a pedestal as a contact with it, every step.
+        """
+        p = self._p
+        kinds = {"box": pb.GEOM_BOX, "cylinder": pb.GEOM_CYLINDER, "sphere": pb.GEOM_SPHERE}
+        prims = [
+            (prim, t @ prim.pose)
+            for name, t in self._members[-1].items()
+            for prim in self.urdf.primitives.get(name, [])
+        ]
+        col = p.createCollisionShapeArray(
+            shapeTypes=[kinds[prim.kind] for prim, _ in prims],
+            radii=[prim.dims[0] if prim.kind != "box" else 0.0 for prim, _ in prims],
+            halfExtents=[
+                [d / 2 for d in prim.dims] if prim.kind == "box" else [0.0] * 3 for prim, _ in prims
+            ],
+            lengths=[prim.dims[1] if prim.kind == "cylinder" else 0.0 for prim, _ in prims],
+            collisionFramePositions=[list(t[:3, 3]) for _, t in prims],
+            collisionFrameOrientations=[list(matrix_to_quat(t[:3, :3])) for _, t in prims],
+        )
+        self.support = p.createMultiBody(0.0, col, -1, [0.0, 0.0, 0.0])
+        p.changeDynamics(
+            self.support, -1, lateralFriction=float(self.params["pieces"]["table_friction"])
+        )
+        p.setCollisionFilterPair(self.robot, self.support, -1, -1, 0)
+        self._pb_twin = functools.partial(
+            pb.getContactPoints, self.robot, self.support, physicsClientId=p._client
+        )
 
     def _build_collision_pairs(self) -> None:
-        """Pairs that the physics' self-collision leaves out (a link and its ancestors: own pedestal,
-        base and shoulder) but that an arm can really hit: its end effector against its own pedestal,
-        base and shoulder, and its elbow and wrist against its pedestal and base. (The wrist against
-        the upper arm is not checked: the enclosing primitives of a folded WAM overlap there.)"""
+        """The pairs of robot parts checked explicitly, and the parts the twin ignores.
+
+        The physics reports the arms against each other and against the fixed set-up (the twin);
+        what it leaves out is an arm's end effector against its own shoulder (links 1 and 2),
+        checked every ``self_check_every`` steps. (The wrist against the upper arm is not checked:
+        the enclosing primitives of a folded WAM overlap there.) A part touching the fixed set-up
+        in the home configuration (link 1 stands on its base) does not collide with the twin.
+        """
         pairs = []
         for arm in ARMS:
-            ee = (
-                ["picker_gripper_link"] if arm == "picker" else ["catcher_holder", "catcher_sphere"]
-            )
-            for a in ee:
-                for b in [f"{arm}_pedestal", f"{arm}_base_link", f"{arm}_link_1", f"{arm}_link_2"]:
-                    pairs.append((self.link[a], self.link[b]))
-            for a in [f"{arm}_link_3", f"{arm}_link_4", f"{arm}_link_5"]:
-                for b in [f"{arm}_pedestal", f"{arm}_base_link"]:
-                    pairs.append((self.link[a], self.link[b]))
-        # Drop the pairs that touch in the home configuration (a folded WAM's wrist rests near its
-        # upper arm by design): they are not collisions the driver should report.
+            ee = self.link[f"{arm}_tool"]
+            for b in (f"{arm}_link_1", f"{arm}_link_2"):
+                if self.link[b] != ee:
+                    pairs.append((ee, self.link[b]))
         self._self_pairs = pairs
         for arm in ARMS:
             self._teleport(arm, np.asarray(self.world_cfg["arms"][arm]["home"], float))
-        touching = set(self._check_pairs(pairs))
+        self._p.performCollisionDetection()
+        # Drop what touches at home (a link resting on its base, a folded WAM's wrist near its
+        # shoulder by design): not collisions the driver should report.
+        for c in self._pb_twin():
+            if c[8] < -PENETRATION:
+                self._p.setCollisionFilterPair(self.robot, self.support, c[3], -1, 0)
+        touching = {(a, b) for a, b, _ in self._check_pairs(pairs)}
         self._self_pairs = [pq for pq in pairs if pq not in touching]
-
-    def _make_support(self) -> None:
-        """A static box body equal to the table top that carries the pieces.
-
-        The URDF's table link belongs to the robot's multibody, which is always awake (its motors run):
-        pieces resting on it could never sleep and would cost a full contact solve every step. The
-        pieces therefore ignore that link and rest on this static twin; the arms still collide with
-        the URDF link (the driver's table collision check).
-        """
-        t = self.world_cfg["table"]
-        (cx, cy), (sx, sy) = t["center"], t["size"]
-        top, th = float(t["top_z"]), float(t["thickness"])
-        col = self._p.createCollisionShape(pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, th / 2])
-        # Its top coincides with the URDF table's: drawn in the table's colour, the two faces'
-        # depth fighting in the renderer does not show.
-        vis = self._p.createVisualShape(
-            pb.GEOM_BOX, halfExtents=[sx / 2, sy / 2, th / 2], rgbaColor=[0.62, 0.48, 0.33, 1]
-        )
-        self.support = self._p.createMultiBody(0.0, col, vis, [cx, cy, top - th / 2])
-        self._p.changeDynamics(
-            self.support, -1, lateralFriction=float(self.params["pieces"]["table_friction"])
-        )
 
     def _bind(self) -> None:
         """Bind the hot PyBullet calls once (the bullet_client wrapper costs microseconds a call)."""
@@ -228,27 +278,21 @@ class World:
 
     def _make_piece_shapes(self) -> None:
         """One collision shape (convex hull of the prism: PyBullet's mesh shapes for dynamic bodies
-        are convex, so the cross's corners are filled) and one exact visual mesh per shape, centred
-        on the piece's centre of mass (mid-height)."""
+        are convex, so the cross's corners are filled) per shape and its exact visual mesh for the
+        pictures (:class:`~dual_arm_htn.sim.scenery.Scenery`), centred on the piece's centre of
+        mass (mid-height)."""
         p = self._p
         h = self.puzzle.height
         self._shape_ids = {}
+        self._meshes = {}
         for name, shape in self.puzzle.shapes.items():
             verts, idx, norms = prism_mesh(shape.polygon, -h / 2, h / 2)
             # The hull needs each corner once (the render mesh repeats them per face).
             corners = [[float(x), float(y), z] for z in (-h / 2, h / 2) for x, y in shape.polygon]
             col = p.createCollisionShape(pb.GEOM_MESH, vertices=corners)
-            rgb = self.puzzle.rgb(shape.colour)
-            vis = p.createVisualShape(
-                pb.GEOM_MESH,
-                vertices=verts,
-                indices=idx,
-                normals=norms,
-                rgbaColor=list(rgb) + [1.0],
-                specularColor=[0.2, 0.2, 0.2],
-            )
+            self._meshes[name] = (verts, idx, norms, list(self.puzzle.rgb(shape.colour)) + [1.0])
             mass = float(self.params["pieces"]["density"]) * shape.area * h
-            self._shape_ids[name] = (col, vis, mass)
+            self._shape_ids[name] = (col, mass)
 
     # ----------------------------------------------------------------------------------------------
     # Reset and state
@@ -281,11 +325,10 @@ class World:
         top = float(self.world_cfg["table"]["top_z"])
         pp = self.params["pieces"]
         for pl in sc.pieces:
-            col, vis, mass = self._shape_ids[pl.shape]
+            col, mass = self._shape_ids[pl.shape]
             body = self._p.createMultiBody(
                 baseMass=mass,
                 baseCollisionShapeIndex=col,
-                baseVisualShapeIndex=vis,
                 basePosition=[pl.x, pl.y, top + self.puzzle.height / 2 + 1e-4],
                 baseOrientation=list(yaw_quat(pl.yaw)),
             )
@@ -299,13 +342,13 @@ class World:
                 restitution=0.0,
                 activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
             )
-            self._p.setCollisionFilterPair(self.robot, body, self.link["table"], -1, 0)
+            self._p.setCollisionFilterPair(self.robot, body, -1, -1, 0)  # the twin carries it
             self.pieces[pl.id] = _Piece(pl.id, pl.shape, self.puzzle.shapes[pl.shape].colour, body)
-        # Let the new pieces settle on the table (world time, not robot time), then put them to sleep.
+        # Let the new pieces settle on the table (world time, not robot time), then freeze them.
         for _ in range(24):
             self._pb_step()
         for piece in self.pieces.values():
-            self._p.changeDynamics(piece.body, -1, activationState=pb.ACTIVATION_STATE_SLEEP)
+            self._freeze(piece)
         return list(self.pieces)
 
     def _check_arm(self, arm: str) -> None:
@@ -345,6 +388,7 @@ class World:
         q = self._validate_positions(self.arm_joints[arm], q)
         self._teleport(arm, q)
         self._sync_held()
+        self._tend_pieces()  # the arm may have jumped next to a frozen piece
 
     def _teleport(self, arm: str, q: np.ndarray) -> None:
         for n, v in zip(self.arm_joints[arm], q):
@@ -374,35 +418,36 @@ class World:
             velocityGains=kd,
         )
 
+    def _part_pose(self, part: int) -> np.ndarray:
+        """4x4 world pose of a robot part's frame (the URDF frame of its moving link)."""
+        if part < 0:
+            return np.eye(4)  # the fixed base is the world frame
+        st = self._p.getLinkState(self.robot, part, computeForwardKinematics=True)
+        return transform(st[4], st[5])
+
+    def _part_com(self, part: int) -> np.ndarray:
+        """4x4 world pose of a robot part's inertial frame (constraints are anchored there)."""
+        st = self._p.getLinkState(self.robot, part, computeForwardKinematics=True)
+        return transform(st[0], st[1])
+
     def link_pose(self, link: str) -> np.ndarray:
         """4x4 world pose of a URDF link frame (``world`` is the identity)."""
         if link not in self.link:
             raise SimError(f"unknown link {link!r}")
-        j = self.link[link]
-        if j < 0:
-            return np.eye(4)
-        st = self._p.getLinkState(self.robot, j, computeForwardKinematics=True)
-        return transform(st[4], st[5])
+        return self._part_pose(self.link[link]) @ self._offset[link]
 
     def link_poses(self) -> Dict[str, np.ndarray]:
         """4x4 world poses of every URDF link frame (one PyBullet call)."""
         idx = list(range(self._p.getNumJoints(self.robot)))
         states = self._p.getLinkStates(self.robot, idx, computeForwardKinematics=True)
-        out = {"world": np.eye(4)}
+        parts = {-1: np.eye(4)}
         for j, st in zip(idx, states):
-            out[self._link_name[j]] = transform(st[4], st[5])
-        return out
+            parts[j] = transform(st[4], st[5])
+        return {name: parts[j] @ self._offset[name] for name, j in self.link.items()}
 
     def joint_links(self) -> List[Tuple[str, str, str, bool]]:
         """(joint name, parent link, child link, moves) of every URDF joint."""
-        out = []
-        for j in range(self._p.getNumJoints(self.robot)):
-            info = self._p.getJointInfo(self.robot, j)
-            child = info[12].decode()
-            out.append(
-                (info[1].decode(), self.link_parent[child], child, info[2] != pb.JOINT_FIXED)
-            )
-        return out
+        return [(j.name, j.parent, j.child, j.kind != "fixed") for j in self.urdf.joints.values()]
 
     def tool_pose(self, arm: str) -> np.ndarray:
         """4x4 world pose of an arm's tool frame (picker_tool / catcher_tool)."""
@@ -444,11 +489,12 @@ class World:
             self._release_constraint()
             self.held = ""
         if piece.static:  # made static by hold_at_close_look without the arm: dynamic again
-            self._p.changeDynamics(piece.body, -1, mass=self._shape_ids[piece.shape][2])
+            self._p.changeDynamics(piece.body, -1, mass=self._shape_ids[piece.shape][1])
             piece.static = False
         self._place(piece, pos, q / np.linalg.norm(q))
 
     def _place(self, piece: _Piece, base: np.ndarray, quat: np.ndarray) -> None:
+        self._thaw(piece)
         r = quat_to_matrix(quat)
         com = base + r[:, 2] * self.puzzle.height / 2
         self._p.resetBasePositionAndOrientation(piece.body, list(com), list(quat))
@@ -485,52 +531,120 @@ class World:
     # ----------------------------------------------------------------------------------------------
     # Stepping and collisions
     # ----------------------------------------------------------------------------------------------
-    def _step(self, tick: int) -> Optional[str]:
-        """One physics step; a collision message or None."""
+    def _advance(self) -> None:
+        """One physics step of simulated time; every ``freeze_check_every`` steps the pieces
+        are tended (:meth:`_tend_pieces`)."""
         self._pb_step()
         self.sim_time += self.dt
+        self._ticks += 1
+        if self._ticks % self._freeze_every == 0:
+            self._tend_pieces()
+
+    def _step(self, tick: int) -> Optional[str]:
+        """One physics step; a collision message or None."""
+        self._advance()
         return self._collision(tick)
 
+    # A sleeping piece still costs PyBullet a narrow-phase test against the table every step (a
+    # fifth of a step for ten pieces); a static one costs nothing. So a piece at rest with no robot
+    # part near is frozen (mass 0) and thawed (its mass back, awake) as soon as one comes within
+    # ``freeze_margin``: the margin covers what a link can travel between two checks, so nothing
+    # ever touches a frozen piece. Physically it is the same piece asleep.
+    def _freeze(self, piece: _Piece) -> None:
+        if piece.frozen or piece.static or piece.inserted:
+            return
+        self._p.changeDynamics(piece.body, -1, mass=0.0)
+        # A static body keeps moving at the velocity it had (kinematically): stop it.
+        self._p.resetBaseVelocity(piece.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        piece.frozen = True
+        lo, hi = self._pb_aabb(piece.body, -1)
+        piece.box = np.array([lo, hi])
+
+    def _thaw(self, piece: _Piece) -> None:
+        if not piece.frozen:
+            return
+        self._p.changeDynamics(piece.body, -1, mass=self._shape_ids[piece.shape][1])
+        self._p.changeDynamics(piece.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP)
+        piece.frozen = False
+        piece.box = None
+
+    def _tend_pieces(self) -> None:
+        """Thaw the frozen pieces that a robot part or a live piece comes near; freeze the live
+        ones at rest with nothing near (the held piece never)."""
+        pieces = [q for q in self.pieces.values() if not (q.inserted or q.static)]
+        if not pieces:
+            return
+        m = self._freeze_margin
+        parts = [self._pb_aabb(self.robot, j) for j in self._moving_parts]
+        if all(q.frozen for q in pieces):
+            # Most of the time: every piece frozen and the arms away from all of them.
+            lo = np.min([q.box[0] for q in pieces], axis=0) - m
+            hi = np.max([q.box[1] for q in pieces], axis=0) + m
+            if not any(_overlap((lo, hi), part) for part in parts):
+                return
+        parts = np.array(parts)
+        boxes = np.array(
+            [q.box if q.frozen else self._pb_aabb(q.body, -1) for q in pieces], dtype=float
+        )
+        moving = np.array([not q.frozen and self._moving(q) for q in pieces])
+        near = _overlaps(boxes, parts, m).any(axis=1)
+        if moving.any():  # near a moving piece (itself excepted)
+            near |= _overlaps(boxes, boxes[moving], m).sum(axis=1) > moving
+        for q, close, moves in zip(pieces, near, moving):
+            if q.frozen and close:
+                self._thaw(q)
+            elif not (q.frozen or close or moves or q.id == self.held):
+                self._freeze(q)
+
+    def _moving(self, piece: _Piece) -> bool:
+        v, w = self._p.getBaseVelocity(piece.body)
+        return max(map(abs, v)) >= 1e-3 or max(map(abs, w)) >= 1e-2
+
     def _collision(self, tick: int = 0) -> Optional[str]:
-        """The first robot-robot / robot-table contact (physics self-collision plus the explicit
-        same-arm pairs every ``self_check_every`` ticks), as text, or None."""
+        """The first collision of the robot, as text, or None: the physics' contacts between the
+        arms and with the fixed set-up every step, the explicit pairs every ``self_check_every``."""
         for c in self._pb_contacts():
-            if c[8] < -1e-4:
-                return self._contact_text(c[3], c[4], c[8])
+            if c[8] < -PENETRATION:
+                return self._contact_text(c[3], c[4], c[8], c[5], c[6])
+        for c in self._pb_twin():
+            if c[8] < -PENETRATION:
+                return self._contact_text(c[3], -1, c[8], c[5], c[6])
         if tick % int(self.params["physics"]["self_check_every"]) == 0:
             hits = self._check_pairs(self._self_pairs)
             if hits:
-                a, b = hits[0]
-                return self._contact_text(a, b, None)
+                a, b, c = hits[0]
+                return self._contact_text(a, b, c[8], c[5], c[6])
         return None
 
-    def _check_pairs(self, pairs) -> List[Tuple[int, int]]:
-        """The pairs of robot links that touch; an AABB overlap test first keeps this cheap."""
-        links = {x for pq in pairs for x in pq}
-        boxes = {}
-        for j in links:
-            lo, hi = self._pb_aabb(self.robot, j)
-            boxes[j] = (lo, hi)
+    def _check_pairs(self, pairs) -> List[Tuple[int, int, tuple]]:
+        """(part a, part b, deepest PyBullet closest point) of the pairs of robot parts that
+        penetrate by more than :data:`PENETRATION`; an AABB overlap test first keeps this cheap."""
+        boxes = {j: self._pb_aabb(self.robot, j) for j in {x for pq in pairs for x in pq}}
         hits = []
         for a, b in pairs:
-            (alo, ahi), (blo, bhi) = boxes[a], boxes[b]
-            if (
-                alo[0] > bhi[0]
-                or blo[0] > ahi[0]
-                or alo[1] > bhi[1]
-                or blo[1] > ahi[1]
-                or alo[2] > bhi[2]
-                or blo[2] > ahi[2]
-            ):
+            if not _overlap(boxes[a], boxes[b]):
                 continue
-            if self._pb_closest(self.robot, self.robot, 0.0, a, b):
-                hits.append((a, b))
+            # A positive query distance: with 0, PyBullet misses the overlap of two compound parts.
+            near = self._pb_closest(self.robot, self.robot, 0.01, a, b)
+            pts = [c for c in near if c[8] < -PENETRATION]
+            if pts:
+                hits.append((a, b, min(pts, key=lambda c: c[8])))
         return hits
 
-    def _contact_text(self, a: int, b: int, depth: Optional[float]) -> str:
-        names = self._link_name
-        how = "touching" if depth is None else f"depth {-depth * 1000:.1f} mm"
-        return f"collision between {names.get(a, a)} and {names.get(b, b)} ({how})"
+    def _part_at(self, part: int, point) -> str:
+        """The URDF link of a (possibly merged) robot part at a world point on it."""
+        members = self._members[part]
+        if len(members) == 1:
+            return next(iter(members))
+        t = np.eye(4) if part < 0 else self._part_pose(part)
+        local = (np.linalg.inv(t) @ np.append(np.asarray(point, float), 1.0))[:3]
+        return self.urdf.part_at(self._part_name[part], members, local)
+
+    def _contact_text(self, a: int, b: int, depth: float, on_a, on_b) -> str:
+        return (
+            f"collision between {self._part_at(a, on_a)} and {self._part_at(b, on_b)}"
+            f" (depth {-depth * 1000:.1f} mm)"
+        )
 
     def in_collision(self) -> Optional[str]:
         """The collision of the current configuration, without stepping (None = free)."""
@@ -543,8 +657,7 @@ class World:
         for arm in ARMS:
             self._command(arm, self._hold[arm], np.zeros(N_JOINTS))
         for k in range(n):
-            self._pb_step()
-            self.sim_time += self.dt
+            self._advance()
             if on_tick:
                 on_tick(self.sim_time)
 
@@ -794,13 +907,14 @@ class World:
 
     def _attach(self, pid: str) -> None:
         piece = self.pieces[pid]
+        self._thaw(piece)
         piece.pick_pose = self.piece_pose(pid)
-        t_tool = self.tool_pose("picker")
+        part = self.link["picker_tool"]
         com, quat = self._p.getBasePositionAndOrientation(piece.body)
-        rel = np.linalg.inv(t_tool) @ transform(com, quat)
+        rel = np.linalg.inv(self._part_com(part)) @ transform(com, quat)
         cid = self._p.createConstraint(
             self.robot,
-            self.tool_link["picker"],
+            part,
             piece.body,
             -1,
             pb.JOINT_FIXED,
@@ -811,8 +925,8 @@ class World:
         )
         self._p.changeConstraint(cid, maxForce=500.0)
         # The gripper model is the open hand: the held piece must not fight its fingers.
-        for link in ("picker_gripper_link", "picker_link_7", "picker_tool"):
-            self._p.setCollisionFilterPair(self.robot, piece.body, self.link[link], -1, 0)
+        for part in self._hand_parts():
+            self._p.setCollisionFilterPair(self.robot, piece.body, part, -1, 0)
         self._grasp = (cid, pid)
         self.held = pid
 
@@ -822,11 +936,12 @@ class World:
         cid, pid = self._grasp
         self._p.removeConstraint(cid)
         if pid in self.pieces and not self.pieces[pid].inserted:
-            for link in ("picker_gripper_link", "picker_link_7", "picker_tool"):
-                self._p.setCollisionFilterPair(
-                    self.robot, self.pieces[pid].body, self.link[link], -1, 1
-                )
+            for part in self._hand_parts():
+                self._p.setCollisionFilterPair(self.robot, self.pieces[pid].body, part, -1, 1)
         self._grasp = None
+
+    def _hand_parts(self) -> List[int]:
+        return sorted({self.link[n] for n in ("picker_gripper_link", "picker_link_7", "picker_tool")})
 
     def _sync_held(self) -> None:
         """After a teleport of the picker, carry the held piece along (the constraint alone would
@@ -836,7 +951,7 @@ class World:
         cid, pid = self._grasp
         info = self._p.getConstraintInfo(cid)
         rel = transform(info[6], info[8])
-        t = self.tool_pose("picker") @ rel
+        t = self._part_com(self.link["picker_tool"]) @ rel
         self._p.resetBasePositionAndOrientation(
             self.pieces[pid].body, list(t[:3, 3]), list(matrix_to_quat(t[:3, :3]))
         )
@@ -959,14 +1074,18 @@ class World:
                 self._p.resetJointState(self.robot, self.joint_index[n], float(seed[i]))
         sol = None
         target_r = quat_to_matrix(quaternion)
+        # PyBullet's IK places a part's frame: the tool's part where the tool is at the target.
+        part = self.link[f"{arm}_tool"]
+        target = transform(position, quaternion) @ np.linalg.inv(self._offset[f"{arm}_tool"])
+        part_pos, part_quat = list(target[:3, 3]), list(matrix_to_quat(target[:3, :3]))
         try:
             for _ in range(iterations):
                 cur = {n: self._p.getJointState(self.robot, self.joint_index[n])[0] for n in names}
                 res = self._p.calculateInverseKinematics(
                     self.robot,
-                    self.tool_link[arm],
-                    list(position),
-                    list(quaternion),
+                    part,
+                    part_pos,
+                    part_quat,
                     lowerLimits=lo,
                     upperLimits=hi,
                     jointRanges=[h - l for l, h in zip(lo, hi)],
@@ -1060,8 +1179,7 @@ class World:
         cam = self.world_cfg["camera"]
         k, t, w, h = self.camera_model()
         near, far = float(cam["near"]), float(cam["far"])
-        rgb, depth = render_view(
-            self._p,
+        rgb, depth = self.render_view(
             t[:3, 3],
             t[:3, 3] + t[:3, 2],
             -t[:3, 1],
@@ -1104,52 +1222,56 @@ class World:
         off = int(self.rng.integers(0, buf.size - size + 1))
         return buf[off : off + size].reshape(shape)
 
+    def render_view(self, *view, **options) -> Tuple[np.ndarray, np.ndarray]:
+        """A picture of the world now: :func:`~dual_arm_htn.sim.scenery.render_view` (eye, target,
+        up, width, height, fov_deg, near, far, shadow) of the render-only copy, synced first."""
+        if self._scenery is None:
+            with _quiet():
+                self._scenery = Scenery(URDF_PATH, self._meshes)
+        joints = {
+            n: s[0]
+            for a in ARMS
+            for n, s in zip(
+                self.arm_joints[a], self._pb_states(self.robot, self._motor_args[0][a])
+            )
+        }
+        pieces = {}
+        for pid, piece in self.pieces.items():
+            if not piece.inserted:
+                pos, quat = self._p.getBasePositionAndOrientation(piece.body)
+                pieces[pid] = (piece.shape, pos, quat)
+        self._scenery.sync(joints, pieces)
+        return self._scenery.render(*view, **options)
+
     def close(self) -> None:
         """Disconnect from PyBullet."""
+        if self._scenery is not None:
+            self._scenery.close()
         try:
             self._p.disconnect()
         except pb.error:
             pass
 
 
-def render_view(
-    client,
-    eye,
-    target,
-    up,
-    width: int,
-    height: int,
-    fov_deg: float,
-    near: float = 0.1,
-    far: float = 5.0,
-    shadow: bool = False,
-) -> Tuple[np.ndarray, np.ndarray]:
-    """Render a pinhole view with TinyRenderer: (rgb HxWx3 uint8, depth HxW float32 metres along the
-    optical axis)."""
-    view = client.computeViewMatrix(
-        list(map(float, eye)), list(map(float, target)), list(map(float, up))
+def _overlaps(a: np.ndarray, b: np.ndarray, margin: float) -> np.ndarray:
+    """(N, M) booleans: box i of ``a`` (N, 2, 3) grown by ``margin`` overlaps box j of ``b``."""
+    if len(b) == 0:
+        return np.zeros((len(a), 0), bool)
+    lo, hi = a[:, None, 0] - margin, a[:, None, 1] + margin
+    return np.all((lo <= b[None, :, 1]) & (b[None, :, 0] <= hi), axis=2)
+
+
+def _overlap(a, b) -> bool:
+    """Two axis-aligned boxes ((lower xyz), (upper xyz)) overlap."""
+    (alo, ahi), (blo, bhi) = a, b
+    return (
+        alo[0] <= bhi[0]
+        and blo[0] <= ahi[0]
+        and alo[1] <= bhi[1]
+        and blo[1] <= ahi[1]
+        and alo[2] <= bhi[2]
+        and blo[2] <= ahi[2]
     )
-    proj = client.computeProjectionMatrixFOV(fov_deg, width / height, near, far)
-    # Mostly ambient light so that the colours stay those of config/puzzle.yaml whatever a face's
-    # orientation (the perception's colour thresholds rely on it).
-    _, _, rgba, zbuf, _ = client.getCameraImage(
-        width,
-        height,
-        view,
-        proj,
-        renderer=pb.ER_TINY_RENDERER,
-        shadow=int(shadow),
-        lightDirection=[0.4, 0.3, 1.0],
-        lightAmbientCoeff=0.6,
-        lightDiffuseCoeff=0.4,
-        lightSpecularCoeff=0.02,
-        flags=pb.ER_NO_SEGMENTATION_MASK,
-    )
-    rgba = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
-    zbuf = np.asarray(zbuf, dtype=np.float32).reshape(height, width)
-    # OpenGL depth buffer -> metric depth along the optical axis.
-    depth = (far * near / (far - (far - near) * zbuf)).astype(np.float32)
-    return np.ascontiguousarray(rgba[:, :, :3]), depth
 
 
 @contextlib.contextmanager
