@@ -235,8 +235,10 @@ def test_resting_pieces_freeze_and_thaw_when_the_hand_comes_near(fresh):
     assert ok, err
     w.dwell(0.5)
     assert all(p.frozen for p in w.pieces.values())
+    # Untouched pieces have not crept (a thawed piece rests asleep, as before it froze): the
+    # ceiling's yaw estimate of a star can flip on a tenth of a millimetre.
     for pid, pos in before.items():
-        assert np.linalg.norm(w.piece_pose(pid)[0] - pos) < 1e-3, pid
+        assert np.linalg.norm(w.piece_pose(pid)[0] - pos) < 2e-5, pid
     # A teleported arm thaws what it lands next to at once.
     w.set_joint_positions("picker", pre)
     assert not w.pieces["0"].frozen

@@ -47,6 +47,8 @@ from dual_arm_htn.sim.urdf_tree import UrdfTree
 
 URDF_PATH = Path(__file__).resolve().parents[3] / "urdf" / "dual_arm_setup.urdf"
 SIM_YAML = "sim.yaml"
+#: Physics steps a new layout settles before its pieces freeze (world time, not robot time).
+SETTLE_STEPS = 24
 #: Robot parts overlapping by more than this (m) are in collision (contact slop is not).
 PENETRATION = 1e-4
 
@@ -345,7 +347,7 @@ class World:
             self._p.setCollisionFilterPair(self.robot, body, -1, -1, 0)  # the twin carries it
             self.pieces[pl.id] = _Piece(pl.id, pl.shape, self.puzzle.shapes[pl.shape].colour, body)
         # Let the new pieces settle on the table (world time, not robot time), then freeze them.
-        for _ in range(24):
+        for _ in range(SETTLE_STEPS):
             self._pb_step()
         for piece in self.pieces.values():
             self._freeze(piece)
@@ -547,7 +549,7 @@ class World:
 
     # A sleeping piece still costs PyBullet a narrow-phase test against the table every step (a
     # fifth of a step for ten pieces); a static one costs nothing. So a piece at rest with no robot
-    # part near is frozen (mass 0) and thawed (its mass back, awake) as soon as one comes within
+    # part near is frozen (mass 0) and thawed (its mass back, asleep) as soon as one comes within
     # ``freeze_margin``: the margin covers what a link can travel between two checks, so nothing
     # ever touches a frozen piece. Physically it is the same piece asleep.
     def _freeze(self, piece: _Piece) -> None:
@@ -563,8 +565,10 @@ class World:
     def _thaw(self, piece: _Piece) -> None:
         if not piece.frozen:
             return
+        # Dynamic again but asleep, as it was before it froze: a contact wakes it, nothing else
+        # (awake at rest, the contact solver's jitter would creep it by tenths of a millimetre).
         self._p.changeDynamics(piece.body, -1, mass=self._shape_ids[piece.shape][1])
-        self._p.changeDynamics(piece.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP)
+        self._p.changeDynamics(piece.body, -1, activationState=pb.ACTIVATION_STATE_SLEEP)
         piece.frozen = False
         piece.box = None
 
