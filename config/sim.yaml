@@ -15,6 +15,7 @@ control:
   arrival_tolerance: 0.01           # rad, every commanded joint at the trajectory's end
   settle_time: 0.5                  # s of extra time allowed to arrive after the last point
   start_tolerance: 0.05             # rad the first point may differ from the current state
+  cancel_check_every: 12            # ticks between polls of a trajectory's cancel request
 gripper:
   time: 0.5                         # s the gripper takes to open or to close
   grasp_radius: 0.02                # piece centre within this of picker_tool to be grasped

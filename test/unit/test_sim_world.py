@@ -400,7 +400,8 @@ def test_execute_can_be_cancelled(fresh):
 
     def stop():
         calls["n"] += 1
-        return calls["n"] > 100
+        return calls["n"] > 10
 
     ok, err, dur = w.execute(w.arm_joints["picker"], ref.joint_move(q0, goal), should_stop=stop)
-    assert not ok and err == "cancelled" and abs(dur - 101 * w.dt) < 1e-6
+    every = int(w.params["control"]["cancel_check_every"])  # the request is polled this often
+    assert not ok and err == "cancelled" and abs(dur - 11 * every * w.dt) < 1e-6

@@ -69,6 +69,21 @@ def _sync_publisher(topic: str, msg_type) -> rospy.Publisher:
         return rospy.Publisher(topic, msg_type, queue_size=None)
 
 
+def _stop_hearing_own_clock() -> bool:
+    """The driver is the /clock source: with ``/use_sim_time`` rospy also subscribes it to its own
+    /clock, so that every message it publishes comes back over TCP and wakes a receiving thread
+    (which takes the interpreter lock from the simulation). Drop that subscription; the driver
+    sets rospy's time itself when it publishes (True). False: no sim time, nothing to do."""
+    from rospy.impl import simtime
+
+    sub = getattr(simtime, "_clock_sub", None)
+    if sub is None:
+        return False
+    sub.unregister()
+    simtime._clock_sub = None
+    return True
+
+
 class DriverParams:
     """The node's parameters, read once and checked (``config/sim.yaml`` loaded into ``~``)."""
 
@@ -114,6 +129,7 @@ class WamDriver:
         sim_overrides = {k: v for k, v in params.sim.items() if k != "driver"}
         self.world = World(params.scenario, params.seed, **sim_overrides)
         self.clock_offset = CLOCK_START
+        self._own_clock = _stop_hearing_own_clock()
         self.jobs: "queue.Queue[_Job]" = queue.Queue()
         # The small messages published while the robot moves go out synchronously, from this
         # thread: a queued publisher wakes a writer thread per message and subscriber, and every
@@ -152,7 +168,10 @@ class WamDriver:
         return rospy.Time.from_sec(self.clock_offset + self.world.sim_time)
 
     def _publish_clock(self) -> None:
-        self.clock_pub.publish(Clock(clock=self.now()))
+        now = self.now()
+        self.clock_pub.publish(Clock(clock=now))
+        if self._own_clock:
+            rospy.rostime._set_rostime(now)  # what rospy's /clock callback would do
 
     def _publish_state(self) -> None:
         stamp = self.now()

@@ -270,9 +270,7 @@ class World:
         """Bind the hot PyBullet calls once (the bullet_client wrapper costs microseconds a call)."""
         cid = self._p._client
         self._pb_step = functools.partial(pb.stepSimulation, physicsClientId=cid)
-        self._pb_contacts = functools.partial(
-            pb.getContactPoints, self.robot, self.robot, physicsClientId=cid
-        )
+        self._pb_contacts = functools.partial(pb.getContactPoints, self.robot, physicsClientId=cid)
         self._pb_closest = functools.partial(pb.getClosestPoints, physicsClientId=cid)
         self._pb_aabb = functools.partial(pb.getAABB, physicsClientId=cid)
         self._pb_motor = functools.partial(pb.setJointMotorControlArray, physicsClientId=cid)
@@ -607,12 +605,9 @@ class World:
     def _collision(self, tick: int = 0) -> Optional[str]:
         """The first collision of the robot, as text, or None: the physics' contacts between the
         arms and with the fixed set-up every step, the explicit pairs every ``self_check_every``."""
-        for c in self._pb_contacts():
-            if c[8] < -PENETRATION:
-                return self._contact_text(c[3], c[4], c[8], c[5], c[6])
-        for c in self._pb_twin():
-            if c[8] < -PENETRATION:
-                return self._contact_text(c[3], -1, c[8], c[5], c[6])
+        for c in self._pb_contacts():  # one call: the robot's contacts with anything
+            if c[8] < -PENETRATION and (c[2] == self.robot or c[2] == self.support):
+                return self._contact_text(c[3], c[4] if c[2] == self.robot else -1, c[8], c[5], c[6])
         if tick % int(self.params["physics"]["self_check_every"]) == 0:
             hits = self._check_pairs(self._self_pairs)
             if hits:
@@ -723,25 +718,24 @@ class World:
         sv = (tk[:, None] - t0) / h
         ref_q = a_ + sv * (b_ + sv * (c_ + sv * d_))
         ref_qd = (b_ + sv * (2.0 * c_ + 3.0 * sv * d_)) / h
-        ref = {
-            a: (ref_q[:, cols[a]], ref_q[:, cols[a]].tolist(), ref_qd[:, cols[a]].tolist())
-            for a in arms
-        }
+        # Every commanded arm in one motor call a tick (columns in the motors' order).
         motor_idx, forces, kp, kd = self._motor_args
+        order = [c for a in arms for c in cols[a]]
+        joints = [j for a in arms for j in motor_idx[a]]
+        ql, qdl = ref_q[:, order].tolist(), ref_qd[:, order].tolist()
+        forces, kp, kd = forces * len(arms), kp * len(arms), kd * len(arms)
+        motor = functools.partial(
+            self._pb_motor,
+            self.robot,
+            joints,
+            pb.POSITION_CONTROL,
+            forces=forces,
+            positionGains=kp,
+            velocityGains=kd,
+        )
+        poll = int(self.params["control"]["cancel_check_every"])
         for k in range(1, n_ticks + 1):
-            for a in arms:
-                arr, ql, qdl = ref[a]
-                self._hold[a] = arr[k - 1]
-                self._pb_motor(
-                    self.robot,
-                    motor_idx[a],
-                    pb.POSITION_CONTROL,
-                    targetPositions=ql[k - 1],
-                    targetVelocities=qdl[k - 1],
-                    forces=forces,
-                    positionGains=kp,
-                    velocityGains=kd,
-                )
+            motor(targetPositions=ql[k - 1], targetVelocities=qdl[k - 1])
             hit = self._step(k)
             if on_tick:
                 on_tick(self.sim_time)
@@ -752,7 +746,7 @@ class World:
                     f"{hit} at t={self.sim_time - t_start:.2f} s of the trajectory",
                     self.sim_time - t_start,
                 )
-            if should_stop and should_stop():
+            if should_stop and k % poll == 0 and should_stop():
                 self._stop_here(arms)
                 return False, "cancelled", self.sim_time - t_start
         goal = qs[-1]
