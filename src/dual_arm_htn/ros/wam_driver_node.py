@@ -23,6 +23,7 @@ import threading
 import time
 import traceback
 import warnings
+import weakref
 from typing import Callable, Dict, Optional
 
 import actionlib
@@ -61,12 +62,31 @@ CAMERA_FRAME = "kinect_rgb_optical_frame"
 CLOCK_START = 1.0
 
 
-def _sync_publisher(topic: str, msg_type) -> rospy.Publisher:
-    """A publisher that writes in the caller's thread (rospy's ``queue_size=None``; its warning that
-    this is deliberate is silenced)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SyntaxWarning)
-        return rospy.Publisher(topic, msg_type, queue_size=None)
+class _DirectPublisher:
+    """A rospy publisher that writes in the caller's thread (``queue_size=None``; rospy's warning
+    that this is deliberate is silenced): a queued publisher wakes a writer thread per message and
+    subscriber, and every wake-up takes the interpreter lock from the simulation.
+
+    A subscriber that stopped reading (a process paused, ``rostopic echo`` into a full pipe) would
+    block this thread once its socket buffer is full: each connection's socket gets a send
+    timeout, after which rospy drops that connection and the subscriber may connect again.
+    """
+
+    def __init__(self, topic: str, msg_type, send_timeout: float):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SyntaxWarning)
+            self._pub = rospy.Publisher(topic, msg_type, queue_size=None)
+        self._timeout = send_timeout
+        self._guarded: "weakref.WeakSet" = weakref.WeakSet()
+
+    def publish(self, msg) -> None:
+        for conn in self._pub.impl.connections:
+            if conn not in self._guarded:
+                sock = getattr(conn, "socket", None)
+                if sock is not None:
+                    sock.settimeout(self._timeout)
+                    self._guarded.add(conn)
+        self._pub.publish(msg)
 
 
 def _stop_hearing_own_clock() -> bool:
@@ -105,7 +125,8 @@ class DriverParams:
         self.state_period = float(d["state_period"])
         self.idle_rate = float(d["idle_rate"])
         self.service_timeout = float(d["service_timeout"])
-        for name in ("clock_period", "state_period", "idle_rate", "service_timeout"):
+        self.send_timeout = float(d["send_timeout"])
+        for name in ("clock_period", "state_period", "idle_rate", "service_timeout", "send_timeout"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise SimError(f"~driver/{name} must be > 0, got {v}")
@@ -134,9 +155,10 @@ class WamDriver:
         # The small messages published while the robot moves go out synchronously, from this
         # thread: a queued publisher wakes a writer thread per message and subscriber, and every
         # wake-up takes the interpreter lock from the simulation (a sixth of its speed).
-        self.clock_pub = _sync_publisher("/clock", Clock)
-        self.js_pub = {a: _sync_publisher(f"{a}/joint_states", JointState) for a in ARMS}
-        self.tf_pub = _sync_publisher("/tf", TFMessage)
+        t = params.send_timeout
+        self.clock_pub = _DirectPublisher("/clock", Clock, t)
+        self.js_pub = {a: _DirectPublisher(f"{a}/joint_states", JointState, t) for a in ARMS}
+        self.tf_pub = _DirectPublisher("/tf", TFMessage, t)
         self.rgb_pub = rospy.Publisher("kinect/rgb/image_raw", Image, queue_size=1, latch=True)
         self.depth_pub = rospy.Publisher("kinect/depth/image_raw", Image, queue_size=1, latch=True)
         self.info_pub = rospy.Publisher(
