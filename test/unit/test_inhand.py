@@ -94,6 +94,37 @@ def test_correct_plan_offsets_only_the_remaining_picker_wrist_points():
     assert not unknown.applied and none is None
 
 
+def test_a_held_plan_is_corrected_by_the_view_of_a_look_that_saw_another_shape():
+    """Examined as an octagram, seen as a hexagon: the re-plan inserts the hexagon with no look of
+    its own, so the view's in-hand yaw corrects every picker trajectory of it."""
+    look = Pose((0.5, 0.3, 1.85), (0.0, 0.0, 0.0, 1.0))
+    move = Step("move_j_both", (), "both", 4.0,
+                segments=[Segment("trajectory", "both", _traj(BOTH, [1.0, 1.2]))])
+    insert = Step("insert", ("2", "hexagon"), "picker", 3.0, piece="2",
+                  segments=[Segment("trajectory", "picker", _traj(PICKER, [1.2, 1.25])),
+                            Segment("gripper", "picker", command="open")])
+    plan = Plan(True, steps=[move, insert])
+    corr, turn = inhand.correct_held_plan(plan, look, math.radians(20), [0.0] * 6 + [1.0], 6)
+    assert corr.applied and corr.delta == pytest.approx(math.radians(-20))
+    assert turn.start[6] == pytest.approx(1.0) and turn.end[6] == pytest.approx(1.0 + corr.delta)
+    assert [p.positions[6] for p in plan.steps[0].segments[0].trajectory.points] == pytest.approx(
+        [1.0 + corr.delta, 1.2 + corr.delta])
+    assert [p.positions[6] for p in plan.steps[1].segments[0].trajectory.points] == pytest.approx(
+        [1.2 + corr.delta, 1.25 + corr.delta])
+    # The symmetry is the shape it now inserts: a view 40 deg off is -20 deg modulo a hexagon's
+    # 60 deg and 5 deg modulo an octagram's 45 deg.
+    def held_plan():
+        return Plan(True, steps=[Step("insert", ("2", "x"), "picker", 3.0, piece="2",
+                                      segments=[Segment("trajectory", "picker",
+                                                        _traj(PICKER, [1.2, 1.25]))])])
+    c6, _ = inhand.correct_held_plan(held_plan(), look, math.radians(40), [0.0] * 6 + [1.2], 6)
+    c8, _ = inhand.correct_held_plan(held_plan(), look, math.radians(40), [0.0] * 6 + [1.2], 8)
+    assert c6.applied and abs(c6.delta) == pytest.approx(math.radians(20))
+    assert abs(c8.delta) < math.radians(6)
+    unknown, none = inhand.correct_held_plan(plan, None, math.radians(20), [0.0] * 7, 6)
+    assert not unknown.applied and none is None
+
+
 # ---- in the simulator --------------------------------------------------------------------------
 
 

@@ -267,6 +267,32 @@ def correct_plan(plan, step, segment, view_yaw: float, joints: Sequence[float], 
     later += [(step, i) for i in range(j + 1, len(step.segments))]
     for s in steps[k + 1:]:
         later += [(s, i) for i in range(len(s.segments))]
+    return _offset_later(later, assumed, measured, symmetry, joints, params)
+
+
+def correct_held_plan(plan, look, view_yaw: float, joints: Sequence[float], symmetry: int,
+                      params: InHandParams = InHandParams()) -> Tuple[Correction, Optional[Trajectory]]:
+    """The in-hand correction of a plan made while the piece is held after a close look that did
+    not confirm the shape it was examined as: the re-plan inserts it as the shape the close view
+    saw, with no examination of its own, so :func:`correct_plan` never runs for it. The same close
+    view measured how the piece sits in the hand; the plan's insertion assumes in-hand yaw 0 (tool
+    x along the piece x) modulo ``symmetry``, the shape it now inserts. Every picker trajectory of
+    the plan gets the correction; the returned turn runs first.
+
+    :param look: the close-look tool pose of that examination (its step's ``look_pose``).
+    :param view_yaw: its close view's yaw for the shape it saw (NaN: no correction).
+    """
+    if look is None or not math.isfinite(view_yaw):
+        return Correction(0.0, 0.0, False, "in-hand yaw unknown: no correction"), None
+    measured = measured_inhand_yaw(tool_yaw_of_quat(look.orientation), view_yaw)
+    later = [(s, i) for s in plan.steps for i in range(len(s.segments))]
+    return _offset_later(later, 0.0, measured, symmetry, joints, params)
+
+
+def _offset_later(later, assumed: float, measured: float, symmetry: int, joints: Sequence[float],
+                  params: InHandParams) -> Tuple[Correction, Optional[Trajectory]]:
+    """Decide the correction over the picker wrist points of ``later`` ((step, segment index)
+    pairs) and apply it to them; the wrist turn to run first, or None."""
     later = [(s, i) for s, i in later if s.segments[i].kind == "trajectory"
              and s.segments[i].trajectory is not None
              and wrist_column(s.segments[i].trajectory) is not None]

@@ -108,6 +108,9 @@ class BeliefBook:
     examined: Dict[str, Dict[str, float]] = field(default_factory=dict)
     ruled_out: Dict[str, List[str]] = field(default_factory=dict)
     misfits: List[str] = field(default_factory=list)
+    #: held blob -> (close-look tool pose, view yaw) of a close look that did not confirm the
+    #: shape it examined: the re-plan inserts the shape it saw, corrected by that view's yaw.
+    in_hand: Dict[str, tuple] = field(default_factory=dict)
 
     def similarity(self, obs: Observation, held: Optional[str] = None) -> Tuple[list, dict]:
         """The blobs to plan with and S as a LabeledMatrix-like dict.
@@ -312,6 +315,28 @@ class Executive:
         m.wall_s = time.perf_counter() - wall0
         return result
 
+    def _correct_held(self, plan: Plan, held: str, book: BeliefBook, m: Metrics) -> "Optional[_Outcome]":
+        """Before a plan that inserts a held piece without examining it (after a close look that
+        saw another shape than it examined): turn the wrist by that view's in-hand yaw
+        (executive/inhand.py). None to go on, or the outcome of a failed turn."""
+        if any(g.kind == "examine" and g.blob == held for s in plan.steps for g in s.segments):
+            return None  # the plan looks again; its own examination corrects
+        from dual_arm_htn.config import load_puzzle
+        from dual_arm_htn.executive import inhand
+
+        shape, shapes = plan.shapes.get(held, ""), load_puzzle().shapes
+        sym = shapes[shape].symmetry if shape in shapes else 0
+        look, view_yaw = book.in_hand[held]
+        corr, turn = inhand.correct_held_plan(plan, look, view_yaw, self.robot.joints()["picker"], sym)
+        if turn is not None:
+            ok, err, dur = self.robot.execute(turn)
+            m.exec_s += dur
+            if not ok:
+                return self._Outcome("replan", f"wam_driver: in-hand yaw correction of {held} "
+                                     f"failed: {err}", held)
+        self.progress("examine", held, f"held {held} as {shape or '?'}: {corr.note}", m)
+        return None
+
     def _clear_view(self, m: Metrics, obs: Observation, book: BeliefBook, strategy: str) -> bool:
         """Move both arms home (they may hide pieces from the ceiling camera); True when they moved."""
         from dual_arm_htn.config import load_world
@@ -357,6 +382,10 @@ class Executive:
 
     def _execute(self, plan: Plan, state, book: BeliefBook, m: Metrics, strategy: str) -> "_Outcome":
         holding: Optional[str] = state.holding
+        if holding is not None and holding in book.in_hand:
+            out = self._correct_held(plan, holding, book, m)
+            if out is not None:
+                return out
         for step in plan.steps:
             if step.symbolic:
                 t0 = time.perf_counter()
@@ -378,6 +407,8 @@ class Executive:
                     g = self.robot.gripper(seg.command)
                     m.exec_s += g.duration
                     if not g.success:
+                        if seg.command == "open":
+                            book.in_hand.clear()
                         if seg.command == "open" and not g.held:
                             # A release that did not fit (misaligned): the piece is back on the
                             # table; observe again and plan anew.
@@ -386,6 +417,8 @@ class Executive:
                         return self._Outcome("error", f"wam_driver: gripper {seg.command}: {g.error}", holding)
                     # The driver names pieces by its own ids; the plan's blob is what is held.
                     holding = (step.piece or holding) if g.held else None
+                    if holding is None:
+                        book.in_hand.clear()  # let go: how it sat in the hand no longer matters
                     if g.inserted:
                         m.inserted += 1
                         shape = plan.shapes.get(g.inserted) or (step.args[1] if len(step.args) > 1 else "")
@@ -413,6 +446,8 @@ class Executive:
                     belief = state.belief.with_row(seg.blob, {c: row.get(c, 0.0) for c in state.belief.cols})
                     if not self.planner.examination_passes(belief, seg.blob, seg.shape):
                         best = max(row, key=row.get) if row else "?"
+                        look = step.spec.get("look_pose") if isinstance(step.spec, dict) else None
+                        book.in_hand[seg.blob] = (look, view_yaw)
                         return self._Outcome("replan", f"examined {seg.blob}: not a {seg.shape} "
                                              f"(close view says {best})", holding)
                     # The close view measured how the piece sits in the hand: turn the wrist so that
