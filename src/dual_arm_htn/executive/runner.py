@@ -151,6 +151,14 @@ class BeliefBook:
         return blobs, {"rows": rows, "cols": cols, "data": S.ravel().tolist()}
 
 
+def _symmetry(shape: str) -> int:
+    """Rotational symmetry order of a shape of config/puzzle.yaml (0 if unknown)."""
+    from dual_arm_htn.config import load_puzzle
+
+    shapes = load_puzzle().shapes
+    return shapes[shape].symmetry if shape in shapes else 0
+
+
 def _blob_id(b) -> str:
     return str(b["id"] if isinstance(b, Mapping) else b.id)
 
@@ -321,21 +329,27 @@ class Executive:
         (executive/inhand.py). None to go on, or the outcome of a failed turn."""
         if any(g.kind == "examine" and g.blob == held for s in plan.steps for g in s.segments):
             return None  # the plan looks again; its own examination corrects
-        from dual_arm_htn.config import load_puzzle
         from dual_arm_htn.executive import inhand
 
-        shape, shapes = plan.shapes.get(held, ""), load_puzzle().shapes
-        sym = shapes[shape].symmetry if shape in shapes else 0
+        shape = plan.shapes.get(held, "")
         look, view_yaw = book.in_hand[held]
-        corr, turn = inhand.correct_held_plan(plan, look, view_yaw, self.robot.joints()["picker"], sym)
-        if turn is not None:
-            ok, err, dur = self.robot.execute(turn)
-            m.exec_s += dur
-            if not ok:
-                return self._Outcome("replan", f"wam_driver: in-hand yaw correction of {held} "
-                                     f"failed: {err}", held)
-        self.progress("examine", held, f"held {held} as {shape or '?'}: {corr.note}", m)
-        return None
+        corr, turn = inhand.correct_held_plan(plan, look, view_yaw, self.robot.joints()["picker"],
+                                              _symmetry(shape))
+        failed = self._turn_wrist(turn, held, m)
+        if failed is None:
+            self.progress("examine", held, f"held {held} as {shape or '?'}: {corr.note}", m)
+        return failed
+
+    def _turn_wrist(self, turn, blob: str, m: Metrics) -> "Optional[_Outcome]":
+        """Run an in-hand correction's wrist turn (None: nothing to do); the outcome if it failed."""
+        if turn is None:
+            return None
+        ok, err, dur = self.robot.execute(turn)
+        m.exec_s += dur
+        if ok:
+            return None
+        return self._Outcome("replan", f"wam_driver: in-hand yaw correction of {blob} failed: {err}",
+                             blob)
 
     def _clear_view(self, m: Metrics, obs: Observation, book: BeliefBook, strategy: str) -> bool:
         """Move both arms home (they may hide pieces from the ceiling camera); True when they moved."""
@@ -452,19 +466,14 @@ class Executive:
                                              f"(close view says {best})", holding)
                     # The close view measured how the piece sits in the hand: turn the wrist so that
                     # it arrives aligned with its cavity (executive/inhand.py).
-                    from dual_arm_htn.config import load_puzzle
                     from dual_arm_htn.executive import inhand
 
-                    shapes = load_puzzle().shapes
-                    sym = shapes[seg.shape].symmetry if seg.shape in shapes else 0
                     corr, turn = inhand.correct_plan(plan, step, seg, view_yaw,
-                                                     self.robot.joints()["picker"], sym)
-                    if turn is not None:
-                        ok, err, dur = self.robot.execute(turn)
-                        m.exec_s += dur
-                        if not ok:
-                            return self._Outcome("replan", f"wam_driver: in-hand yaw correction of "
-                                                 f"{seg.blob} failed: {err}", holding)
+                                                     self.robot.joints()["picker"],
+                                                     _symmetry(seg.shape))
+                    failed = self._turn_wrist(turn, seg.blob, m)
+                    if failed is not None:
+                        return failed
                     self.progress("examine", seg.blob, f"examined {seg.blob}: {seg.shape}; "
                                   f"{corr.note}", m)
                 else:
