@@ -10,7 +10,9 @@ Brings up ``launch/world.launch`` (master, wam_driver) and, as a ROS client, mea
 - ``render_ms``: wall milliseconds to render and publish one RGB-D frame (+ camera info), measured as
   the round trip of a zero-second ``sim/dwell`` (which renders and publishes once before answering),
   median of 10; ``service_ms`` is the round trip of ``sim/world_state`` (no render) for comparison,
-  ``render_only_ms`` the in-process TinyRenderer call alone.
+  ``render_only_ms`` the in-process TinyRenderer call alone;
+- ``inprocess_tick_us``: CPU microseconds per 240 Hz tick of the same motion in this process without
+  ROS (the least of 3): what the physics and the world's loop cost.
 
 Prints one JSON line last (targets: realtime_factor >= 30, render_ms <= 80) and writes it to
 ``<out>/sim.json``.
@@ -40,10 +42,10 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     from dual_arm_htn.ros.sim_client import SimClient, process_cpu_seconds, world_launch
-    from dual_arm_htn.sim import reference as ref
     from dual_arm_htn.sim.world import World
 
     local = World(args.scenario)
+    local.render_camera()  # the first frame also loads the render-only copy of the scene
     t0 = time.perf_counter()
     for _ in range(5):
         local.render_camera()
@@ -56,6 +58,15 @@ def main(argv=None) -> int:
     away = home + np.array(
         [0.6, 1.2, 0.3, -1.6, 0.4, 0.5, 0.6, -0.6, 1.2, -0.3, -1.6, -0.4, 0.5, -0.6]
     )
+    # The same motion in this process, without ROS: CPU microseconds per 240 Hz physics tick.
+    tick_us = []
+    for _ in range(3):
+        pts = _trajectory(home, [away, home] * 2)
+        cpu = time.thread_time()
+        ok, err, dur = local.execute(names, pts)
+        if not ok:
+            raise SystemExit(f"bench-sim: in-process trajectory failed: {err}")
+        tick_us.append((time.thread_time() - cpu) / (dur / local.dt) * 1e6)
     local.close()
 
     with world_launch(out / "bench_sim_roslaunch.log", args.scenario, 0) as launch_pid:
@@ -68,12 +79,7 @@ def main(argv=None) -> int:
             start = np.concatenate([client.q("picker"), client.q("catcher")])
             # One long trajectory (home -> away -> home, four times: about 21 s) so that the
             # goal/result round trip and the Kinect frame rendered before the result weigh little.
-            pts = []
-            legs = [start] + [away, home] * 4
-            for a, b in zip(legs[:-1], legs[1:]):
-                leg = ref.joint_move(a, b)
-                t0 = pts[-1][0] if pts else 0.0
-                pts += [(t0 + t, q, v) for t, q, v in (leg[1:] if pts else leg)]
+            pts = _trajectory(start, [away, home] * 4)
             cpu = process_cpu_seconds(launch_pid, "wam_driver")
             t = time.perf_counter()
             res = client.execute(names, pts)
@@ -103,6 +109,7 @@ def main(argv=None) -> int:
         "realtime_factor_cpu": round(statistics.median(rtf_cpu), 2),
         "service_ms": round(statistics.median(service), 1),
         "render_only_ms": round(render_only_ms, 1),
+        "inprocess_tick_us": round(min(tick_us), 1),
         "trajectory_s": round(statistics.median(traj_s), 2),
         "scenario": args.scenario,
         "load_avg_1min": round(
@@ -113,6 +120,18 @@ def main(argv=None) -> int:
     (out / "sim.json").write_text(line + "\n")
     print(line)
     return 0
+
+
+def _trajectory(start, legs):
+    """Joint moves through ``legs`` from ``start``, as one list of (t, q, qd) points."""
+    from dual_arm_htn.sim import reference as ref
+
+    pts = []
+    for a, b in zip([start] + legs[:-1], legs):
+        leg = ref.joint_move(a, b)
+        t0 = pts[-1][0] if pts else 0.0
+        pts += [(t0 + t, q, v) for t, q, v in (leg[1:] if pts else leg)]
+    return pts
 
 
 if __name__ == "__main__":
