@@ -276,6 +276,34 @@ class TestWamDriver(unittest.TestCase):
         self.assertTrue(d.success, d.error)
         self.assertTrue(wait_until(lambda: abs(self.clock - c0 - 2.0) < 0.01, 5.0), self.clock - c0)
 
+    def test_clock_flows_while_moving_and_the_driver_is_its_only_source(self):
+        """/clock keeps coming at a wall rate while the robot moves (a message every
+        ``clock_period`` wall seconds, monotonic), and the driver, its publisher, does not
+        subscribe to it (its rospy time is set where it publishes)."""
+        import rosgraph
+
+        stamps = []
+        sub = rospy.Subscriber("/clock", Clock, lambda m: stamps.append(m.clock.to_sec()))
+        try:
+            q0 = self.q("picker")
+            goal = q0 + np.array([0.6, 0.5, -0.4, -0.6, 0.4, 0.3, 0.6])
+            pts = ref.joint_move(q0, goal)
+            t = time.perf_counter()
+            res = self.execute("picker", pts)
+            wall = time.perf_counter() - t
+            self.assertTrue(res.success, res.error)
+        finally:
+            sub.unregister()
+        moving = [s for s in stamps if s > 0]
+        # 100 Hz of wall time (clock_period 0.01) for the execution's wall time, give or take.
+        self.assertGreater(len(moving), 0.4 * wall / 0.01, (len(moving), wall))
+        self.assertTrue(all(b >= a for a, b in zip(moving, moving[1:])), "clock went backwards")
+        pubs, subs, _ = rosgraph.Master("/test_wam_driver").getSystemState()
+        clock_subs = dict(subs).get("/clock", [])
+        clock_pubs = dict(pubs).get("/clock", [])
+        self.assertEqual(clock_pubs, ["/wam_driver"])
+        self.assertNotIn("/wam_driver", clock_subs)
+
 
 if __name__ == "__main__":
     rostest.rosrun("dual_arm_htn", "test_wam_driver", TestWamDriver, sys.argv)
