@@ -126,11 +126,6 @@ class UrdfTree:
     def from_file(cls, path: Path) -> "UrdfTree":
         return cls(Path(path).read_text())
 
-    def parent(self, link: str) -> str:
-        """The parent link (the root's parent is itself)."""
-        j = self.joints.get(link)
-        return j.parent if j else link
-
     def carrier(self, link: str, kept: Iterable[str]) -> Tuple[str, np.ndarray]:
         """The nearest ancestor-or-self of ``link`` in ``kept`` (or the root) reached over fixed
         joints only, and ``link``'s frame in that carrier's frame.

@@ -194,7 +194,6 @@ class World:
             self._members.setdefault(parts[carrier], {})[name] = t
         self._part_name = {idx: name for name, idx in parts.items()}
         self._moving_parts = sorted(j for j in self._members if j >= 0)
-        self.link_parent: Dict[str, str] = {n: tree.parent(n) for n in tree.links if n != tree.root}
         self.arm_joints = {
             arm: [f"{arm}_joint_{i}" for i in range(1, N_JOINTS + 1)] for arm in ARMS
         }
@@ -235,9 +234,6 @@ class World:
             self.support, -1, lateralFriction=float(self.params["pieces"]["table_friction"])
         )
         p.setCollisionFilterPair(self.robot, self.support, -1, -1, 0)
-        self._pb_twin = functools.partial(
-            pb.getContactPoints, self.robot, self.support, physicsClientId=p._client
-        )
 
     def _build_collision_pairs(self) -> None:
         """The pairs of robot parts checked explicitly, and the parts the twin ignores.
@@ -260,7 +256,7 @@ class World:
         self._p.performCollisionDetection()
         # Drop what touches at home (a link resting on its base, a folded WAM's wrist near its
         # shoulder by design): not collisions the driver should report.
-        for c in self._pb_twin():
+        for c in self._p.getContactPoints(self.robot, self.support):
             if c[8] < -PENETRATION:
                 self._p.setCollisionFilterPair(self.robot, self.support, c[3], -1, 0)
         touching = {(a, b) for a, b, _ in self._check_pairs(pairs)}
