@@ -75,6 +75,31 @@ void fill(const TrajectoryResult& r, trajectory_msgs::JointTrajectory* msg) {
   }
 }
 
+// A request's list of poses; false (and `error` set, naming `field`) when one is not a pose.
+bool toEigen(const std::vector<geometry_msgs::Pose>& poses, const char* field,
+             std::vector<Eigen::Isometry3d>* out, std::string* error) {
+  for (const auto& p : poses) {
+    bool ok;
+    out->push_back(toEigen(p, &ok));
+    if (!ok) {
+      *error = std::string(field) + ": position must be finite and the quaternion non-zero";
+      return false;
+    }
+  }
+  return true;
+}
+
+// The fields PlanMotion and PlanCartesian responses share.
+template <class Response>
+void fillResponse(const TrajectoryResult& r, Response* res) {
+  res->success = r.success;
+  res->error = r.error;
+  if (r.success) fill(r, &res->trajectory);
+  res->duration = r.duration;
+  res->planning_time = r.planning_time;
+  res->cached = r.cached;
+}
+
 }  // namespace
 
 MotionPlannerServices::MotionPlannerServices(ros::NodeHandle nh, ros::NodeHandle pnh) {
@@ -224,21 +249,8 @@ bool MotionPlannerServices::plan(PlanMotion::Request& req, PlanMotion::Response&
   pr.goal = req.goal;
   pr.other = req.other_joints;
   pr.time_limit = req.time_limit;
-  for (const auto& p : req.goal_poses) {
-    bool ok;
-    pr.goal_poses.push_back(toEigen(p, &ok));
-    if (!ok) {
-      res.error = "goal_poses: position must be finite and the quaternion non-zero";
-      return true;
-    }
-  }
-  const TrajectoryResult r = planner_->plan(pr);
-  res.success = r.success;
-  res.error = r.error;
-  if (r.success) fill(r, &res.trajectory);
-  res.duration = r.duration;
-  res.planning_time = r.planning_time;
-  res.cached = r.cached;
+  if (!toEigen(req.goal_poses, "goal_poses", &pr.goal_poses, &res.error)) return true;
+  fillResponse(planner_->plan(pr), &res);
   return true;
 }
 
@@ -251,22 +263,10 @@ bool MotionPlannerServices::planCartesian(PlanCartesian::Request& req,
   cr.other = req.other_joints;
   cr.max_step = req.max_step;
   cr.check_collisions = req.check_collisions;
-  for (const auto& p : req.waypoints) {
-    bool ok;
-    cr.waypoints.push_back(toEigen(p, &ok));
-    if (!ok) {
-      res.error = "waypoints: position must be finite and the quaternion non-zero";
-      return true;
-    }
-  }
+  if (!toEigen(req.waypoints, "waypoints", &cr.waypoints, &res.error)) return true;
   const TrajectoryResult r = planner_->planCartesian(cr);
-  res.success = r.success;
-  res.error = r.error;
-  if (r.success) fill(r, &res.trajectory);
-  res.duration = r.duration;
+  fillResponse(r, &res);
   res.fraction = r.fraction;
-  res.planning_time = r.planning_time;
-  res.cached = r.cached;
   return true;
 }
 
