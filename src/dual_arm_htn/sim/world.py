@@ -567,8 +567,8 @@ class World:
         piece.box = None
 
     def _tend_pieces(self) -> None:
-        """Thaw the frozen pieces that a robot part or a live piece comes near; freeze the live
-        ones at rest with nothing near (the held piece never)."""
+        """Thaw the frozen pieces that a robot part or a moving piece comes near; freeze the
+        others at rest with nothing near (the held piece never)."""
         pieces = [q for q in self.pieces.values() if not (q.inserted or q.static)]
         if not pieces:
             return
