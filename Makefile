@@ -18,7 +18,7 @@ CMAKE_ARGS ?=
 RUN := source $(WS)/devel/setup.bash && export PATH=$(VENV)/bin:$$PATH ROS_HOME=$(ROOT)/build/ros_home \
        PYTHONDONTWRITEBYTECODE=1 &&
 
-.PHONY: all setup build test test-unit test-gtest test-rostest demo demo-world bench-sim bench-motion \
+.PHONY: all setup build lint format test test-unit test-gtest test-rostest demo demo-world bench-sim bench-motion \
         bench-perception bench-plan bench-table urdf clean
 
 all: build
@@ -44,6 +44,21 @@ build: setup
 	  -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS) > $(WS)/catkin_make.log 2>&1 || { tail -40 $(WS)/catkin_make.log; exit 1; }
 	cd $(WS) && catkin_make -j$(JOBS) tests >> $(WS)/catkin_make.log 2>&1 || { tail -40 $(WS)/catkin_make.log; exit 1; }
 	@echo "built: $(WS)"
+
+# Style: black and ruff over the Python (scripts/ too: extension-less entry points), clang-format over
+# the C++. `make format` applies what `make lint` checks.
+PY_FILES = src test scripts/*
+CXX_FILES = $(shell git ls-files '*.cpp' '*.h' 2>/dev/null || find src include test -name '*.cpp' -o -name '*.h')
+lint: setup
+	$(VENV)/bin/black --check -q $(PY_FILES)
+	$(VENV)/bin/ruff check -q $(PY_FILES)
+	$(VENV)/bin/clang-format --dry-run -Werror $(CXX_FILES)
+	@echo "lint: clean"
+
+format: setup
+	$(VENV)/bin/black -q $(PY_FILES)
+	$(VENV)/bin/ruff check -q --fix $(PY_FILES)
+	$(VENV)/bin/clang-format -i $(CXX_FILES)
 
 test: build
 	$(RUN) python3 test/run_tests.py --ws $(WS) --results $(ROOT)/build/test-results

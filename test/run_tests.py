@@ -39,7 +39,9 @@ def run(cmd, log: Path, timeout: float) -> int:
     print("$", " ".join(str(c) for c in cmd), flush=True)
     with open(log, "w") as f:
         try:
-            proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=timeout, cwd=ROOT)
+            proc = subprocess.run(
+                cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=timeout, cwd=ROOT
+            )
         except subprocess.TimeoutExpired as e:
             f.write((e.stdout or b"").decode(errors="replace"))
             print(f"TIMEOUT after {timeout:.0f} s: {cmd}")
@@ -80,8 +82,20 @@ def main() -> int:
     t0 = time.time()
     if args.only in (None, "unit"):
         xml = res / "unit.xml"
-        rc = run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "test/unit",
-                  f"--junitxml={xml}"], res / "unit.log", 900)
+        rc = run(
+            [
+                sys.executable,
+                "-m",
+                "pytest",
+                "-q",
+                "-p",
+                "no:cacheprovider",
+                "test/unit",
+                f"--junitxml={xml}",
+            ],
+            res / "unit.log",
+            900,
+        )
         add(xml, "pytest", rc if rc != 5 else 0)
     if args.only in (None, "gtest"):
         bins = sorted(glob.glob(os.path.join(args.ws, "devel/lib/dual_arm_htn/test_*")))
@@ -95,8 +109,11 @@ def main() -> int:
             # The file's full path, not "dual_arm_htn <name>": rostest's package lookup walks the
             # package following symlinks, and build/ws/src/dual_arm_htn links back to the package,
             # so it finds every file several times and refuses ("multiple files named ...").
-            rc = run(["rostest", "--results-base-dir", str(d), str(t)],
-                     res / f"rostest-{t.stem}.log", 900)
+            rc = run(
+                ["rostest", "--results-base-dir", str(d), str(t)],
+                res / f"rostest-{t.stem}.log",
+                900,
+            )
             xmls = list(d.glob("**/*.xml"))
             # rostest writes one summary file and one per test node; count the node files.
             nodes = [x for x in xmls if not x.name.startswith("rostest-")] or xmls

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -17,7 +17,9 @@ import numpy as np
 import yaml
 
 #: The package's ``config/`` folder (overridable with ``DUAL_ARM_HTN_CONFIG`` for tests).
-CONFIG_DIR = Path(os.environ.get("DUAL_ARM_HTN_CONFIG", Path(__file__).resolve().parents[2] / "config"))
+CONFIG_DIR = Path(
+    os.environ.get("DUAL_ARM_HTN_CONFIG", Path(__file__).resolve().parents[2] / "config")
+)
 
 ARMS = ("picker", "catcher")
 N_JOINTS = 7
@@ -153,7 +155,9 @@ def _footprint(name: str, spec: dict) -> np.ndarray:
     return _centre(poly)
 
 
-def rotation_from_normal(normal: Sequence[float], up: Sequence[float] = (0.0, 0.0, 1.0)) -> np.ndarray:
+def rotation_from_normal(
+    normal: Sequence[float], up: Sequence[float] = (0.0, 0.0, 1.0)
+) -> np.ndarray:
     """A rotation whose z column is ``normal`` and whose x column is horizontal (orthogonal to ``up``)."""
     z = np.asarray(normal, dtype=float)
     z = z / np.linalg.norm(z)
@@ -185,7 +189,9 @@ def load_puzzle(path: Optional[Path] = None) -> Puzzle:
             colour = spec["colour"]
             if colour not in colours or name not in colours[colour][1]:
                 raise ConfigError(f"shape {name!r}: colour {colour!r} does not list it")
-            shapes[name] = Shape(name, colour, _footprint(name, spec), int(spec["symmetry"]), height)
+            shapes[name] = Shape(
+                name, colour, _footprint(name, spec), int(spec["symmetry"]), height
+            )
         listed = [s for _, (_, ss) in colours.items() for s in ss]
         if sorted(listed) != sorted(shapes) or len(set(listed)) != len(listed):
             raise ConfigError("every shape must belong to exactly one colour")

@@ -33,8 +33,11 @@ class HtnPlanService(unittest.TestCase):
         self.assertTrue(moves)
         for s in moves:
             self.assertTrue(s.trajectory.points, s.op)
-            self.assertAlmostEqual(s.trajectory.points[-1].time_from_start.to_sec(), s.expected_cost,
-                                   delta=0.5 + 0.05 * s.expected_cost)
+            self.assertAlmostEqual(
+                s.trajectory.points[-1].time_from_start.to_sec(),
+                s.expected_cost,
+                delta=0.5 + 0.05 * s.expected_cost,
+            )
         self.assertAlmostEqual(r.total_cost, sum(s.expected_cost for s in r.steps), delta=1e-3)
         self.assertIn("m1", r.tree)
         # F handles the pieces nearest the catcher (lowest y) first: the order is not the id order

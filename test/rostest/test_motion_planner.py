@@ -1,7 +1,6 @@
 #!/usr/bin/env python3
 """rostest client of the motion_planner node (see motion_planner.test)."""
 
-import math
 import sys
 import threading
 import time

@@ -39,8 +39,11 @@ class SystemRun(unittest.TestCase):
             time.sleep(0.1)
 
     def test_run(self):
-        self.assertIsNotNone(self.end, "executive: no end of run within the time limit; events: "
-                             + "; ".join(e.message for e in self.events[-5:]))
+        self.assertIsNotNone(
+            self.end,
+            "executive: no end of run within the time limit; events: "
+            + "; ".join(e.message for e in self.events[-5:]),
+        )
         end = self.end
         if rospy.get_param("~expect_solved", True):
             self.assertEqual(end.phase, "finished", end.message)
@@ -58,7 +61,9 @@ class SystemRun(unittest.TestCase):
         self.assertEqual(ws.inserted, end.inserted)
         self.assertEqual(ws.mistakes, end.mistakes)
         if end.phase == "finished":
-            self.assertTrue(all(p.inserted for p in ws.pieces), [p.id for p in ws.pieces if not p.inserted])
+            self.assertTrue(
+                all(p.inserted for p in ws.pieces), [p.id for p in ws.pieces if not p.inserted]
+            )
         out = Path(rospy.get_param("~out"))
         metrics = json.loads((out / "metrics.json").read_text())
         self.assertEqual(metrics["inserted"], end.inserted)
@@ -71,7 +76,9 @@ class SystemRun(unittest.TestCase):
         if why:
             # The re-plans were caused by what the test expects (e.g. a failed examination).
             reasons = [e.message for e in self.events if e.phase == "replan"]
-            self.assertTrue(any(why in r for r in reasons), f"no re-plan because of {why!r}: {reasons}")
+            self.assertTrue(
+                any(why in r for r in reasons), f"no re-plan because of {why!r}: {reasons}"
+            )
 
 
 if __name__ == "__main__":

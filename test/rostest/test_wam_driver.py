@@ -106,7 +106,7 @@ class TestWamDriver(unittest.TestCase):
     # --- tests -------------------------------------------------------------------------------------
     def test_both_joint_state_topics_publish(self):
         for arm in ("picker", "catcher"):
-            self.assertTrue(wait_until(lambda: arm in self.joints, WAIT), arm)
+            self.assertTrue(wait_until(lambda arm=arm: arm in self.joints, WAIT), arm)
             msg = self.joints[arm]
             self.assertEqual(msg.name, [f"{arm}_joint_{i}" for i in range(1, 8)])
             self.assertEqual(len(msg.position), 7)
@@ -139,9 +139,13 @@ class TestWamDriver(unittest.TestCase):
         self.assertTrue(
             wait_until(lambda: buf.can_transform("world", "picker_tool", rospy.Time(0)), WAIT)
         )
-        self.assertTrue(wait_until(lambda: buf.can_transform("world", "piece_0", rospy.Time(0)), WAIT))
         self.assertTrue(
-            wait_until(lambda: buf.can_transform("world", "kinect_rgb_optical_frame", rospy.Time(0)), WAIT)
+            wait_until(lambda: buf.can_transform("world", "piece_0", rospy.Time(0)), WAIT)
+        )
+        self.assertTrue(
+            wait_until(
+                lambda: buf.can_transform("world", "kinect_rgb_optical_frame", rospy.Time(0)), WAIT
+            )
         )
 
         def error():

@@ -17,15 +17,16 @@ AREA = 0.0018  # m^2, about a piece's footprint
 
 def blob(i, colour, x, y, yaw=0.0, isolation=0.10):
     """A Blob-like dict."""
-    return dict(id=str(i), colour=colour, position=(x, y, 0.70), yaw=yaw, area=AREA,
-                isolation=isolation)
+    return dict(
+        id=str(i), colour=colour, position=(x, y, 0.70), yaw=yaw, area=AREA, isolation=isolation
+    )
 
 
 def observation(blobs, rows):
     """S as a LabeledMatrix-like dict from {blob id: {shape: similarity}} over all shapes."""
     cols = PUZZLE.shape_names
     S = np.zeros((len(rows), len(cols)))
-    for i, (b, vals) in enumerate(rows.items()):
+    for i, (_b, vals) in enumerate(rows.items()):
         for shape, v in vals.items():
             S[i, cols.index(shape)] = v
     return dict(rows=list(rows), cols=cols, data=S.ravel())
@@ -34,8 +35,12 @@ def observation(blobs, rows):
 def three_pieces(isolation_2=0.10):
     """Four pieces (complete colour blocks, so that P is doubly stochastic): 1 and 2 a clearly seen
     blue circle and ellipse, 3 and 4 yellow pieces the ceiling view cannot tell apart."""
-    blobs = [blob(1, "blue", 0.35, 0.15, 0.2), blob(2, "blue", 0.55, 0.25, isolation=isolation_2),
-             blob(3, "yellow", 0.65, 0.12, 0.5), blob(4, "yellow", 0.42, 0.33, 0.1)]
+    blobs = [
+        blob(1, "blue", 0.35, 0.15, 0.2),
+        blob(2, "blue", 0.55, 0.25, isolation=isolation_2),
+        blob(3, "yellow", 0.65, 0.12, 0.5),
+        blob(4, "yellow", 0.42, 0.33, 0.1),
+    ]
     rows = {
         "1": dict(circle=0.95, ellipse=0.05),
         "2": dict(circle=0.05, ellipse=0.95),

@@ -1,6 +1,6 @@
 """The executive's loop with fake robot, perception and planner: counting and belief bookkeeping."""
 
-from typing import Dict, List
+from typing import List
 
 import numpy as np
 import pytest
@@ -86,17 +86,51 @@ class FakePlanner:
         self.world.cavity = shape
         steps = []
         if state.holding is None:
-            steps.append(Step("pick", (blob,), "picker", 2.5, blob,
-                              [Segment("trajectory", "picker", TRAJ, duration=2.0),
-                               Segment("gripper", command="close", duration=0.5)]))
+            steps.append(
+                Step(
+                    "pick",
+                    (blob,),
+                    "picker",
+                    2.5,
+                    blob,
+                    [
+                        Segment("trajectory", "picker", TRAJ, duration=2.0),
+                        Segment("gripper", command="close", duration=0.5),
+                    ],
+                )
+            )
         if self.examine:
-            steps.append(Step("examine", (blob, shape), "", 1.0, blob,
-                              [Segment("dwell", seconds=1.0), Segment("examine", blob=blob, shape=shape)]))
-        steps.append(Step("insert", (blob, shape), "picker", 2.5, blob,
-                          [Segment("trajectory", "picker", TRAJ, duration=2.0),
-                           Segment("gripper", command="open", duration=0.5)]))
-        return Plan(True, strategy=strategy, order=[blob], shapes={blob: shape}, steps=steps,
-                    total_cost=sum(s.cost for s in steps))
+            steps.append(
+                Step(
+                    "examine",
+                    (blob, shape),
+                    "",
+                    1.0,
+                    blob,
+                    [Segment("dwell", seconds=1.0), Segment("examine", blob=blob, shape=shape)],
+                )
+            )
+        steps.append(
+            Step(
+                "insert",
+                (blob, shape),
+                "picker",
+                2.5,
+                blob,
+                [
+                    Segment("trajectory", "picker", TRAJ, duration=2.0),
+                    Segment("gripper", command="open", duration=0.5),
+                ],
+            )
+        )
+        return Plan(
+            True,
+            strategy=strategy,
+            order=[blob],
+            shapes={blob: shape},
+            steps=steps,
+            total_cost=sum(s.cost for s in steps),
+        )
 
 
 def _run(strategy, examine):
@@ -130,10 +164,17 @@ def test_examining_replaces_mistakes_by_replans():
 
 
 def test_belief_book_deletes_inserted_columns_and_rules_out_mistakes():
-    obs = Observation([{"id": "0"}, {"id": "1"}], ["0", "1"], list(SHAPES),
-                      np.array([[0.9, 0.2, 0.3], [0.1, 0.5, 0.7]]))
-    book = BeliefBook(inserted_shapes=["triangle"], ruled_out={"1": ["hexagon"]},
-                      examined={"0": {"triangle": 0.1, "octagram": 0.9, "hexagon": 0.2}})
+    obs = Observation(
+        [{"id": "0"}, {"id": "1"}],
+        ["0", "1"],
+        list(SHAPES),
+        np.array([[0.9, 0.2, 0.3], [0.1, 0.5, 0.7]]),
+    )
+    book = BeliefBook(
+        inserted_shapes=["triangle"],
+        ruled_out={"1": ["hexagon"]},
+        examined={"0": {"triangle": 0.1, "octagram": 0.9, "hexagon": 0.2}},
+    )
     blobs, S = book.similarity(obs)
     assert S["cols"] == ["octagram", "hexagon"]
     data = np.array(S["data"]).reshape(2, 2)

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from _htn_fixtures import HOME, ScriptedGeometry, at_home, blob, observation, three_pieces
+
 from dual_arm_htn.htn import HtnConfig, Planner, State
 from dual_arm_htn.htn.geometry import LocalGeometry
 
@@ -36,7 +36,9 @@ def test_m18_via_home_when_the_direct_dual_move_collides():
     def refuse(arm, start, goal):
         if arm != "both":
             return ""
-        going_home = goal is not None and at_home(goal[:7], "picker") and at_home(goal[7:], "catcher")
+        going_home = (
+            goal is not None and at_home(goal[:7], "picker") and at_home(goal[7:], "catcher")
+        )
         from_home = at_home(start[:7], "picker") and at_home(start[7:], "catcher")
         if not going_home and not from_home:
             return COLLISION
@@ -46,11 +48,16 @@ def test_m18_via_home_when_the_direct_dual_move_collides():
     # The catcher still shows the previous piece's cavity (m18 needs both arms away from home).
     s = three_pieces()
     pose, _ = planner.poses.show_cavity("square")
-    s.joints["catcher"] = planner.geometry.ik("catcher", pose, HOME["catcher"], HOME["picker"]).joints
+    s.joints["catcher"] = planner.geometry.ik(
+        "catcher", pose, HOME["catcher"], HOME["picker"]
+    ).joints
     s.at["catcher"] = ("show-cavity", "square")
     p = planner.plan_piece(s, "1", "F")
     assert p.success, p.error
-    assert f"m17 rejected: move_j_both(pre-ungrasp insert-pose circle, show-cavity circle): motion/plan both: {COLLISION}" in p.tree
+    assert (
+        f"m17 rejected: move_j_both(pre-ungrasp insert-pose circle, show-cavity circle): motion/plan both: {COLLISION}"
+        in p.tree
+    )
     assert "<m18>" in p.tree
     texts = [s.text() for s in p.steps]
     i = texts.index("move_j_both(home, home)")
@@ -58,14 +65,19 @@ def test_m18_via_home_when_the_direct_dual_move_collides():
 
 
 def test_one_arm_at_a_time_when_no_dual_move_is_possible():
-    planner = Planner(HtnConfig.load(), ScriptedGeometry(lambda arm, s, g: COLLISION if arm == "both" else ""))
+    planner = Planner(
+        HtnConfig.load(), ScriptedGeometry(lambda arm, s, g: COLLISION if arm == "both" else "")
+    )
     p = planner.plan_piece(three_pieces(), "1", "F")
     assert p.success, p.error
     assert "move_j_both" not in ops(p)
     assert "m17 rejected" in p.tree and "m18 rejected" in p.tree and "<m19>" in p.tree
     texts = [s.text() for s in p.steps]
-    assert texts.index("move_j_one(catcher, show-cavity circle)") < texts.index(
-        "move_j_one(picker, pre-ungrasp insert-pose circle)") < texts.index("insert(1, circle)")
+    assert (
+        texts.index("move_j_one(catcher, show-cavity circle)")
+        < texts.index("move_j_one(picker, pre-ungrasp insert-pose circle)")
+        < texts.index("insert(1, circle)")
+    )
 
 
 def test_push_only_when_not_isolated(planner):
@@ -115,9 +127,13 @@ def test_replan_while_holding_continues_from_the_grasp(planner):
     # The ceiling view said pentagon; the close view of the held piece 3 says sector.
     rows = {"3": dict(pentagon=0.02, sector=0.98), "4": dict(pentagon=0.60, sector=0.20)}
     close_look = planner.geometry.ik("picker", planner.poses.close_look(), HOME["picker"]).joints
-    s = State.from_observation(blobs, observation(blobs, rows),
-                               {"picker": close_look, "catcher": HOME["catcher"]},
-                               holding="3", at={"picker": ("close-look",)})
+    s = State.from_observation(
+        blobs,
+        observation(blobs, rows),
+        {"picker": close_look, "catcher": HOME["catcher"]},
+        holding="3",
+        at={"picker": ("close-look",)},
+    )
     p = planner.plan_next(s, "F")
     assert p.success, p.error
     assert p.order == ["3"] and p.shapes["3"] == "sector"

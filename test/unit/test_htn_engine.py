@@ -1,6 +1,6 @@
 """The HTN engine: in-order decomposition, method order, backtracking, costs and the trace."""
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from dual_arm_htn.htn import engine
 
@@ -21,7 +21,9 @@ def _domain():
         return S(s.log + (name,), s.cost + c, s.budget - need), name
 
     d.operator("do", do)
-    d.method("job", "cheap", lambda s: [("do", "a", 1.0, 5), ("do", "b", 1.0, 5), ("do", "c", 1.0, 5)])
+    d.method(
+        "job", "cheap", lambda s: [("do", "a", 1.0, 5), ("do", "b", 1.0, 5), ("do", "c", 1.0, 5)]
+    )
     d.method("job", "dear", lambda s: [("do", "x", 10.0)])
     d.method("two", "m", lambda s: [("job",), ("do", "z", 0.5)])
     d.method("never", "n1", lambda s: "not today")

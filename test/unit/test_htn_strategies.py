@@ -3,8 +3,8 @@
 import random
 
 import pytest
-
 from _htn_fixtures import three_pieces
+
 from dual_arm_htn.htn import HtnConfig, Planner, realise
 from dual_arm_htn.htn.geometry import LocalGeometry
 
@@ -79,7 +79,9 @@ def test_A_random_no_examination_and_B_always(planner):
     a1 = planner.plan_next(s, "A", rng=random.Random(3))
     a2 = planner.plan_next(s, "A", rng=random.Random(3))
     assert a1.order == a2.order
-    assert {planner.plan_next(s, "A", rng=random.Random(k)).order[0] for k in range(12)} == set(s.pieces())
+    assert {planner.plan_next(s, "A", rng=random.Random(k)).order[0] for k in range(12)} == set(
+        s.pieces()
+    )
     assert "examine" not in ops(planner.plan_next(s, "A", ["3"]))
     b = planner.plan_next(s, "B", ["1"])
     assert "examine" in ops(b)

@@ -69,24 +69,42 @@ def _traj(names, q7s):
 
 def test_correct_plan_offsets_only_the_remaining_picker_wrist_points():
     look = Pose((0.5, 0.3, 1.85), (0.0, 0.0, 0.0, 1.0))  # tool up, yaw 0
-    pick = Step("pick", ("2",), "picker", 1.0, piece="2",
-                segments=[Segment("trajectory", "picker", _traj(PICKER, [0.0, 0.1]))],
-                spec={"shape": "hexagon", "piece_yaw": 0.30, "grasp_yaw": 0.30})
+    pick = Step(
+        "pick",
+        ("2",),
+        "picker",
+        1.0,
+        piece="2",
+        segments=[Segment("trajectory", "picker", _traj(PICKER, [0.0, 0.1]))],
+        spec={"shape": "hexagon", "piece_yaw": 0.30, "grasp_yaw": 0.30},
+    )
     seg = Segment("examine", blob="2", shape="hexagon")
-    exam = Step("examine", ("2", "hexagon"), "", 2.0, piece="2", segments=[seg],
-                spec={"look_pose": look})
-    move = Step("move_j_both", (), "both", 4.0,
-                segments=[Segment("trajectory", "both", _traj(BOTH, [1.0, 1.2]))])
-    cat = Step("move_j_one", (), "catcher", 1.0,
-               segments=[Segment("trajectory", "catcher", _traj(BOTH[7:], [0.5, 0.5]))])
+    exam = Step(
+        "examine", ("2", "hexagon"), "", 2.0, piece="2", segments=[seg], spec={"look_pose": look}
+    )
+    move = Step(
+        "move_j_both",
+        (),
+        "both",
+        4.0,
+        segments=[Segment("trajectory", "both", _traj(BOTH, [1.0, 1.2]))],
+    )
+    cat = Step(
+        "move_j_one",
+        (),
+        "catcher",
+        1.0,
+        segments=[Segment("trajectory", "catcher", _traj(BOTH[7:], [0.5, 0.5]))],
+    )
     plan = Plan(True, steps=[pick, exam, move, cat])
     # The view's mirrored footprint at 20 deg: the piece sits at -20 deg in the hand.
     corr, turn = inhand.correct_plan(plan, exam, seg, math.radians(20), [0.0] * 6 + [1.0], 6)
     assert corr.applied and corr.delta == pytest.approx(math.radians(-20))
     assert turn.start[6] == pytest.approx(1.0) and turn.end[6] == pytest.approx(1.0 + corr.delta)
     moved = plan.steps[2].segments[0].trajectory
-    assert [p.positions[6] for p in moved.points] == pytest.approx([1.0 + corr.delta,
-                                                                    1.2 + corr.delta])
+    assert [p.positions[6] for p in moved.points] == pytest.approx(
+        [1.0 + corr.delta, 1.2 + corr.delta]
+    )
     assert all(p.positions[7:] == (0.0,) * 7 for p in moved.points)  # the catcher untouched
     assert plan.steps[3].segments[0].trajectory.points[0].positions[6] == 0.5  # catcher's joint 7
     assert plan.steps[0].segments[0].trajectory.points[1].positions[6] == 0.1  # already done
@@ -98,25 +116,52 @@ def test_a_held_plan_is_corrected_by_the_view_of_a_look_that_saw_another_shape()
     """Examined as an octagram, seen as a hexagon: the re-plan inserts the hexagon with no look of
     its own, so the view's in-hand yaw corrects every picker trajectory of it."""
     look = Pose((0.5, 0.3, 1.85), (0.0, 0.0, 0.0, 1.0))
-    move = Step("move_j_both", (), "both", 4.0,
-                segments=[Segment("trajectory", "both", _traj(BOTH, [1.0, 1.2]))])
-    insert = Step("insert", ("2", "hexagon"), "picker", 3.0, piece="2",
-                  segments=[Segment("trajectory", "picker", _traj(PICKER, [1.2, 1.25])),
-                            Segment("gripper", "picker", command="open")])
+    move = Step(
+        "move_j_both",
+        (),
+        "both",
+        4.0,
+        segments=[Segment("trajectory", "both", _traj(BOTH, [1.0, 1.2]))],
+    )
+    insert = Step(
+        "insert",
+        ("2", "hexagon"),
+        "picker",
+        3.0,
+        piece="2",
+        segments=[
+            Segment("trajectory", "picker", _traj(PICKER, [1.2, 1.25])),
+            Segment("gripper", "picker", command="open"),
+        ],
+    )
     plan = Plan(True, steps=[move, insert])
     corr, turn = inhand.correct_held_plan(plan, look, math.radians(20), [0.0] * 6 + [1.0], 6)
     assert corr.applied and corr.delta == pytest.approx(math.radians(-20))
     assert turn.start[6] == pytest.approx(1.0) and turn.end[6] == pytest.approx(1.0 + corr.delta)
     assert [p.positions[6] for p in plan.steps[0].segments[0].trajectory.points] == pytest.approx(
-        [1.0 + corr.delta, 1.2 + corr.delta])
+        [1.0 + corr.delta, 1.2 + corr.delta]
+    )
     assert [p.positions[6] for p in plan.steps[1].segments[0].trajectory.points] == pytest.approx(
-        [1.2 + corr.delta, 1.25 + corr.delta])
+        [1.2 + corr.delta, 1.25 + corr.delta]
+    )
+
     # The symmetry is the shape it now inserts: a view 40 deg off is -20 deg modulo a hexagon's
     # 60 deg and 5 deg modulo an octagram's 45 deg.
     def held_plan():
-        return Plan(True, steps=[Step("insert", ("2", "x"), "picker", 3.0, piece="2",
-                                      segments=[Segment("trajectory", "picker",
-                                                        _traj(PICKER, [1.2, 1.25]))])])
+        return Plan(
+            True,
+            steps=[
+                Step(
+                    "insert",
+                    ("2", "x"),
+                    "picker",
+                    3.0,
+                    piece="2",
+                    segments=[Segment("trajectory", "picker", _traj(PICKER, [1.2, 1.25]))],
+                )
+            ],
+        )
+
     c6, _ = inhand.correct_held_plan(held_plan(), look, math.radians(40), [0.0] * 6 + [1.2], 6)
     c8, _ = inhand.correct_held_plan(held_plan(), look, math.radians(40), [0.0] * 6 + [1.2], 8)
     assert c6.applied and abs(c6.delta) == pytest.approx(math.radians(20))
@@ -189,15 +234,17 @@ def _grasp_off_examine_insert(w, perceiver, pid, off_deg, correct):
     corr = inhand.correction(0.0, measured, w.puzzle.shapes[shape].symmetry)
     # The close view measures the in-hand error the grasp really made (-off: tool ahead of piece).
     assert math.degrees(inhand.wrap_period(measured, math.radians(60))) == pytest.approx(
-        -off_deg, abs=3.0)
+        -off_deg, abs=3.0
+    )
     d = corr.delta if correct else 0.0
     if d:
         ok, err, _ = w.execute(J, _points(inhand.wrist_turn(J, w.joint_positions("picker"), d)))
         assert ok, err
     move(w.joint_positions("picker"), home)
     qc = ref.show_cavity_config(w, shape)
-    ok, err, _ = w.execute(w.arm_joints["catcher"],
-                           ref.joint_move(w.joint_positions("catcher"), qc))
+    ok, err, _ = w.execute(
+        w.arm_joints["catcher"], ref.joint_move(w.joint_positions("catcher"), qc)
+    )
     assert ok, err
     pre, qi = ref.insert_configs(w, shape)  # aligned if the piece sat as the planner assumed
     pre, qi = pre.copy(), qi.copy()

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-roslaunch = pytest.importorskip("roslaunch")
+pytest.importorskip("roslaunch")
 import roslaunch.config  # noqa: E402
 import roslaunch.xmlloader  # noqa: E402
 

@@ -83,8 +83,11 @@ def test_iteration_bound_is_reported():
 
 
 def test_invalid_input():
-    for bad in (np.array([[1.0, -1.0], [1.0, 1.0]]), np.array([[np.nan, 1.0], [1.0, 1.0]]),
-                np.ones(3)):
+    for bad in (
+        np.array([[1.0, -1.0], [1.0, 1.0]]),
+        np.array([[np.nan, 1.0], [1.0, 1.0]]),
+        np.ones(3),
+    ):
         with pytest.raises(ScalingError) as e:
             sinkhorn(bad)
         assert e.value.reason == "invalid"
@@ -120,9 +123,7 @@ def test_normalized_entropy():
     expected = -(0.8 * math.log(0.8) + 0.2 * math.log(0.1)) / math.log(3)
     assert h == pytest.approx(expected)
     # The block (not the zeros of other colours) sets n.
-    assert normalized_entropy([0.9, 0.1, 0.0, 0.0]) == pytest.approx(
-        normalized_entropy([0.9, 0.1])
-    )
+    assert normalized_entropy([0.9, 0.1, 0.0, 0.0]) == pytest.approx(normalized_entropy([0.9, 0.1]))
     assert normalized_entropy([0.9, 0.1, 0.0], support=[True, True, True]) < normalized_entropy(
         [0.9, 0.1]
     )

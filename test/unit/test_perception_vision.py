@@ -9,9 +9,9 @@ from dual_arm_htn.config import ConfigError, load_puzzle, load_world
 from dual_arm_htn.perception.camera import camera_from_world_yaml
 from dual_arm_htn.perception.debug import draw_debug
 from dual_arm_htn.perception.perceiver import (
+    Perceiver,
     PerceptionError,
     PerceptionParams,
-    Perceiver,
     load_params,
 )
 from dual_arm_htn.perception.synthetic import SyntheticPiece, render
@@ -62,8 +62,9 @@ def test_camera_round_trip(camera):
 def test_params_checked(puzzle):
     good = dict(load_params().__dict__)
     raw = {k: v for k, v in good.items()}
-    raw["hsv_ranges"] = {c: [list(map(list, b)) for b in boxes]
-                         for c, boxes in good["hsv_ranges"].items()}
+    raw["hsv_ranges"] = {
+        c: [list(map(list, b)) for b in boxes] for c, boxes in good["hsv_ranges"].items()
+    }
     PerceptionParams.from_dict(raw, puzzle)
     missing = dict(raw)
     del missing["track_gate"]
@@ -94,8 +95,9 @@ def test_xor_ranks_true_shape_first(puzzle, shape, scale_px_per_m):
     noisy = mask ^ flips
     colour_shapes = puzzle.shapes_of(truth.colour)
     scores = {
-        s: best_alignment(noisy, (0, 0), centre, puzzle.shapes[s].polygon,
-                          puzzle.shapes[s].symmetry, A).score
+        s: best_alignment(
+            noisy, (0, 0), centre, puzzle.shapes[s].polygon, puzzle.shapes[s].symmetry, A
+        ).score
         for s in colour_shapes
     }
     assert max(scores, key=scores.get) == shape, scores
@@ -123,8 +125,14 @@ def test_iou_edge_cases():
 @pytest.mark.parametrize("seed", [0, 1])
 def test_observe_synthetic_table(puzzle, camera, perceiver, seed):
     pieces = _layout(puzzle, seed)
-    rgb, depth = render(camera, puzzle, pieces, noise_sigma=4.0, seed=seed,
-                        extra_disc=((0.5, -0.15, 1.0), 0.1, ORANGE))
+    rgb, depth = render(
+        camera,
+        puzzle,
+        pieces,
+        noise_sigma=4.0,
+        seed=seed,
+        extra_disc=((0.5, -0.15, 1.0), 0.1, ORANGE),
+    )
     obs = perceiver.observe(rgb, depth, camera)
     assert len(obs.blobs) == len(pieces)  # the orange sphere is not a piece
     correct = 0
@@ -206,7 +214,8 @@ def test_blurred_template_matches_blurred_blob(puzzle):
     blurred = cv2.GaussianBlur(sharp.astype(np.float32), (0, 0), 4.1)
     blob = (blurred > 0.55) & sharp
     plain = best_alignment(blob, (0, 0), centre, tri.polygon, tri.symmetry, A)
-    like = best_alignment(blob, (0, 0), centre, tri.polygon, tri.symmetry, A, blur_px=4.1,
-                          threshold=0.55)
+    like = best_alignment(
+        blob, (0, 0), centre, tri.polygon, tri.symmetry, A, blur_px=4.1, threshold=0.55
+    )
     assert like.score > 0.95
     assert like.score > plain.score + 0.1

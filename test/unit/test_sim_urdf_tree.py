@@ -42,7 +42,11 @@ def test_carrier_composes_fixed_joints_up_to_a_kept_link():
 
 def test_part_at_names_the_nearest_primitive():
     tree = UrdfTree(TWO_LINKS)
-    members = {"arm": np.eye(4), "hand": tree.carrier("hand", {"arm"})[1], "tip": tree.carrier("tip", {"arm"})[1]}
+    members = {
+        "arm": np.eye(4),
+        "hand": tree.carrier("hand", {"arm"})[1],
+        "tip": tree.carrier("tip", {"arm"})[1],
+    }
     assert tree.part_at("arm", members, np.array([0.1, 0.0, 0.3])) == "arm"
     assert tree.part_at("arm", members, np.array([0.0, 0.0, 1.09])) == "hand"
 

@@ -351,7 +351,10 @@ def test_camera_noise_is_seeded_and_configurable():
 def test_close_look_shows_the_piece_large(fresh):
     w = fresh
     rgb0, _, _, _ = w.render_camera(noise=False)
-    green = lambda im: ((im[:, :, 1] > 120) & (im[:, :, 0] < 90) & (im[:, :, 2] < 110)).sum()
+
+    def green(im):
+        return ((im[:, :, 1] > 120) & (im[:, :, 0] < 90) & (im[:, :, 2] < 110)).sum()
+
     table_area = green(rgb0)
     assert w.hold_at_close_look("1")  # the octagram, green
     rgb, _, _, _ = w.render_camera(noise=False)

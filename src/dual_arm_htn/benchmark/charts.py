@@ -11,8 +11,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
 
 
-def bars(path: Path, title: str, groups: Dict[str, Tuple[Optional[float], ...]],
-         series: Sequence[str], log: bool = False, ylabel: str = "seconds") -> None:
+def bars(
+    path: Path,
+    title: str,
+    groups: Dict[str, Tuple[Optional[float], ...]],
+    series: Sequence[str],
+    log: bool = False,
+    ylabel: str = "seconds",
+) -> None:
     """Grouped bars: one group per key, one bar per series; ``None`` values are left out."""
     fig, ax = plt.subplots(figsize=(7, 4), dpi=100)
     n = len(series)

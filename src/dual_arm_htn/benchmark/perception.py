@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from dual_arm_htn.perception.camera import Camera
-from dual_arm_htn.perception.perceiver import PerceptionError, Perceiver, load_params
+from dual_arm_htn.perception.perceiver import Perceiver, PerceptionError, load_params
 from dual_arm_htn.sim.scenarios import generate
 from dual_arm_htn.sim.world import World
 

@@ -54,9 +54,13 @@ def main() -> int:
     try:
         from dual_arm_htn.benchmark.charts import bars
 
-        bars(out / "plan.png", "Planning time on s1 (s, log scale): this system vs the paper",
-             {s: (result.get(f"plan_{s}_s"), PAPER_PLAN_S[s]) for s in args.strategies},
-             ("dual_arm_htn", "paper"), log=True)
+        bars(
+            out / "plan.png",
+            "Planning time on s1 (s, log scale): this system vs the paper",
+            {s: (result.get(f"plan_{s}_s"), PAPER_PLAN_S[s]) for s in args.strategies},
+            ("dual_arm_htn", "paper"),
+            log=True,
+        )
     except ImportError as e:
         print(f"no chart: {e}")
     print(json.dumps(result))

@@ -17,8 +17,14 @@ class RunFailed(RuntimeError):
     """The system run produced no metrics (the message says why and where the log is)."""
 
 
-def run_system(scenario: str, strategy: str, seed: int, out: Path, timeout: float = 600.0,
-               on_line: Optional[Callable[[str], None]] = None) -> dict:
+def run_system(
+    scenario: str,
+    strategy: str,
+    seed: int,
+    out: Path,
+    timeout: float = 600.0,
+    on_line: Optional[Callable[[str], None]] = None,
+) -> dict:
     """``roslaunch dual_arm_htn system.launch`` for one run; returns its metrics dict.
 
     :param out: the run's folder (metrics.json, plan.txt, pictures, roslaunch.log).
@@ -35,23 +41,40 @@ def run_system(scenario: str, strategy: str, seed: int, out: Path, timeout: floa
     port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
     launch = launch_file("system.launch")
-    cmd = ["roslaunch", "-p", str(port), "--screen", str(launch),
-           f"scenario:={scenario}", f"strategy:={strategy}", f"seed:={seed}", f"out:={out}"]
+    cmd = [
+        "roslaunch",
+        "-p",
+        str(port),
+        "--screen",
+        str(launch),
+        f"scenario:={scenario}",
+        f"strategy:={strategy}",
+        f"seed:={seed}",
+        f"out:={out}",
+    ]
     t0 = time.monotonic()
     with open(log, "w") as f:
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                start_new_session=True, env=env)
+        proc = subprocess.Popen(
+            cmd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+            env=env,
+        )
         try:
             for line in proc.stdout:
                 f.write(line)
                 s = line.strip()
-                if on_line and (s.startswith("[progress]") or s.startswith("{\"scenario\"")):
+                if on_line and (s.startswith("[progress]") or s.startswith('{"scenario"')):
                     on_line(s)
                 if time.monotonic() - t0 > timeout:
                     break
         finally:
             stop_launch(proc)
     if not metrics_file.exists():
-        raise RunFailed(f"{scenario}/{strategy}/seed {seed}: no metrics after "
-                        f"{time.monotonic() - t0:.0f} s; see {log}")
+        raise RunFailed(
+            f"{scenario}/{strategy}/seed {seed}: no metrics after "
+            f"{time.monotonic() - t0:.0f} s; see {log}"
+        )
     return json.loads(metrics_file.read_text())

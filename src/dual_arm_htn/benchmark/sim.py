@@ -75,7 +75,7 @@ def main(argv=None) -> int:
         rospy.init_node("bench_sim", anonymous=True, disable_signals=True)
         client = SimClient(timeout=60.0)
         rtf, rtf_cpu, traj_s = [], [], []
-        for k in range(3):
+        for _k in range(3):
             start = np.concatenate([client.q("picker"), client.q("catcher")])
             # One long trajectory (home -> away -> home, four times: about 21 s) so that the
             # goal/result round trip and the Kinect frame rendered before the result weigh little.

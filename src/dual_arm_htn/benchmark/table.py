@@ -52,7 +52,9 @@ def table(runs: List[dict]) -> str:
         if not rows:
             continue
         out.append(f"**{scenario}**\n")
-        out.append("| Alg. | Plan. (s) | Exe. (s) | Time (s) | #Re-plan | #Mist. | solved | paper Time (s) |")
+        out.append(
+            "| Alg. | Plan. (s) | Exe. (s) | Time (s) | #Re-plan | #Mist. | solved | paper Time (s) |"
+        )
         out.append("|---|---|---|---|---|---|---|---|")
         for s in strategies:
             rs = [r for r in rows if r["strategy"] == s]
@@ -63,7 +65,8 @@ def table(runs: List[dict]) -> str:
                 f"| {s} | {_ms([r['plan_s'] for r in rs])} | {_ms([r['exec_s'] for r in rs])} | "
                 f"{_ms([r['total_s'] for r in rs])} | {_range([r['replans'] for r in rs])} | "
                 f"{_range([r['mistakes'] for r in rs])} | {solved}/{len(rs)} | "
-                f"{PAPER_TOTAL[scenario][s]} |")
+                f"{PAPER_TOTAL[scenario][s]} |"
+            )
         out.append("")
     return "\n".join(out)
 
@@ -104,8 +107,12 @@ def main() -> int:
     try:
         from dual_arm_htn.benchmark.charts import bars
 
-        bars(out / "table.png", "Total time per run (s): this system vs the paper's Table I", groups,
-             ("dual_arm_htn", "paper"))
+        bars(
+            out / "table.png",
+            "Total time per run (s): this system vs the paper's Table I",
+            groups,
+            ("dual_arm_htn", "paper"),
+        )
     except ImportError as e:
         print(f"no chart: {e}")
     summary["runs"] = len(runs)

@@ -25,12 +25,14 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=600.0, help="wall seconds")
     args = ap.parse_args(argv)
     out = Path(args.out).resolve()
-    print(f"demo: {args.scenario}, strategy {args.strategy}, seed {args.seed}; output in {out}",
-          flush=True)
+    print(
+        f"demo: {args.scenario}, strategy {args.strategy}, seed {args.seed}; output in {out}",
+        flush=True,
+    )
 
     def show(line: str) -> None:
         if line.startswith("[progress]"):
-            print(line[len("[progress] "):], flush=True)
+            print(line[len("[progress] ") :], flush=True)
 
     try:
         metrics = run_system(args.scenario, args.strategy, args.seed, out, args.timeout, show)

@@ -110,8 +110,13 @@ def tool_yaw_of_quat(q: Sequence[float]) -> float:
     return math.atan2(2.0 * (x * y + z * w), 1.0 - 2.0 * (y * y + z * z))
 
 
-def correction(assumed: float, measured: float, symmetry: int, wrist: Sequence[float] = (),
-               params: InHandParams = InHandParams()) -> Correction:
+def correction(
+    assumed: float,
+    measured: float,
+    symmetry: int,
+    wrist: Sequence[float] = (),
+    params: InHandParams = InHandParams(),
+) -> Correction:
     """The joint-7 offset that turns the held piece from ``measured`` to ``assumed`` in-hand yaw.
 
     :param assumed: in-hand yaw the plan assumed (rad, :func:`assumed_inhand_yaw`).
@@ -140,10 +145,20 @@ def correction(assumed: float, measured: float, symmetry: int, wrist: Sequence[f
         if q.size == 0 or np.all(np.abs(q + cand) <= params.joint_limit):
             if k:
                 note += f" (+{k} x {math.degrees(period):.0f} deg for the joint limits)"
-            return Correction(cand, err, True, f"in-hand yaw off by {deg:.1f} deg: wrist turned by "
-                              f"{math.degrees(cand):.1f} deg{note}")
-    return Correction(0.0, err, False, f"in-hand yaw off by {deg:.1f} deg: no wrist turn keeps "
-                      f"picker_joint_7 within +-{params.joint_limit} rad")
+            return Correction(
+                cand,
+                err,
+                True,
+                f"in-hand yaw off by {deg:.1f} deg: wrist turned by "
+                f"{math.degrees(cand):.1f} deg{note}",
+            )
+    return Correction(
+        0.0,
+        err,
+        False,
+        f"in-hand yaw off by {deg:.1f} deg: no wrist turn keeps "
+        f"picker_joint_7 within +-{params.joint_limit} rad",
+    )
 
 
 def wrist_column(trajectory: Trajectory) -> Optional[int]:
@@ -166,8 +181,13 @@ def offset_wrist(trajectory: Trajectory, delta: float) -> Trajectory:
     return Trajectory(trajectory.joint_names, tuple(pts))
 
 
-def wrist_turn(joint_names: Sequence[str], q: Sequence[float], delta: float,
-               params: InHandParams = InHandParams(), dt: float = 0.05) -> Trajectory:
+def wrist_turn(
+    joint_names: Sequence[str],
+    q: Sequence[float],
+    delta: float,
+    params: InHandParams = InHandParams(),
+    dt: float = 0.05,
+) -> Trajectory:
     """A trajectory that turns only picker_joint_7 of the current joints ``q`` by ``delta`` (trapezoidal
     or triangular velocity profile under the joint limits, sampled every ``dt`` s).
 
@@ -212,7 +232,6 @@ def mirrored_view_yaw(yaw: float, mirrored: bool, polygon: np.ndarray, symmetry:
     return float(wrap_period(yaw - best_t, symmetry_period(symmetry)) % symmetry_period(symmetry))
 
 
-
 def close_view_yaw(result, puzzle) -> float:
     """srv/Examine.srv ``yaw`` of a perception ExamineResult: the mirrored-footprint yaw of its best
     shape (NaN when unknown).
@@ -230,8 +249,15 @@ def close_view_yaw(result, puzzle) -> float:
     return mirrored_view_yaw(m.yaw, m.mirrored, shape.polygon, shape.symmetry)
 
 
-def correct_plan(plan, step, segment, view_yaw: float, joints: Sequence[float], symmetry: int,
-                 params: InHandParams = InHandParams()) -> Tuple[Correction, Optional[Trajectory]]:
+def correct_plan(
+    plan,
+    step,
+    segment,
+    view_yaw: float,
+    joints: Sequence[float],
+    symmetry: int,
+    params: InHandParams = InHandParams(),
+) -> Tuple[Correction, Optional[Trajectory]]:
     """Plan the in-hand correction after a passed close look and apply it to the rest of ``plan``.
 
     The assumed in-hand yaw is the pick step's (``piece_yaw - grasp_yaw`` of its spec, when it grasped
@@ -257,21 +283,32 @@ def correct_plan(plan, step, segment, view_yaw: float, joints: Sequence[float], 
     k = next((i for i, s in enumerate(steps) if s is step), len(steps))
     for s in steps[:k]:
         sp = s.spec if isinstance(s.spec, dict) else {}
-        if (s.op == "pick" and s.piece in ("", segment.blob) and sp.get("shape") == segment.shape
-                and "piece_yaw" in sp and "grasp_yaw" in sp):
+        if (
+            s.op == "pick"
+            and s.piece in ("", segment.blob)
+            and sp.get("shape") == segment.shape
+            and "piece_yaw" in sp
+            and "grasp_yaw" in sp
+        ):
             assumed = assumed_inhand_yaw(float(sp["piece_yaw"]), float(sp["grasp_yaw"]))
     measured = measured_inhand_yaw(tool_yaw_of_quat(look.orientation), view_yaw)
     # The remaining picker trajectories: after the examine segment in its step, then later steps.
     later = []
     j = next((i for i, g in enumerate(step.segments) if g is segment), len(step.segments))
     later += [(step, i) for i in range(j + 1, len(step.segments))]
-    for s in steps[k + 1:]:
+    for s in steps[k + 1 :]:
         later += [(s, i) for i in range(len(s.segments))]
     return _offset_later(later, assumed, measured, symmetry, joints, params)
 
 
-def correct_held_plan(plan, look, view_yaw: float, joints: Sequence[float], symmetry: int,
-                      params: InHandParams = InHandParams()) -> Tuple[Correction, Optional[Trajectory]]:
+def correct_held_plan(
+    plan,
+    look,
+    view_yaw: float,
+    joints: Sequence[float],
+    symmetry: int,
+    params: InHandParams = InHandParams(),
+) -> Tuple[Correction, Optional[Trajectory]]:
     """The in-hand correction of a plan made while the piece is held after a close look that did
     not confirm the shape it was examined as: the re-plan inserts it as the shape the close view
     saw, with no examination of its own, so :func:`correct_plan` never runs for it. The same close
@@ -289,13 +326,23 @@ def correct_held_plan(plan, look, view_yaw: float, joints: Sequence[float], symm
     return _offset_later(later, 0.0, measured, symmetry, joints, params)
 
 
-def _offset_later(later, assumed: float, measured: float, symmetry: int, joints: Sequence[float],
-                  params: InHandParams) -> Tuple[Correction, Optional[Trajectory]]:
+def _offset_later(
+    later,
+    assumed: float,
+    measured: float,
+    symmetry: int,
+    joints: Sequence[float],
+    params: InHandParams,
+) -> Tuple[Correction, Optional[Trajectory]]:
     """Decide the correction over the picker wrist points of ``later`` ((step, segment index)
     pairs) and apply it to them; the wrist turn to run first, or None."""
-    later = [(s, i) for s, i in later if s.segments[i].kind == "trajectory"
-             and s.segments[i].trajectory is not None
-             and wrist_column(s.segments[i].trajectory) is not None]
+    later = [
+        (s, i)
+        for s, i in later
+        if s.segments[i].kind == "trajectory"
+        and s.segments[i].trajectory is not None
+        and wrist_column(s.segments[i].trajectory) is not None
+    ]
     wrist = [float(joints[6])]
     for s, i in later:
         t = s.segments[i].trajectory

@@ -62,10 +62,18 @@ class WorldPerception:
         obs = self.perceiver.observe(rgb, depth, cam, stamp=self.world.sim_time)
         b = obs.belief
         blobs = [
-            {"id": str(o.id), "colour": o.colour, "position": tuple(float(v) for v in o.position),
-             "yaw": float(o.yaw), "area": float(o.area), "isolation": float(o.isolation),
-             "shapes": list(o.shapes),
-             "yaws": [float(o.matches[s].yaw) if s in o.matches else float(o.yaw) for s in o.shapes]}
+            {
+                "id": str(o.id),
+                "colour": o.colour,
+                "position": tuple(float(v) for v in o.position),
+                "yaw": float(o.yaw),
+                "area": float(o.area),
+                "isolation": float(o.isolation),
+                "shapes": list(o.shapes),
+                "yaws": [
+                    float(o.matches[s].yaw) if s in o.matches else float(o.yaw) for s in o.shapes
+                ],
+            }
             for o in obs.blobs
         ]
         return Observation(blobs, [str(r) for r in b.rows], list(b.cols), np.array(b.S), obs.stamp)

@@ -35,7 +35,7 @@ from typing import Callable, Dict, List, Mapping, Optional, Protocol, Sequence, 
 
 import numpy as np
 
-from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory
+from dual_arm_htn.htn.plan import Plan, Trajectory
 
 #: S value given to a (blob, shape) pair that a mistake ruled out (the perception's own floor is
 #: 1e-3: this keeps total support while making the pair the least likely by far).
@@ -119,8 +119,11 @@ class BeliefBook:
         drop to :data:`RULED_OUT`. A held blob (not on the table, so not observed) keeps a row from its
         examination.
         """
-        cols = [c for c in obs.cols if c not in self.inserted_shapes
-                and (self.in_play is None or c in self.in_play)]
+        cols = [
+            c
+            for c in obs.cols
+            if c not in self.inserted_shapes and (self.in_play is None or c in self.in_play)
+        ]
         keep = [obs.cols.index(c) for c in cols]
         rows = list(obs.rows)
         S = np.array(obs.S, dtype=float).reshape(len(obs.rows), len(obs.cols))[:, keep]
@@ -244,8 +247,9 @@ class Executive:
         self.max_rounds = max_rounds
 
     # ---- the loop --------------------------------------------------------------------------------
-    def run(self, scenario: str, strategy: str, seed: int = 0,
-            in_play: Optional[Sequence[str]] = None) -> RunResult:
+    def run(
+        self, scenario: str, strategy: str, seed: int = 0, in_play: Optional[Sequence[str]] = None
+    ) -> RunResult:
         """Solve the puzzle with ``strategy`` ("A".."F"); returns the metrics and why it stopped.
 
         :param in_play: the shapes of this scenario's kit (None: every shape of the colours seen).
@@ -261,7 +265,6 @@ class Executive:
         m.pieces = len(obs.rows)
         self.progress("observe", "", f"{m.pieces} pieces on the table", m)
         holding: Optional[str] = None
-        held_shape_hint: Optional[str] = None
         rounds = 0
         while True:
             rounds += 1
@@ -270,13 +273,17 @@ class Executive:
                 break
             if holding is None:
                 obs = self.perception.observe()
-                if len(obs.rows) < m.pieces - m.inserted and self._clear_view(m, obs, book, strategy):
+                if len(obs.rows) < m.pieces - m.inserted and self._clear_view(
+                    m, obs, book, strategy
+                ):
                     # Fewer pieces than there must be: the arms hide some; look again from home.
                     obs = self.perception.observe()
             blobs, S = book.similarity(obs, holding)
             if not S["rows"]:
                 result.solved = m.inserted == m.pieces
-                result.reason = "every piece inserted" if result.solved else "no piece left that fits"
+                result.reason = (
+                    "every piece inserted" if result.solved else "no piece left that fits"
+                )
                 break
             joints = self.robot.joints()
             at = {"picker": ("close-look",)} if holding is not None else None
@@ -303,8 +310,13 @@ class Executive:
                 break
             result.plans.append(plan.text())
             piece = plan.order[0] if plan.order else ""
-            self.progress("plan", piece, f"plan {', '.join(plan.order)}: {len(plan.steps)} steps, "
-                          f"expected {plan.total_cost:.1f} s, planned in {dt * 1000:.0f} ms", m)
+            self.progress(
+                "plan",
+                piece,
+                f"plan {', '.join(plan.order)}: {len(plan.steps)} steps, "
+                f"expected {plan.total_cost:.1f} s, planned in {dt * 1000:.0f} ms",
+                m,
+            )
             outcome = self._execute(plan, state, book, m, strategy)
             holding = outcome.holding
             if outcome.kind == "error":
@@ -319,11 +331,15 @@ class Executive:
                     m.replans += 1
                 self.progress("replan", piece, outcome.message, m)
                 continue
-            self.progress("done" if m.inserted == m.pieces else "execute", piece, outcome.message, m)
+            self.progress(
+                "done" if m.inserted == m.pieces else "execute", piece, outcome.message, m
+            )
         m.wall_s = time.perf_counter() - wall0
         return result
 
-    def _correct_held(self, plan: Plan, held: str, book: BeliefBook, m: Metrics) -> "Optional[_Outcome]":
+    def _correct_held(
+        self, plan: Plan, held: str, book: BeliefBook, m: Metrics
+    ) -> "Optional[_Outcome]":
         """Before a plan that inserts a held piece without examining it (after a close look that
         saw another shape than it examined): turn the wrist by that view's in-hand yaw
         (executive/inhand.py). None to go on, or the outcome of a failed turn."""
@@ -333,8 +349,9 @@ class Executive:
 
         shape = plan.shapes.get(held, "")
         look, view_yaw = book.in_hand[held]
-        corr, turn = inhand.correct_held_plan(plan, look, view_yaw, self.robot.joints()["picker"],
-                                              _symmetry(shape))
+        corr, turn = inhand.correct_held_plan(
+            plan, look, view_yaw, self.robot.joints()["picker"], _symmetry(shape)
+        )
         failed = self._turn_wrist(turn, held, m)
         if failed is None:
             self.progress("examine", held, f"held {held} as {shape or '?'}: {corr.note}", m)
@@ -348,8 +365,9 @@ class Executive:
         m.exec_s += dur
         if ok:
             return None
-        return self._Outcome("replan", f"wam_driver: in-hand yaw correction of {blob} failed: {err}",
-                             blob)
+        return self._Outcome(
+            "replan", f"wam_driver: in-hand yaw correction of {blob} failed: {err}", blob
+        )
 
     def _clear_view(self, m: Metrics, obs: Observation, book: BeliefBook, strategy: str) -> bool:
         """Move both arms home (they may hide pieces from the ceiling camera); True when they moved."""
@@ -364,7 +382,9 @@ class Executive:
         try:
             if not S["rows"]:
                 raise ValueError("nothing seen")
-            self.planner.domain(strategy).sync_scene(State.from_observation(blobs, S, self.robot.joints()))
+            self.planner.domain(strategy).sync_scene(
+                State.from_observation(blobs, S, self.robot.joints())
+            )
         except ValueError:
             # Nothing plannable in view (the arms may hide the last pieces): an empty table and
             # gripper for the way home.
@@ -383,8 +403,12 @@ class Executive:
             return False
         ok, err, dur = self.robot.execute(res.trajectory)
         m.exec_s += dur
-        self.progress("observe", "", "arms home to clear the camera's view" if ok else
-                      f"clearing the view failed: {err}", m)
+        self.progress(
+            "observe",
+            "",
+            "arms home to clear the camera's view" if ok else f"clearing the view failed: {err}",
+            m,
+        )
         return ok
 
     # ---- executing one plan ------------------------------------------------------------------------
@@ -394,7 +418,9 @@ class Executive:
         message: str
         holding: Optional[str] = None
 
-    def _execute(self, plan: Plan, state, book: BeliefBook, m: Metrics, strategy: str) -> "_Outcome":
+    def _execute(
+        self, plan: Plan, state, book: BeliefBook, m: Metrics, strategy: str
+    ) -> "_Outcome":
         holding: Optional[str] = state.holding
         if holding is not None and holding in book.in_hand:
             out = self._correct_held(plan, holding, book, m)
@@ -407,8 +433,9 @@ class Executive:
                     step = self.realise(step, self.robot.joints(), self.planner.geometry)
                 except Exception as e:  # noqa: BLE001 - any geometry failure aborts this plan only
                     m.plan_s += time.perf_counter() - t0
-                    return self._Outcome("replan", f"motion_planner: cannot realise {step.text()}: {e}",
-                                         holding)
+                    return self._Outcome(
+                        "replan", f"motion_planner: cannot realise {step.text()}: {e}", holding
+                    )
                 m.plan_s += time.perf_counter() - t0
             for seg in step.segments:
                 if seg.kind == "trajectory":
@@ -416,7 +443,9 @@ class Executive:
                     m.exec_s += dur
                     if not ok:
                         # The arms stopped where they were: plan again from there.
-                        return self._Outcome("replan", f"wam_driver: {step.text()} failed: {err}", holding)
+                        return self._Outcome(
+                            "replan", f"wam_driver: {step.text()} failed: {err}", holding
+                        )
                 elif seg.kind == "gripper":
                     g = self.robot.gripper(seg.command)
                     m.exec_s += g.duration
@@ -428,14 +457,18 @@ class Executive:
                             # table; observe again and plan anew.
                             book.misfits.append(step.piece)
                             return self._Outcome("replan", f"wam_driver: {g.error}", None)
-                        return self._Outcome("error", f"wam_driver: gripper {seg.command}: {g.error}", holding)
+                        return self._Outcome(
+                            "error", f"wam_driver: gripper {seg.command}: {g.error}", holding
+                        )
                     # The driver names pieces by its own ids; the plan's blob is what is held.
                     holding = (step.piece or holding) if g.held else None
                     if holding is None:
                         book.in_hand.clear()  # let go: how it sat in the hand no longer matters
                     if g.inserted:
                         m.inserted += 1
-                        shape = plan.shapes.get(g.inserted) or (step.args[1] if len(step.args) > 1 else "")
+                        shape = plan.shapes.get(g.inserted) or (
+                            step.args[1] if len(step.args) > 1 else ""
+                        )
                         if shape:
                             book.inserted_shapes.append(shape)
                         book.examined.pop(g.inserted, None)
@@ -444,10 +477,15 @@ class Executive:
                         blob = step.piece or (step.args[0] if step.args else "")
                         shape = step.args[1] if len(step.args) > 1 else plan.shapes.get(blob, "")
                         book.ruled_out.setdefault(blob, []).append(shape)
-                        return self._Outcome("mistake", f"mistake: piece {blob} does not fit the "
-                                             f"{shape} cavity", None)
+                        return self._Outcome(
+                            "mistake",
+                            f"mistake: piece {blob} does not fit the " f"{shape} cavity",
+                            None,
+                        )
                     if seg.command == "close" and not g.held:
-                        return self._Outcome("replan", f"grasp of {step.piece} failed: nothing held", None)
+                        return self._Outcome(
+                            "replan", f"grasp of {step.piece} failed: nothing held", None
+                        )
                 elif seg.kind == "dwell":
                     ok, err = self.robot.dwell(seg.seconds)
                     m.exec_s += seg.seconds if ok else 0.0
@@ -457,30 +495,44 @@ class Executive:
                     row = self.perception.examine(seg.blob)
                     row, view_yaw = row if isinstance(row, tuple) else (row, math.nan)
                     book.examined[seg.blob] = dict(row)
-                    belief = state.belief.with_row(seg.blob, {c: row.get(c, 0.0) for c in state.belief.cols})
+                    belief = state.belief.with_row(
+                        seg.blob, {c: row.get(c, 0.0) for c in state.belief.cols}
+                    )
                     if not self.planner.examination_passes(belief, seg.blob, seg.shape):
                         best = max(row, key=row.get) if row else "?"
                         look = step.spec.get("look_pose") if isinstance(step.spec, dict) else None
                         book.in_hand[seg.blob] = (look, view_yaw)
-                        return self._Outcome("replan", f"examined {seg.blob}: not a {seg.shape} "
-                                             f"(close view says {best})", holding)
+                        return self._Outcome(
+                            "replan",
+                            f"examined {seg.blob}: not a {seg.shape} " f"(close view says {best})",
+                            holding,
+                        )
                     # The close view measured how the piece sits in the hand: turn the wrist so that
                     # it arrives aligned with its cavity (executive/inhand.py).
                     from dual_arm_htn.executive import inhand
 
-                    corr, turn = inhand.correct_plan(plan, step, seg, view_yaw,
-                                                     self.robot.joints()["picker"],
-                                                     _symmetry(seg.shape))
+                    corr, turn = inhand.correct_plan(
+                        plan,
+                        step,
+                        seg,
+                        view_yaw,
+                        self.robot.joints()["picker"],
+                        _symmetry(seg.shape),
+                    )
                     failed = self._turn_wrist(turn, seg.blob, m)
                     if failed is not None:
                         return failed
-                    self.progress("examine", seg.blob, f"examined {seg.blob}: {seg.shape}; "
-                                  f"{corr.note}", m)
+                    self.progress(
+                        "examine", seg.blob, f"examined {seg.blob}: {seg.shape}; " f"{corr.note}", m
+                    )
                 else:
-                    return self._Outcome("error", f"executive: unknown segment kind {seg.kind!r}", holding)
+                    return self._Outcome(
+                        "error", f"executive: unknown segment kind {seg.kind!r}", holding
+                    )
             if step.op == "push":
                 # The plan predicted where the push leaves the piece; the world decides. Look again
                 # before grasping (a planned observation, not a re-plan).
                 return self._Outcome("look", f"pushed {step.piece}: observe again", holding)
-        return self._Outcome("done", f"piece {', '.join(plan.order)} done ({m.inserted}/{m.pieces})",
-                             holding)
+        return self._Outcome(
+            "done", f"piece {', '.join(plan.order)} done ({m.inserted}/{m.pieces})", holding
+        )

@@ -34,11 +34,23 @@ in-process model for tests), :mod:`.realise` (motions of a step), :mod:`.strateg
 """
 
 from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
-from dual_arm_htn.htn.state import HOME, Obj, State, pose_text
 
 # Bound after the submodule import, so that ``dual_arm_htn.htn.realise`` names the function.
 from dual_arm_htn.htn.realise import realise  # noqa: E402
+from dual_arm_htn.htn.state import HOME, Obj, State, pose_text
 from dual_arm_htn.htn.strategies import HtnConfig, Planner  # noqa: E402
 
-__all__ = ["Plan", "Segment", "Step", "Trajectory", "TrajectoryPoint", "State", "Obj", "HOME",
-           "pose_text", "HtnConfig", "Planner", "realise"]
+__all__ = [
+    "Plan",
+    "Segment",
+    "Step",
+    "Trajectory",
+    "TrajectoryPoint",
+    "State",
+    "Obj",
+    "HOME",
+    "pose_text",
+    "HtnConfig",
+    "Planner",
+    "realise",
+]

@@ -44,7 +44,7 @@ from dual_arm_htn.htn.geometry import Geometry, Pose, ScenePiece
 from dual_arm_htn.htn.plan import Step
 from dual_arm_htn.htn.poses import Poses, yaw_options
 from dual_arm_htn.htn.realise import run_spec
-from dual_arm_htn.htn.state import HOME, Obj, PoseId, State, moved, pose_text
+from dual_arm_htn.htn.state import HOME, PoseId, State, moved, pose_text
 from dual_arm_htn.perception.belief import ScalingError
 
 CLOSE_LOOK: PoseId = ("close-look",)
@@ -66,7 +66,9 @@ class Options:
     examine: str = "needed"
 
 
-def examination_passes(state_or_belief, blob: str, shape: str, min_sim: float, max_ent: float) -> Tuple[bool, str]:
+def examination_passes(
+    state_or_belief, blob: str, shape: str, min_sim: float, max_ent: float
+) -> Tuple[bool, str]:
     """The examine test of §V-B: S[blob, shape] > min_sim, normalised entropy of P[blob,:] < max_ent
     and argmax P[blob,:] = shape. Returns (passes, why not)."""
     belief = getattr(state_or_belief, "belief", state_or_belief)
@@ -97,8 +99,18 @@ class HtnDomain:
         self.cfg, self.poses, self.geometry, self.options = cfg, poses, geometry, options
         self.domain = Domain()
         d = self.domain
-        for name in ("move_j_one", "move_j_both", "push", "pick", "insert", "examine",
-                     "open_tool", "close_tool", "find_location", "release"):
+        for name in (
+            "move_j_one",
+            "move_j_both",
+            "push",
+            "pick",
+            "insert",
+            "examine",
+            "open_tool",
+            "close_tool",
+            "find_location",
+            "release",
+        ):
             d.operator(name, getattr(self, "op_" + name))
         d.method("piece_handled", "m1", self.m1)
         d.method("grasped", "m2", self.m2)
@@ -183,24 +195,38 @@ class HtnDomain:
         def effect(s: State):
             s.at[arm] = pid
 
-        return self._apply(state, "move_j_one", (arm, pose_text(pid)), arm,
-                           {"kind": "move", "targets": {arm: target}}, effect)
+        return self._apply(
+            state,
+            "move_j_one",
+            (arm, pose_text(pid)),
+            arm,
+            {"kind": "move", "targets": {arm: target}},
+            effect,
+        )
 
     def op_move_j_both(self, state: State, p1: PoseId, p2: PoseId):
         """Move both arms at once. Pre: at[picker] != p1, at[catcher] != p2, exists motion plan."""
         if state.at.get("picker") == p1 or state.at.get("catcher") == p2:
             return "an arm is already at its pose"
         try:
-            targets = {"picker": self.poses.target("picker", p1, state),
-                       "catcher": self.poses.target("catcher", p2, state)}
+            targets = {
+                "picker": self.poses.target("picker", p1, state),
+                "catcher": self.poses.target("catcher", p2, state),
+            }
         except KeyError as e:
             return f"pose: {e}"
 
         def effect(s: State):
             s.at["picker"], s.at["catcher"] = p1, p2
 
-        return self._apply(state, "move_j_both", (pose_text(p1), pose_text(p2)), "both",
-                           {"kind": "move", "targets": targets}, effect)
+        return self._apply(
+            state,
+            "move_j_both",
+            (pose_text(p1), pose_text(p2)),
+            "both",
+            {"kind": "move", "targets": targets},
+            effect,
+        )
 
     def op_push(self, state: State, blob: str):
         """Push a piece away from its nearest neighbour. Pre: at[picker] = (push-stage, blob, 0)."""
@@ -213,8 +239,11 @@ class HtnDomain:
         def effect(s: State):
             obj = s.objects[blob]
             est_old = {b: _est_isolation(s, b) for b in s.objects}
-            new_pos = (obj.position[0] + direction[0] * dist, obj.position[1] + direction[1] * dist,
-                       obj.position[2])
+            new_pos = (
+                obj.position[0] + direction[0] * dist,
+                obj.position[1] + direction[1] * dist,
+                obj.position[2],
+            )
             s.objects[blob] = moved(obj, position=new_pos)
             for b, o in list(s.objects.items()):
                 if b == s.holding:
@@ -240,15 +269,20 @@ class HtnDomain:
             return "picker not at pre-grasp"
         obj = state.objects[blob]
         shape = state.best_shape(blob)
-        spec = {"kind": "sequence", "arm": "picker", "items": [
-            ("cart", [self.poses.grasp(obj, shape)], False),
-            ("gripper", "close"),
-            ("cart", [self.poses.pre_grasp(obj, shape)], False),
-        ]}
+        spec = {
+            "kind": "sequence",
+            "arm": "picker",
+            "items": [
+                ("cart", [self.poses.grasp(obj, shape)], False),
+                ("gripper", "close"),
+                ("cart", [self.poses.pre_grasp(obj, shape)], False),
+            ],
+        }
         # What the grasp assumes of the piece's yaw (the executive's in-hand correction compares it
         # with the close view): the ceiling yaw of the believed shape and the tool yaw taken for it.
-        spec.update(shape=shape, piece_yaw=obj.yaw_as(shape),
-                    grasp_yaw=self.poses.grasp_yaw_of(obj, shape))
+        spec.update(
+            shape=shape, piece_yaw=obj.yaw_as(shape), grasp_yaw=self.poses.grasp_yaw_of(obj, shape)
+        )
 
         def effect(s: State):
             s.holding, s.tool_status = blob, "closed"
@@ -258,18 +292,23 @@ class HtnDomain:
 
     def op_insert(self, state: State, blob: str, shape: str):
         """Insert the held piece (down along the normal, open, up); deletes the row and column and
-        rescales. Pre: holding = blob, at[catcher] = (show-cavity, shape), at[picker] = pre-ungrasp."""
+        rescales. Pre: holding = blob, at[catcher] = (show-cavity, shape), at[picker] = pre-ungrasp.
+        """
         if state.holding != blob:
             return f"not holding {blob}"
         if state.at.get("catcher") != ("show-cavity", shape):
             return f"catcher not showing the {shape} cavity"
         if state.at.get("picker") != ("pre-ungrasp", "insert-pose", shape):
             return "picker not at pre-ungrasp"
-        spec = {"kind": "sequence", "arm": "picker", "items": [
-            ("cart", [self.poses.insert_pose(shape)], False),
-            ("gripper", "open"),
-            ("cart", [self.poses.pre_ungrasp(shape)], False),
-        ]}
+        spec = {
+            "kind": "sequence",
+            "arm": "picker",
+            "items": [
+                ("cart", [self.poses.insert_pose(shape)], False),
+                ("gripper", "open"),
+                ("cart", [self.poses.pre_ungrasp(shape)], False),
+            ],
+        }
 
         def effect(s: State):
             try:
@@ -293,10 +332,13 @@ class HtnDomain:
             return "picker not at close-look"
         if state.holding != blob:
             return f"not holding {blob}"
-        spec = {"kind": "sequence", "arm": "picker",
-                "items": [("dwell", self.cfg.examine_s), ("examine", blob, shape)],
-                # The tool's pose during the close look (the close view's yaw is relative to it).
-                "look_pose": self.poses.close_look()}
+        spec = {
+            "kind": "sequence",
+            "arm": "picker",
+            "items": [("dwell", self.cfg.examine_s), ("examine", blob, shape)],
+            # The tool's pose during the close look (the close view's yaw is relative to it).
+            "look_pose": self.poses.close_look(),
+        }
 
         def effect(s: State):
             s.verified[blob] = shape
@@ -313,8 +355,14 @@ class HtnDomain:
         def effect(s: State):
             s.tool_status = "open"
 
-        return self._apply(state, "open_tool", (), "", {"kind": "sequence", "arm": "picker",
-                                                         "items": [("gripper", "open")]}, effect)
+        return self._apply(
+            state,
+            "open_tool",
+            (),
+            "",
+            {"kind": "sequence", "arm": "picker", "items": [("gripper", "open")]},
+            effect,
+        )
 
     def op_close_tool(self, state: State):
         """Close the gripper (nothing between the fingers)."""
@@ -324,13 +372,25 @@ class HtnDomain:
         def effect(s: State):
             s.tool_status = "closed"
 
-        return self._apply(state, "close_tool", (), "", {"kind": "sequence", "arm": "picker",
-                                                          "items": [("gripper", "close")]}, effect)
+        return self._apply(
+            state,
+            "close_tool",
+            (),
+            "",
+            {"kind": "sequence", "arm": "picker", "items": [("gripper", "close")]},
+            effect,
+        )
 
     def op_find_location(self, state: State, x_mm: int, y_mm: int):
         """Record the free table spot chosen for a put-down (no motion)."""
-        return self._apply(state, "find_location", (f"{x_mm / 1000:.3f}", f"{y_mm / 1000:.3f}"), "",
-                           {"kind": "none"}, lambda s: None)
+        return self._apply(
+            state,
+            "find_location",
+            (f"{x_mm / 1000:.3f}", f"{y_mm / 1000:.3f}"),
+            "",
+            {"kind": "none"},
+            lambda s: None,
+        )
 
     def op_release(self, state: State, blob: str):
         """Put the held piece down (down, open, up). Pre: holding = blob, at[picker] above a spot."""
@@ -342,8 +402,11 @@ class HtnDomain:
         x, y = at[1] / 1000.0, at[2] / 1000.0
         down = self.poses.put_down(x, y)
         up = self.poses.target("picker", at, state)[1]
-        spec = {"kind": "sequence", "arm": "picker",
-                "items": [("cart", [down], False), ("gripper", "open"), ("cart", [up], False)]}
+        spec = {
+            "kind": "sequence",
+            "arm": "picker",
+            "items": [("cart", [down], False), ("gripper", "open"), ("cart", [up], False)],
+        }
 
         def effect(s: State):
             o = s.objects[blob]
@@ -369,8 +432,12 @@ class HtnDomain:
 
     def m3(self, state: State, blob: str):
         """grasped(b) -> isolated, tool_ready, robot_at(pre-grasp), pick."""
-        return [("isolated", blob), ("tool_ready",), ("robot_at", "picker", ("pre-grasp", blob)),
-                ("pick", blob)]
+        return [
+            ("isolated", blob),
+            ("tool_ready",),
+            ("robot_at", "picker", ("pre-grasp", blob)),
+            ("pick", blob),
+        ]
 
     def m4(self, state: State, blob: str):
         """isolated(b): empty when the piece is far enough from the others for the fingers."""
@@ -391,11 +458,16 @@ class HtnDomain:
 
     def _other_in_the_way(self, state: State, arm: str, pid: PoseId) -> str:
         """Strategies that check no geometry (home_between) move an arm to a pose only while the other
-        is home -- except the picker's insertion pose, which needs the catcher presenting the cavity."""
+        is home -- except the picker's insertion pose, which needs the catcher presenting the cavity.
+        """
         if not self.options.home_between or pid == HOME or pid[0] == "pre-ungrasp":
             return ""
         other = state.other(arm)
-        return "" if state.at.get(other) == HOME else f"strategy moves an arm only while the {other} is home"
+        return (
+            ""
+            if state.at.get(other) == HOME
+            else f"strategy moves an arm only while the {other} is home"
+        )
 
     def m7(self, state: State, arm: str, pid: PoseId):
         """robot_at -> move_j_one(pose)."""
@@ -407,8 +479,10 @@ class HtnDomain:
         """robot_at -> move_j_one(home), move_j_one(pose)."""
         if state.at.get(arm) == HOME or pid == HOME:
             return "already at home / going home"
-        return self._other_in_the_way(state, arm, pid) or [("move_j_one", arm, HOME),
-                                                           ("move_j_one", arm, pid)]
+        return self._other_in_the_way(state, arm, pid) or [
+            ("move_j_one", arm, HOME),
+            ("move_j_one", arm, pid),
+        ]
 
     def m21(self, state: State, arm: str, pid: PoseId):
         """robot_at -> move_j_both: the arm to the pose while the other goes home (extra: the other
@@ -451,8 +525,11 @@ class HtnDomain:
             return "nothing to put down"
         x, y = self.poses.find_location(state)
         xm, ym = int(round(x * 1000)), int(round(y * 1000))
-        return [("find_location", xm, ym), ("robot_at", "picker", ("above-location", xm, ym)),
-                ("release", state.holding)]
+        return [
+            ("find_location", xm, ym),
+            ("robot_at", "picker", ("above-location", xm, ym)),
+            ("release", state.holding),
+        ]
 
     def m12(self, state: State, blob: str, shape: str):
         """inserted(b, s) -> ready_to_insert(b, s), insert(b, s)."""
@@ -462,8 +539,10 @@ class HtnDomain:
 
     def m13(self, state: State, blob: str, shape: str):
         """ready_to_insert -> verified, robots_at(pre-ungrasp insert-pose, show-cavity)."""
-        return [("verified", blob, shape),
-                ("robots_at", ("pre-ungrasp", "insert-pose", shape), ("show-cavity", shape))]
+        return [
+            ("verified", blob, shape),
+            ("robots_at", ("pre-ungrasp", "insert-pose", shape), ("show-cavity", shape)),
+        ]
 
     def m14(self, state: State, blob: str, shape: str):
         """verified: empty when the ceiling view is certain enough (§IV) or already examined."""
@@ -508,8 +587,11 @@ class HtnDomain:
         """robots_at -> catcher first, then the picker (one arm at a time); strategies that go home
         frequently send the picker home before the catcher moves (they check no collisions)."""
         if self.options.home_between and state.at.get("picker") not in (HOME, p1):
-            return [("robot_at", "picker", HOME), ("robot_at", "catcher", p2),
-                    ("robot_at", "picker", p1)]
+            return [
+                ("robot_at", "picker", HOME),
+                ("robot_at", "catcher", p2),
+                ("robot_at", "picker", p1),
+            ]
         return [("robot_at", "catcher", p2), ("robot_at", "picker", p1)]
 
     def m20(self, state: State, p1: PoseId, p2: PoseId):
@@ -525,8 +607,11 @@ def _est_isolation(state: State, blob: str) -> float:
     """Centre distance minus estimated radii to the nearest other table piece (m)."""
     o = state.objects[blob]
     p = np.array(o.position[:2])
-    ds = [np.linalg.norm(np.array(q.position[:2]) - p) - o.radius - q.radius
-          for b, q in state.objects.items() if b != blob and b != state.holding]
+    ds = [
+        np.linalg.norm(np.array(q.position[:2]) - p) - o.radius - q.radius
+        for b, q in state.objects.items()
+        if b != blob and b != state.holding
+    ]
     return float(min(ds)) if ds else math.inf
 
 

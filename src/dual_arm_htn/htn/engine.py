@@ -144,13 +144,21 @@ def plan(domain: Domain, state: Any, tasks: Sequence[Task], max_expansions: int 
 MAX_DEPTH = 600
 
 
-def _seek(domain: Domain, state: Any, todo: List[Tuple[Task, Node]], counter: List[int], limit: int,
-          depth: int = 0):
+def _seek(
+    domain: Domain,
+    state: Any,
+    todo: List[Tuple[Task, Node]],
+    counter: List[int],
+    limit: int,
+    depth: int = 0,
+):
     """Achieve ``todo`` in order; returns (state, steps) or a :class:`_Fail`."""
     if not todo:
         return state, []
     if depth > MAX_DEPTH:
-        return _Fail(f"decomposition deeper than {MAX_DEPTH} at {task_text(todo[0][0])}: a method loop?")
+        return _Fail(
+            f"decomposition deeper than {MAX_DEPTH} at {task_text(todo[0][0])}: a method loop?"
+        )
     (task, node), rest = todo[0], todo[1:]
     counter[0] += 1
     if counter[0] > limit:
@@ -184,7 +192,9 @@ def _seek(domain: Domain, state: Any, todo: List[Tuple[Task, Node]], counter: Li
             continue
         children = [Node(tuple(t)) for t in sub]
         node.method, node.children = mname, children
-        out = _seek(domain, state, [(c.task, c) for c in children] + rest, counter, limit, depth + 1)
+        out = _seek(
+            domain, state, [(c.task, c) for c in children] + rest, counter, limit, depth + 1
+        )
         if not isinstance(out, _Fail):
             return out
         node.notes.append(f"{mname} rejected: {out.reason}")

@@ -55,7 +55,9 @@ class Pose:
 
     def key(self) -> Tuple[float, ...]:
         """Rounded values, for memo keys (0.1 mm, 1e-5)."""
-        return tuple(round(v, 4) for v in self.position) + tuple(round(v, 5) for v in self.orientation)
+        return tuple(round(v, 4) for v in self.position) + tuple(
+            round(v, 5) for v in self.orientation
+        )
 
 
 @dataclass(frozen=True)
@@ -113,21 +115,36 @@ class ScenePiece:
 class Geometry:
     """The interface (see the module docstring). Every method answers, never raises, on bad input."""
 
-    def ik(self, arm: str, pose: Pose, seed: Optional[Sequence[float]] = None,
-           other_joints: Optional[Sequence[float]] = None) -> IkResult:
+    def ik(
+        self,
+        arm: str,
+        pose: Pose,
+        seed: Optional[Sequence[float]] = None,
+        other_joints: Optional[Sequence[float]] = None,
+    ) -> IkResult:
         """Joints of ``arm`` placing its tool frame at ``pose`` (collision-free w.r.t. the other arm)."""
         raise NotImplementedError
 
-    def plan(self, arm: str, start: Sequence[float], goal: Optional[Sequence[float]] = None,
-             goal_poses: Optional[Sequence[Pose]] = None,
-             other_joints: Optional[Sequence[float]] = None) -> MotionResult:
+    def plan(
+        self,
+        arm: str,
+        start: Sequence[float],
+        goal: Optional[Sequence[float]] = None,
+        goal_poses: Optional[Sequence[Pose]] = None,
+        other_joints: Optional[Sequence[float]] = None,
+    ) -> MotionResult:
         """Joint-space motion of one arm (7-D, the other held at ``other_joints``) or ``"both"``
         (14-D, picker first) to joints ``goal`` or tool poses ``goal_poses`` (1 or 2)."""
         raise NotImplementedError
 
-    def plan_cartesian(self, arm: str, start: Sequence[float], waypoints: Sequence[Pose],
-                       other_joints: Optional[Sequence[float]] = None,
-                       check_collisions: bool = True) -> MotionResult:
+    def plan_cartesian(
+        self,
+        arm: str,
+        start: Sequence[float],
+        waypoints: Sequence[Pose],
+        other_joints: Optional[Sequence[float]] = None,
+        check_collisions: bool = True,
+    ) -> MotionResult:
         """Straight tool-line motion of one arm through ``waypoints``."""
         raise NotImplementedError
 
@@ -135,8 +152,14 @@ class Geometry:
         """Is this configuration of both arms in collision?"""
         raise NotImplementedError
 
-    def update_scene(self, pieces: Sequence[ScenePiece], held: str = "", held_shape: str = "",
-                     held_colour: str = "", held_pose_in_tool: Optional[Pose] = None) -> int:
+    def update_scene(
+        self,
+        pieces: Sequence[ScenePiece],
+        held: str = "",
+        held_shape: str = "",
+        held_colour: str = "",
+        held_pose_in_tool: Optional[Pose] = None,
+    ) -> int:
         """Replace the scene's pieces; returns the scene version (or -1 on failure)."""
         raise NotImplementedError
 
@@ -185,38 +208,52 @@ class CachedGeometry(Geometry):
 
     def ik(self, arm, pose, seed=None, other_joints=None):
         """See :meth:`Geometry.ik` (memoised)."""
-        return self._call(("ik", arm, pose.key(), _jkey(seed), _jkey(other_joints)),
-                          lambda: self.inner.ik(arm, pose, seed, other_joints))
+        return self._call(
+            ("ik", arm, pose.key(), _jkey(seed), _jkey(other_joints)),
+            lambda: self.inner.ik(arm, pose, seed, other_joints),
+        )
 
     def plan(self, arm, start, goal=None, goal_poses=None, other_joints=None):
         """See :meth:`Geometry.plan` (memoised)."""
         gp = None if goal_poses is None else tuple(p.key() for p in goal_poses)
-        return self._call(("plan", arm, _jkey(start), _jkey(goal), gp, _jkey(other_joints)),
-                          lambda: self.inner.plan(arm, start, goal, goal_poses, other_joints))
+        return self._call(
+            ("plan", arm, _jkey(start), _jkey(goal), gp, _jkey(other_joints)),
+            lambda: self.inner.plan(arm, start, goal, goal_poses, other_joints),
+        )
 
     def plan_cartesian(self, arm, start, waypoints, other_joints=None, check_collisions=True):
         """See :meth:`Geometry.plan_cartesian` (memoised)."""
         wk = tuple(p.key() for p in waypoints)
-        return self._call(("cart", arm, _jkey(start), wk, _jkey(other_joints), check_collisions),
-                          lambda: self.inner.plan_cartesian(arm, start, waypoints, other_joints,
-                                                            check_collisions))
+        return self._call(
+            ("cart", arm, _jkey(start), wk, _jkey(other_joints), check_collisions),
+            lambda: self.inner.plan_cartesian(
+                arm, start, waypoints, other_joints, check_collisions
+            ),
+        )
 
     def check(self, picker_joints, catcher_joints):
         """See :meth:`Geometry.check` (memoised)."""
-        return self._call(("check", _jkey(picker_joints), _jkey(catcher_joints)),
-                          lambda: self.inner.check(picker_joints, catcher_joints))
+        return self._call(
+            ("check", _jkey(picker_joints), _jkey(catcher_joints)),
+            lambda: self.inner.check(picker_joints, catcher_joints),
+        )
 
     def update_scene(self, pieces, held="", held_shape="", held_colour="", held_pose_in_tool=None):
         """Send the scene only when it changed; returns the wrapped geometry's version (0 when
         unchanged)."""
         sig = (
             tuple(sorted((p.id, p.shape, p.colour, p.pose.key()) for p in pieces)),
-            held, held_shape, held_colour, None if held_pose_in_tool is None else held_pose_in_tool.key(),
+            held,
+            held_shape,
+            held_colour,
+            None if held_pose_in_tool is None else held_pose_in_tool.key(),
         )
         with self._lock:
             if sig == self._scene:
                 return 0
-            version = self.inner.update_scene(pieces, held, held_shape, held_colour, held_pose_in_tool)
+            version = self.inner.update_scene(
+                pieces, held, held_shape, held_colour, held_pose_in_tool
+            )
             # An unknown scene on failure: nothing may be cached against it.
             self._scene = sig if version >= 0 else ("failed", id(sig))
             return version
@@ -231,16 +268,36 @@ def quat_from_matrix(R: np.ndarray) -> Tuple[float, float, float, float]:
     t = m[0, 0] + m[1, 1] + m[2, 2]
     if t > 0:
         s = math.sqrt(t + 1.0) * 2
-        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
+        w, x, y, z = (
+            0.25 * s,
+            (m[2, 1] - m[1, 2]) / s,
+            (m[0, 2] - m[2, 0]) / s,
+            (m[1, 0] - m[0, 1]) / s,
+        )
     elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
         s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
+        w, x, y, z = (
+            (m[2, 1] - m[1, 2]) / s,
+            0.25 * s,
+            (m[0, 1] + m[1, 0]) / s,
+            (m[0, 2] + m[2, 0]) / s,
+        )
     elif m[1, 1] > m[2, 2]:
         s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s
+        w, x, y, z = (
+            (m[0, 2] - m[2, 0]) / s,
+            (m[0, 1] + m[1, 0]) / s,
+            0.25 * s,
+            (m[1, 2] + m[2, 1]) / s,
+        )
     else:
         s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s
+        w, x, y, z = (
+            (m[1, 0] - m[0, 1]) / s,
+            (m[0, 2] + m[2, 0]) / s,
+            (m[1, 2] + m[2, 1]) / s,
+            0.25 * s,
+        )
     q = np.array([x, y, z, w])
     q /= np.linalg.norm(q)
     if q[3] < 0:
@@ -251,11 +308,13 @@ def quat_from_matrix(R: np.ndarray) -> Tuple[float, float, float, float]:
 def matrix_from_quat(q: Sequence[float]) -> np.ndarray:
     """Rotation matrix of a quaternion (x, y, z, w)."""
     x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def _rot_error(R_goal: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -321,8 +380,13 @@ def _profile(D: float, vmax: float, amax: float):
     return pos, vel, T
 
 
-def time_path(names: Sequence[str], path: Sequence[Sequence[float]], vmax: float = 1.0,
-              amax: float = 1.0, dt: float = 0.1) -> Trajectory:
+def time_path(
+    names: Sequence[str],
+    path: Sequence[Sequence[float]],
+    vmax: float = 1.0,
+    amax: float = 1.0,
+    dt: float = 0.1,
+) -> Trajectory:
     """Time a joint path (piecewise linear) with one trapezoid over its L-infinity arc length, so
     that no joint exceeds ``vmax`` / ``amax``; sampled every ``dt`` s and at the end.
 
@@ -347,7 +411,9 @@ def time_path(names: Sequence[str], path: Sequence[Sequence[float]], vmax: float
         q = P[i] + f * (P[i + 1] - P[i])
         direction = (P[i + 1] - P[i]) / seg[i] if seg[i] > 0 else np.zeros(P.shape[1])
         v = direction * vel(t) * L
-        pts.append(TrajectoryPoint(tuple(float(x) for x in q), tuple(float(x) for x in v), float(t)))
+        pts.append(
+            TrajectoryPoint(tuple(float(x) for x in q), tuple(float(x) for x in v), float(t))
+        )
     return Trajectory(tuple(names), tuple(pts))
 
 
@@ -388,8 +454,14 @@ class LocalGeometry(Geometry):
     :param margin: clearance demanded from the table top (m).
     """
 
-    def __init__(self, world: Optional[dict] = None, vmax: float = 1.0, amax: float = 1.0,
-                 check_step: float = 0.05, margin: float = 0.005):
+    def __init__(
+        self,
+        world: Optional[dict] = None,
+        vmax: float = 1.0,
+        amax: float = 1.0,
+        check_step: float = 0.05,
+        margin: float = 0.005,
+    ):
         self.world = world or load_world()
         self.vmax, self.amax, self.check_step, self.margin = vmax, amax, check_step, margin
         self.home = {a: np.array(self.world["arms"][a]["home"], dtype=float) for a in ARMS}
@@ -407,7 +479,9 @@ class LocalGeometry(Geometry):
             _origin(WAM_DH[i - 1][0], WAM_DH[i - 1][1], WAM_DH[i][2]) for i in range(1, N_JOINTS)
         ]
         self._shoulder = {a: (self._base[a] @ self._origins[0])[:3, 3] for a in ARMS}
-        self._reach = math.hypot(WAM_DH[2][2], WAM_DH[2][0]) + math.hypot(WAM_DH[4][2], WAM_DH[3][0])
+        self._reach = math.hypot(WAM_DH[2][2], WAM_DH[2][0]) + math.hypot(
+            WAM_DH[4][2], WAM_DH[3][0]
+        )
         t = self.world["table"]
         self._table = (t["center"], t["size"], float(t["top_z"]))
         self.scene_version = 0
@@ -521,7 +595,9 @@ class LocalGeometry(Geometry):
             return IkResult(True, "", tuple(float(v) for v in q))
         return IkResult(False, f"compute_ik {arm}: {last} for {pose.position}")
 
-    def _dls(self, arm: str, Tg: np.ndarray, q: np.ndarray, iters: int = 150) -> Optional[np.ndarray]:
+    def _dls(
+        self, arm: str, Tg: np.ndarray, q: np.ndarray, iters: int = 150
+    ) -> Optional[np.ndarray]:
         lam = 0.05
         for _ in range(iters):
             F = self.frames(arm, q)
@@ -605,8 +681,9 @@ class LocalGeometry(Geometry):
         traj = time_path(joint_names(arm), path, self.vmax, self.amax)
         return MotionResult(True, "", traj.duration, traj)
 
-    def plan_cartesian(self, arm, start, waypoints, other_joints=None, check_collisions=True,
-                       max_step=0.02):
+    def plan_cartesian(
+        self, arm, start, waypoints, other_joints=None, check_collisions=True, max_step=0.02
+    ):
         """Interpolate the tool line every ``max_step`` m, IK each pose from the previous joints."""
         self.calls += 1
         tag = f"motion/plan_cartesian {arm}"

@@ -77,16 +77,25 @@ class Poses:
         cavity and of the insertion (IK queries); may be None (first candidate taken).
     """
 
-    def __init__(self, puzzle: Puzzle, world: dict, approach: float = 0.10, grasp_yaw: float = 0.0,
-                 isolation_min: float = 0.05, push_margin: float = 0.02,
-                 show_cavity_yaws: Sequence[float] = (0.0, math.pi / 2, math.pi, -math.pi / 2),
-                 geometry: Optional[Geometry] = None):
+    def __init__(
+        self,
+        puzzle: Puzzle,
+        world: dict,
+        approach: float = 0.10,
+        grasp_yaw: float = 0.0,
+        isolation_min: float = 0.05,
+        push_margin: float = 0.02,
+        show_cavity_yaws: Sequence[float] = (0.0, math.pi / 2, math.pi, -math.pi / 2),
+        geometry: Optional[Geometry] = None,
+    ):
         self.puzzle, self.world = puzzle, world
         self.approach, self.grasp_yaw = approach, grasp_yaw
         self.isolation_min, self.push_margin = isolation_min, push_margin
         self.show_cavity_yaws = tuple(show_cavity_yaws)
         self.geometry = geometry
-        self.home = {a: tuple(float(v) for v in world["arms"][a]["home"]) for a in ("picker", "catcher")}
+        self.home = {
+            a: tuple(float(v) for v in world["arms"][a]["home"]) for a in ("picker", "catcher")
+        }
         self.top = float(world["table"]["top_z"])
         self.h = puzzle.height
         self._cavity: Dict[str, Tuple[Pose, float]] = {}
@@ -132,21 +141,29 @@ class Poses:
         if not others:
             direction, dist = np.array([1.0, 0.0]), self.push_margin
         else:
-            near = min(others, key=lambda o: np.linalg.norm(np.array(o.position[:2]) - p) - o.radius)
+            near = min(
+                others, key=lambda o: np.linalg.norm(np.array(o.position[:2]) - p) - o.radius
+            )
             d = p - np.array(near.position[:2])
             c_now = float(np.linalg.norm(d))
             away = d / c_now if c_now > 1e-6 else np.array([1.0, 0.0])
             # Centre distance at which the outlines are isolation_min (+ margin) apart.
             c_need = obj.radius + near.radius + self.isolation_min + self.push_margin
-            dist = math.sqrt(max(0.0, c_need ** 2 - c_now ** 2)) + self.push_margin
+            dist = math.sqrt(max(0.0, c_need**2 - c_now**2)) + self.push_margin
             side = np.array([-away[1], away[0]])
             (cx, cy), (sx, sy) = self.world["table"]["center"], self.world["table"]["size"]
 
             def room(u: np.ndarray) -> float:
                 end = p + u * dist
-                edge = min(end[0] - (cx - sx / 2), (cx + sx / 2) - end[0], end[1] - max(cy, 0.0),
-                           (cy + sy / 2) - end[1])
-                clear = min(np.linalg.norm(np.array(o.position[:2]) - end) - o.radius for o in others)
+                edge = min(
+                    end[0] - (cx - sx / 2),
+                    (cx + sx / 2) - end[0],
+                    end[1] - max(cy, 0.0),
+                    (cy + sy / 2) - end[1],
+                )
+                clear = min(
+                    np.linalg.norm(np.array(o.position[:2]) - end) - o.radius for o in others
+                )
                 return min(edge, clear)
 
             direction = max((side, -side), key=room)
@@ -220,16 +237,19 @@ class Poses:
 
     def pre_ungrasp(self, shape: str) -> Pose:
         """``approach`` above :meth:`insert_pose`."""
-        return tool_down(self.cavity_centre() + [0, 0, self.h / 2 + self.approach],
-                         self._insert_yaw(shape))
+        return tool_down(
+            self.cavity_centre() + [0, 0, self.h / 2 + self.approach], self._insert_yaw(shape)
+        )
 
     def _insert_yaw(self, shape: str) -> float:
         with self._lock:
             if shape in self._insert:
                 return self._insert[shape]
         _, psi = self.show_cavity(shape)
-        opts = sorted(yaw_options(psi, self.puzzle.shapes[shape].symmetry),
-                      key=lambda y: abs(wrap(y - self.grasp_yaw)))
+        opts = sorted(
+            yaw_options(psi, self.puzzle.shapes[shape].symmetry),
+            key=lambda y: abs(wrap(y - self.grasp_yaw)),
+        )
         yaw = opts[0]
         if self.geometry is not None:
             cat = self.geometry.ik("catcher", self.show_cavity(shape)[0], self.home["catcher"])

@@ -31,8 +31,9 @@ class Outcome:
     cost: float = 0.0
 
 
-def run_spec(spec: Mapping, joints: Mapping[str, Sequence[float]], geometry: Geometry,
-             gripper_s: float = 1.0) -> Outcome:
+def run_spec(
+    spec: Mapping, joints: Mapping[str, Sequence[float]], geometry: Geometry, gripper_s: float = 1.0
+) -> Outcome:
     """Compute the motions of a spec from ``joints`` (arm -> 7 values).
 
     :param gripper_s: expected seconds of one gripper command.
@@ -55,7 +56,9 @@ def run_spec(spec: Mapping, joints: Mapping[str, Sequence[float]], geometry: Geo
                 r = geometry.plan_cartesian(arm, q[arm], item[1], q[other], bool(item[2]))
                 if not r.success:
                     return Outcome(False, r.error)
-                segs.append(Segment("trajectory", arm, trajectory=r.trajectory, duration=r.duration))
+                segs.append(
+                    Segment("trajectory", arm, trajectory=r.trajectory, duration=r.duration)
+                )
                 q[arm] = tuple(r.end)
                 cost += r.duration
             elif item[0] == "gripper":
@@ -86,8 +89,13 @@ def _move(targets: Mapping, q: Dict[str, Joints], geometry: Geometry) -> Outcome
             return Outcome(False, r.error)
         q = dict(q)
         q[arm] = tuple(r.end)
-        return Outcome(True, "", [Segment("trajectory", arm, trajectory=r.trajectory,
-                                          duration=r.duration)], q, r.duration)
+        return Outcome(
+            True,
+            "",
+            [Segment("trajectory", arm, trajectory=r.trajectory, duration=r.duration)],
+            q,
+            r.duration,
+        )
     # Both arms: joint goals; a pose goal is solved by IK next to the other arm's goal.
     goals: Dict[str, Optional[Joints]] = {}
     for arm in arms:
@@ -104,13 +112,18 @@ def _move(targets: Mapping, q: Dict[str, Joints], geometry: Geometry) -> Outcome
     if not r.success:
         return Outcome(False, r.error)
     end = tuple(r.end)
-    return Outcome(True, "", [Segment("trajectory", "both", trajectory=r.trajectory,
-                                      duration=r.duration)],
-                   {"picker": end[:7], "catcher": end[7:]}, r.duration)
+    return Outcome(
+        True,
+        "",
+        [Segment("trajectory", "both", trajectory=r.trajectory, duration=r.duration)],
+        {"picker": end[:7], "catcher": end[7:]},
+        r.duration,
+    )
 
 
-def realise(step: Step, joints: Mapping[str, Sequence[float]], geometry: Geometry,
-            gripper_s: float = 1.0) -> Step:
+def realise(
+    step: Step, joints: Mapping[str, Sequence[float]], geometry: Geometry, gripper_s: float = 1.0
+) -> Step:
     """A symbolic step made concrete from the current joints (the executive times this into plan_s).
 
     :param step: a step of a plan (symbolic or not: a concrete step is returned unchanged).

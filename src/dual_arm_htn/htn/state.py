@@ -192,9 +192,13 @@ class State:
         if holding is not None:
             holding = str(holding)
             if holding not in belief.rows:
-                raise ValueError(f"held blob {holding!r} has no row in S (rows: {list(belief.rows)})")
+                raise ValueError(
+                    f"held blob {holding!r} has no row in S (rows: {list(belief.rows)})"
+                )
             if holding not in objects:
-                objects[holding] = held_object or Obj(holding, _colour_guess(belief, holding), (0, 0, 0))
+                objects[holding] = held_object or Obj(
+                    holding, _colour_guess(belief, holding), (0, 0, 0)
+                )
         missing = [r for r in belief.rows if r not in objects]
         if missing:
             raise ValueError(f"S rows {missing} have no blob")
@@ -214,7 +218,10 @@ class State:
         for arm in ARMS:
             if at and arm in at:
                 at_[arm] = tuple(at[arm])
-            elif js[arm] is not None and np.max(np.abs(np.subtract(js[arm], home[arm]))) < HOME_TOLERANCE:
+            elif (
+                js[arm] is not None
+                and np.max(np.abs(np.subtract(js[arm], home[arm]))) < HOME_TOLERANCE
+            ):
                 at_[arm] = HOME
             else:
                 at_[arm] = UNKNOWN
@@ -248,7 +255,9 @@ def _obj(b: Any) -> Obj:
         xyz = (float(pos.x), float(pos.y), float(pos.z))
     iso = _get(b, "isolation", math.inf)
     shapes, yaws = _get(b, "shapes", None), _get(b, "yaws", None)
-    per_shape = tuple(zip((str(s) for s in shapes), (float(y) for y in yaws))) if shapes and yaws else ()
+    per_shape = (
+        tuple(zip((str(s) for s in shapes), (float(y) for y in yaws))) if shapes and yaws else ()
+    )
     return Obj(
         id=str(_get(b, "id")),
         colour=str(_get(b, "colour", "")),

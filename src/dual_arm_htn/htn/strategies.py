@@ -81,8 +81,15 @@ class HtnConfig:
         for name in ("min_sim", "max_ent"):
             if not 0.0 <= getattr(c, name) <= 1.0:
                 raise ConfigError(f"htn config: {name} must be in [0, 1]")
-        for name in ("gripper_s", "examine_s", "symbolic_move_s", "symbolic_cartesian_s",
-                     "approach", "isolation_min", "push_margin"):
+        for name in (
+            "gripper_s",
+            "examine_s",
+            "symbolic_move_s",
+            "symbolic_cartesian_s",
+            "approach",
+            "isolation_min",
+            "push_margin",
+        ):
             if not (getattr(c, name) >= 0.0 and math.isfinite(getattr(c, name))):
                 raise ConfigError(f"htn config: {name} must be finite and >= 0")
         if c.max_expansions < 1:
@@ -110,18 +117,32 @@ class Planner:
     :param geometry: the geometry (wrapped in a :class:`CachedGeometry` unless it is one already).
     """
 
-    def __init__(self, cfg: Optional[HtnConfig] = None, geometry: Optional[Geometry] = None,
-                 puzzle=None, world: Optional[dict] = None):
+    def __init__(
+        self,
+        cfg: Optional[HtnConfig] = None,
+        geometry: Optional[Geometry] = None,
+        puzzle=None,
+        world: Optional[dict] = None,
+    ):
         self.cfg = cfg or HtnConfig()
         if geometry is None:
             from dual_arm_htn.htn.geometry import LocalGeometry
 
             geometry = LocalGeometry(world)
-        self.geometry = geometry if isinstance(geometry, CachedGeometry) else CachedGeometry(geometry)
+        self.geometry = (
+            geometry if isinstance(geometry, CachedGeometry) else CachedGeometry(geometry)
+        )
         self.puzzle = puzzle or load_puzzle()
         self.world = world or load_world()
-        self.poses = Poses(self.puzzle, self.world, self.cfg.approach, self.cfg.grasp_yaw,
-                           self.cfg.isolation_min, self.cfg.push_margin, geometry=self.geometry)
+        self.poses = Poses(
+            self.puzzle,
+            self.world,
+            self.cfg.approach,
+            self.cfg.grasp_yaw,
+            self.cfg.isolation_min,
+            self.cfg.push_margin,
+            geometry=self.geometry,
+        )
         self._domains: Dict[str, HtnDomain] = {}
         self._lock = threading.RLock()
 
@@ -135,8 +156,9 @@ class Planner:
 
     def examination_passes(self, belief_or_state, blob: str, shape: str) -> bool:
         """The §V-B examine test with this planner's thresholds (for the executive's check)."""
-        return examination_passes(belief_or_state, str(blob), shape, self.cfg.min_sim,
-                                  self.cfg.max_ent)[0]
+        return examination_passes(
+            belief_or_state, str(blob), shape, self.cfg.min_sim, self.cfg.max_ent
+        )[0]
 
     # ---- one piece ------------------------------------------------------------------------------
     def plan_piece(self, state: State, blob: str, strategy: str = "F") -> Plan:
@@ -146,20 +168,37 @@ class Planner:
         res = engine.plan(dom.domain, state, [("piece_handled", blob)], self.cfg.max_expansions)
         return self._result(res, strategy, [blob], state, t0)
 
-    def _result(self, res: engine.Result, strategy: str, order: List[str], state: State,
-                t0: float) -> Plan:
+    def _result(
+        self, res: engine.Result, strategy: str, order: List[str], state: State, t0: float
+    ) -> Plan:
         tree = res.tree_text()
         if not res.success:
-            return Plan(False, res.error, strategy, order, tree=tree,
-                        planning_time=time.perf_counter() - t0)
+            return Plan(
+                False, res.error, strategy, order, tree=tree, planning_time=time.perf_counter() - t0
+            )
         steps = [_with_piece(s, order[0]) for s in res.steps]
         shapes = {b: state.best_shape(b) for b in order if b in state.belief.rows}
-        return Plan(True, "", strategy, list(order), shapes, steps, res.state.cost - state.cost,
-                    time.perf_counter() - t0, tree, res.state)
+        return Plan(
+            True,
+            "",
+            strategy,
+            list(order),
+            shapes,
+            steps,
+            res.state.cost - state.cost,
+            time.perf_counter() - t0,
+            tree,
+            res.state,
+        )
 
     # ---- strategies -----------------------------------------------------------------------------
-    def plan_next(self, state: State, strategy: str, pieces: Optional[Sequence[str]] = None,
-                  rng: Optional[random.Random] = None) -> Plan:
+    def plan_next(
+        self,
+        state: State,
+        strategy: str,
+        pieces: Optional[Sequence[str]] = None,
+        rng: Optional[random.Random] = None,
+    ) -> Plan:
         """The plan of the next piece under a strategy.
 
         :param state: the current state (:meth:`State.from_observation`).
@@ -169,8 +208,11 @@ class Planner:
         :returns: a :class:`Plan` (``success`` False with ``error`` when nothing can be planned).
         """
         if strategy not in STRATEGIES:
-            return Plan(False, f"unknown strategy {strategy!r}; use one of {', '.join(STRATEGIES)}",
-                        strategy)
+            return Plan(
+                False,
+                f"unknown strategy {strategy!r}; use one of {', '.join(STRATEGIES)}",
+                strategy,
+            )
         with self._lock:
             t0 = time.perf_counter()
             cands = self._candidates(state, pieces)
@@ -179,9 +221,15 @@ class Planner:
             if strategy in ("A", "B"):
                 plan = self._automaton(state, strategy, cands, rng or random.Random(0))
             elif strategy == "C":
-                plan = self._first_feasible(state, strategy, sorted(cands, key=lambda b: (state.entropy(b), _num(b))))
+                plan = self._first_feasible(
+                    state, strategy, sorted(cands, key=lambda b: (state.entropy(b), _num(b)))
+                )
             elif strategy == "F":
-                plan = self._first_feasible(state, strategy, sorted(cands, key=lambda b: (state.objects[b].position[1], _num(b))))
+                plan = self._first_feasible(
+                    state,
+                    strategy,
+                    sorted(cands, key=lambda b: (state.objects[b].position[1], _num(b))),
+                )
             elif strategy == "D":
                 plan = self._cheapest(state, strategy, cands)
             else:
@@ -189,8 +237,13 @@ class Planner:
             plan.planning_time = time.perf_counter() - t0
             return plan
 
-    def plan_sequence(self, state: State, strategy: str, pieces: Optional[Sequence[str]] = None,
-                      rng: Optional[random.Random] = None) -> Plan:
+    def plan_sequence(
+        self,
+        state: State,
+        strategy: str,
+        pieces: Optional[Sequence[str]] = None,
+        rng: Optional[random.Random] = None,
+    ) -> Plan:
         """Chain :meth:`plan_next` over the predicted states until every candidate is planned (the
         ``htn/plan`` service's answer). Stops at the first piece that cannot be planned."""
         t0 = time.perf_counter()
@@ -246,15 +299,22 @@ class Planner:
                     p.tree = "\n".join(failures + [p.tree])
                 return p
             failures.append(f"# piece {b} failed: {p.error}\n{p.tree}")
-        return Plan(False, "no piece can be planned: " + "; ".join(f.splitlines()[0] for f in failures),
-                    strategy, tree="\n".join(failures))
+        return Plan(
+            False,
+            "no piece can be planned: " + "; ".join(f.splitlines()[0] for f in failures),
+            strategy,
+            tree="\n".join(failures),
+        )
 
     def _cheapest(self, state: State, strategy: str, cands: List[str]) -> Plan:
         """D: plan every candidate; the cheapest."""
         plans = [self.plan_piece(state, b, strategy) for b in cands]
         ok = [p for p in plans if p.success]
-        lines = [f"# D: {p.order[0]}: " + (f"cost {p.total_cost:.2f} s" if p.success else f"failed: {p.error}")
-                 for p in plans]
+        lines = [
+            f"# D: {p.order[0]}: "
+            + (f"cost {p.total_cost:.2f} s" if p.success else f"failed: {p.error}")
+            for p in plans
+        ]
         if not ok:
             return Plan(False, "no piece can be planned", strategy, tree="\n".join(lines))
         best = min(ok, key=lambda p: (p.total_cost, _num(p.order[0])))
@@ -288,7 +348,9 @@ class Planner:
                     best, best_cost = pa, cost
         if best is None:
             return Plan(False, "no piece can be planned", strategy, tree="\n".join(lines))
-        best.tree = "\n".join(lines + [f"# chosen {best.order[0]} (pair cost {best_cost:.2f} s)", best.tree])
+        best.tree = "\n".join(
+            lines + [f"# chosen {best.order[0]} (pair cost {best_cost:.2f} s)", best.tree]
+        )
         return best
 
     # ---- A and B ------------------------------------------------------------------------------
@@ -338,13 +400,29 @@ class Planner:
             out = dom.domain.operators[task[0]](cur, *task[1:])
             if isinstance(out, str):
                 lines.append(f"  {engine.task_text(task)}  x {out}")
-                return Plan(False, f"{engine.task_text(task)}: {out}", strategy, [blob],
-                            tree="\n".join(lines), planning_time=time.perf_counter() - t0)
+                return Plan(
+                    False,
+                    f"{engine.task_text(task)}: {out}",
+                    strategy,
+                    [blob],
+                    tree="\n".join(lines),
+                    planning_time=time.perf_counter() - t0,
+                )
             cur, step = out
             lines.append(f"  {engine.task_text(task)}")
             steps.append(_with_piece(step, blob))
-        return Plan(True, "", strategy, [blob], {blob: shape}, steps, cur.cost - state.cost,
-                    time.perf_counter() - t0, "\n".join(lines), cur)
+        return Plan(
+            True,
+            "",
+            strategy,
+            [blob],
+            {blob: shape},
+            steps,
+            cur.cost - state.cost,
+            time.perf_counter() - t0,
+            "\n".join(lines),
+            cur,
+        )
 
 
 def _with_piece(step: Step, blob: str) -> Step:

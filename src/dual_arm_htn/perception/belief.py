@@ -208,7 +208,9 @@ def _scale_capped(A: np.ndarray, tol: float, max_iter: int) -> np.ndarray:
         r = 1.0 / (A @ c)
         col = c * (At @ r)
         # Violation: a column above 1, or a column held below its cap that does not sum to 1.
-        err = max(float(np.max(col - 1.0)), float(np.max(np.where(c < 1.0, np.abs(col - 1.0), 0.0))))
+        err = max(
+            float(np.max(col - 1.0)), float(np.max(np.where(c < 1.0, np.abs(col - 1.0), 0.0)))
+        )
         if err <= tol:
             return A * r[:, None] * c[None, :]
         c = np.minimum(1.0, c / col)

@@ -19,8 +19,14 @@ _OPTICAL_RPY = (math.pi, 0.0, -math.pi / 2)
 
 def _rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """URDF convention: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-                              math.cos(yaw), math.sin(yaw))
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll),
+        math.sin(roll),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(yaw),
+        math.sin(yaw),
+    )
     rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
     rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
@@ -46,7 +52,9 @@ class Camera:
         self.K = np.asarray(self.K, dtype=float).reshape(3, 3)
         self.T_world_optical = np.asarray(self.T_world_optical, dtype=float).reshape(4, 4)
         if self.K[0, 0] <= 0 or self.K[1, 1] <= 0:
-            raise ValueError(f"camera intrinsics need positive focal lengths, got K={self.K.tolist()}")
+            raise ValueError(
+                f"camera intrinsics need positive focal lengths, got K={self.K.tolist()}"
+            )
         self.K_inv = np.linalg.inv(self.K)
         self.R_wo = self.T_world_optical[:3, :3]
         self.t_wo = self.T_world_optical[:3, 3]

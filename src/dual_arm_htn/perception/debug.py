@@ -11,8 +11,14 @@ import numpy as np
 from dual_arm_htn.perception.belief import normalized_entropy
 
 
-def draw_debug(rgb: np.ndarray, blobs: Sequence, S: np.ndarray, P: np.ndarray,
-               cols: Sequence[str], scale: int = 2) -> np.ndarray:
+def draw_debug(
+    rgb: np.ndarray,
+    blobs: Sequence,
+    S: np.ndarray,
+    P: np.ndarray,
+    cols: Sequence[str],
+    scale: int = 2,
+) -> np.ndarray:
     """Draw blobs, labels and probabilities on a copy of the image.
 
     :param rgb: HxWx3 uint8 RGB camera image.
@@ -28,8 +34,9 @@ def draw_debug(rgb: np.ndarray, blobs: Sequence, S: np.ndarray, P: np.ndarray,
     P = np.asarray(P, dtype=float)
     if S.shape != P.shape or S.shape != (len(blobs), len(cols)):
         raise ValueError(f"S {S.shape}, P {P.shape} must both be (len(blobs), len(cols))")
-    img = cv2.resize(np.ascontiguousarray(rgb), None, fx=scale, fy=scale,
-                     interpolation=cv2.INTER_NEAREST)
+    img = cv2.resize(
+        np.ascontiguousarray(rgb), None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST
+    )
     font = cv2.FONT_HERSHEY_SIMPLEX
     for i, b in enumerate(blobs):
         contour = (np.asarray(b.contour_px) * scale + scale / 2.0).astype(np.int32)

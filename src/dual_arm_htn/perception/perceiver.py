@@ -12,7 +12,7 @@ Typical use::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -83,11 +83,15 @@ class PerceptionParams:
                 try:
                     lo, hi = (tuple(int(v) for v in b) for b in box)
                 except (TypeError, ValueError):
-                    raise ConfigError(f"hsv_ranges.{colour}: box {box!r} is not [[h,s,v],[h,s,v]]")
+                    raise ConfigError(
+                        f"hsv_ranges.{colour}: box {box!r} is not [[h,s,v],[h,s,v]]"
+                    ) from None
                 if len(lo) != 3 or len(hi) != 3 or any(a > b for a, b in zip(lo, hi)):
                     raise ConfigError(f"hsv_ranges.{colour}: box {box!r} needs 3 values, lo <= hi")
                 if not (0 <= lo[0] and hi[0] <= 180 and 0 <= min(lo[1:]) and max(hi[1:]) <= 255):
-                    raise ConfigError(f"hsv_ranges.{colour}: box {box!r} outside H 0-180, S/V 0-255")
+                    raise ConfigError(
+                        f"hsv_ranges.{colour}: box {box!r} outside H 0-180, S/V 0-255"
+                    )
                 boxes.append((lo, hi))
             if not boxes:
                 raise ConfigError(f"hsv_ranges.{colour}: needs at least one box")
@@ -102,9 +106,19 @@ class PerceptionParams:
                     values[k] = float(values[k])
         except (TypeError, ValueError) as e:
             raise ConfigError(f"perception parameter has a wrong type: {e}") from None
-        positive = ("min_area_ratio", "max_area_ratio", "side_depth_tol", "coarse_step_deg",
-                    "fine_step_deg", "sinkhorn_tol", "track_gate", "close_look_radius",
-                    "image_timeout", "tf_timeout", "sinkhorn_max_iter")
+        positive = (
+            "min_area_ratio",
+            "max_area_ratio",
+            "side_depth_tol",
+            "coarse_step_deg",
+            "fine_step_deg",
+            "sinkhorn_tol",
+            "track_gate",
+            "close_look_radius",
+            "image_timeout",
+            "tf_timeout",
+            "sinkhorn_max_iter",
+        )
         for k in positive:
             if not values[k] > 0:
                 raise ConfigError(f"perception parameter {k!r} must be > 0, got {values[k]}")
@@ -244,7 +258,7 @@ class BlobTracker:
         pairs.sort()
         ids: List[Optional[int]] = [None] * len(colours)
         used = set()
-        for d, i, tid in pairs:
+        for _d, i, tid in pairs:
             if ids[i] is None and tid not in used:
                 ids[i] = tid
                 used.add(tid)
@@ -268,8 +282,12 @@ class Perceiver:
     :param world: config/world.yaml (table top, close-look point).
     """
 
-    def __init__(self, params: PerceptionParams, puzzle: Optional[Puzzle] = None,
-                 world: Optional[dict] = None):
+    def __init__(
+        self,
+        params: PerceptionParams,
+        puzzle: Optional[Puzzle] = None,
+        world: Optional[dict] = None,
+    ):
         self.params = params
         self.puzzle = puzzle or load_puzzle()
         self.world = world or load_world()
@@ -281,8 +299,10 @@ class Perceiver:
         self._area_limits = {}
         for colour in self.puzzle.colours:
             areas = [self.puzzle.shapes[s].area for s in self.puzzle.shapes_of(colour)]
-            self._area_limits[colour] = (params.min_area_ratio * min(areas),
-                                         params.max_area_ratio * max(areas))
+            self._area_limits[colour] = (
+                params.min_area_ratio * min(areas),
+                params.max_area_ratio * max(areas),
+            )
 
     # ---------------------------------------------------------------- segmentation
     def colour_masks(self, rgb: np.ndarray) -> Dict[str, np.ndarray]:
@@ -304,9 +324,14 @@ class Perceiver:
             masks[colour] = m
         return masks
 
-    def _components(self, rgb: np.ndarray, depth: np.ndarray, camera: Camera,
-                    roi: Optional[Tuple[int, int, int, int]] = None,
-                    min_pixels: int = 12) -> List[_Component]:
+    def _components(
+        self,
+        rgb: np.ndarray,
+        depth: np.ndarray,
+        camera: Camera,
+        roi: Optional[Tuple[int, int, int, int]] = None,
+        min_pixels: int = 12,
+    ) -> List[_Component]:
         """Connected components of every colour mask, with their face mask and depth.
 
         :param roi: (u0, v0, u1, v1) part of the image to look at (default: all of it).
@@ -365,8 +390,9 @@ class Perceiver:
         """Blur of the image the masks are taken from: the camera's and the denoising's."""
         return math.hypot(self.params.template_blur_px, self.params.denoise_blur_px)
 
-    def _coverage_threshold(self, depth: np.ndarray, colour_mask: np.ndarray, box,
-                            d_face: float) -> float:
+    def _coverage_threshold(
+        self, depth: np.ndarray, colour_mask: np.ndarray, box, d_face: float
+    ) -> float:
         """The fraction of a pixel's area that the piece must cover for the camera's (blurred)
         colour there to enter the colour mask, estimated from the image itself.
 
@@ -396,26 +422,38 @@ class Perceiver:
         n, lab = cv2.connectedComponents(near, connectivity=8)
         ids = np.unique(lab[on])
         face = np.isin(lab, ids[ids > 0])
-        cover = cv2.GaussianBlur(face.astype(np.float32), (0, 0), blur,
-                                 borderType=cv2.BORDER_CONSTANT)
+        cover = cv2.GaussianBlur(
+            face.astype(np.float32), (0, 0), blur, borderType=cv2.BORDER_CONSTANT
+        )
         vals = np.sort(cover[face])
         if k >= vals.size:
             return float(min(max(vals[0] - 1e-3, 0.05), 0.95))
         return float(min(max(0.5 * (vals[-k] + vals[-k - 1]), 0.05), 0.95))
 
-    def _match(self, comp: _Component, camera: Camera, shapes: Sequence[str],
-               mirror: Tuple[bool, ...]) -> Dict[str, Match]:
+    def _match(
+        self, comp: _Component, camera: Camera, shapes: Sequence[str], mirror: Tuple[bool, ...]
+    ) -> Dict[str, Match]:
         a = camera.plane_to_image(comp.depth)
         return {
-            s: best_alignment(comp.face, comp.origin, comp.centroid, self.puzzle.shapes[s].polygon,
-                              self.puzzle.shapes[s].symmetry, a, mirror,
-                              self.params.coarse_step_deg, self.params.fine_step_deg,
-                              self.total_blur_px, comp.threshold)
+            s: best_alignment(
+                comp.face,
+                comp.origin,
+                comp.centroid,
+                self.puzzle.shapes[s].polygon,
+                self.puzzle.shapes[s].symmetry,
+                a,
+                mirror,
+                self.params.coarse_step_deg,
+                self.params.fine_step_deg,
+                self.total_blur_px,
+                comp.threshold,
+            )
             for s in shapes
         }
 
-    def similarity_row(self, matches: Dict[str, Match], shapes: Sequence[str],
-                       size_px: Optional[float] = None) -> np.ndarray:
+    def similarity_row(
+        self, matches: Dict[str, Match], shapes: Sequence[str], size_px: Optional[float] = None
+    ) -> np.ndarray:
         """S entries from the XOR scores x, a likelihood of the footprint given the blob:
         exp(-max(0, x_ref - x) / T), floored so that the colour block stays positive (raw scores
         when the temperature is 0).
@@ -434,7 +472,11 @@ class Perceiver:
         t = self.params.similarity_temperature
         if t > 0:
             if size_px is not None and size_px > 0:
-                t = t * (self.params.similarity_reference_px / float(size_px)) ** self.params.similarity_size_exponent
+                t = (
+                    t
+                    * (self.params.similarity_reference_px / float(size_px))
+                    ** self.params.similarity_size_exponent
+                )
             deficit = np.maximum(0.0, self.params.similarity_reference_score - score)
             sim = np.exp(-deficit / t)
         else:
@@ -448,8 +490,9 @@ class Perceiver:
 
     @staticmethod
     def _contour(comp: _Component) -> np.ndarray:
-        cs, _ = cv2.findContours(comp.face.astype(np.uint8), cv2.RETR_EXTERNAL,
-                                 cv2.CHAIN_APPROX_NONE)
+        cs, _ = cv2.findContours(
+            comp.face.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE
+        )
         c = max(cs, key=len).reshape(-1, 2).astype(float)
         return c + np.asarray(comp.origin, dtype=float)
 
@@ -458,14 +501,25 @@ class Perceiver:
         """Bounding box of the table top's image (pieces lie on it), with a few pixels' margin."""
         (cx, cy), (sx, sy) = self.world["table"]["center"], self.world["table"]["size"]
         z = self.table_z + self.params.table_face_max_dz
-        corners = np.array([[cx + a * sx / 2, cy + b * sy / 2, zz] for a in (-1, 1) for b in (-1, 1)
-                            for zz in (self.table_z, z)])
+        corners = np.array(
+            [
+                [cx + a * sx / 2, cy + b * sy / 2, zz]
+                for a in (-1, 1)
+                for b in (-1, 1)
+                for zz in (self.table_z, z)
+            ]
+        )
         uv = camera.project(corners)
-        return (int(uv[:, 0].min()) - 4, int(uv[:, 1].min()) - 4,
-                int(uv[:, 0].max()) + 5, int(uv[:, 1].max()) + 5)
+        return (
+            int(uv[:, 0].min()) - 4,
+            int(uv[:, 1].min()) - 4,
+            int(uv[:, 0].max()) + 5,
+            int(uv[:, 1].max()) + 5,
+        )
 
-    def observe(self, rgb: np.ndarray, depth: np.ndarray, camera: Camera,
-                stamp: float = 0.0) -> Observation:
+    def observe(
+        self, rgb: np.ndarray, depth: np.ndarray, camera: Camera, stamp: float = 0.0
+    ) -> Observation:
         """Segment the table view: blobs (world position, yaw, area, isolation, similarity) and the
         belief over every shape of the colours seen.
 
@@ -504,9 +558,22 @@ class Perceiver:
             sim = self.similarity_row(matches, shapes, self.size_px(comp))
             best = shapes[int(np.argmax(sim))]
             iso = self._isolation(k, outlines, [c.centroid for c, _, _ in comps], camera)
-            blobs.append(BlobObservation(bid, comp.colour, base, matches[best].yaw, area, iso,
-                                         tuple(shapes), sim, matches, comp.centroid,
-                                         outlines[k][0], comp.depth))
+            blobs.append(
+                BlobObservation(
+                    bid,
+                    comp.colour,
+                    base,
+                    matches[best].yaw,
+                    area,
+                    iso,
+                    tuple(shapes),
+                    sim,
+                    matches,
+                    comp.centroid,
+                    outlines[k][0],
+                    comp.depth,
+                )
+            )
         blobs.sort(key=lambda b: b.id)
         colours_seen = {b.colour for b in blobs}
         cols = [s for s in self.puzzle.shape_names if self.puzzle.shapes[s].colour in colours_seen]
@@ -514,8 +581,13 @@ class Perceiver:
         for i, b in enumerate(blobs):
             for s, v in zip(b.shapes, b.similarity):
                 S[i, cols.index(s)] = v
-        belief = Belief.from_similarity([str(b.id) for b in blobs], cols, S,
-                                        self.params.sinkhorn_tol, self.params.sinkhorn_max_iter)
+        belief = Belief.from_similarity(
+            [str(b.id) for b in blobs],
+            cols,
+            S,
+            self.params.sinkhorn_tol,
+            self.params.sinkhorn_max_iter,
+        )
         self.last = Observation(blobs, belief, stamp)
         return self.last
 
@@ -537,9 +609,9 @@ class Perceiver:
         return math.sqrt(best)
 
     # ---------------------------------------------------------------- close look
-    def close_look_similarity(self, rgb: np.ndarray, depth: np.ndarray, camera: Camera,
-                              colour: str) -> Tuple[Tuple[str, ...], np.ndarray, _Component,
-                                                    Dict[str, Match]]:
+    def close_look_similarity(
+        self, rgb: np.ndarray, depth: np.ndarray, camera: Camera, colour: str
+    ) -> Tuple[Tuple[str, ...], np.ndarray, _Component, Dict[str, Match]]:
         """Similarity row of the piece held at the close-look pose, over its colour's shapes.
 
         The held piece is the largest blob of ``colour`` near the image of the close-look point; its
@@ -556,8 +628,12 @@ class Perceiver:
         # Look only within close_look_radius (+ the largest piece) of the point, at the close range.
         d_near = float(camera.depth_of(self.close_look_point)[0]) - 0.1
         r_px = (self.params.close_look_radius + 0.06) * camera.K[0, 0] / max(d_near, 0.05)
-        roi = (target_px[0] - r_px, target_px[1] - r_px, target_px[0] + r_px + 1,
-               target_px[1] + r_px + 1)
+        roi = (
+            target_px[0] - r_px,
+            target_px[1] - r_px,
+            target_px[0] + r_px + 1,
+            target_px[1] + r_px + 1,
+        )
         best = None
         for comp in self._components(rgb, depth, camera, roi):
             if comp.colour != colour:
@@ -582,8 +658,9 @@ class Perceiver:
         sim = self.similarity_row(matches, shapes, self.size_px(best))
         return tuple(shapes), sim, best, matches
 
-    def examine(self, rgb: np.ndarray, depth: np.ndarray, camera: Camera,
-                blob_id: int) -> ExamineResult:
+    def examine(
+        self, rgb: np.ndarray, depth: np.ndarray, camera: Camera, blob_id: int
+    ) -> ExamineResult:
         """Close look at ``blob_id`` (of the last observation), held at the close-look pose: its new
         similarity row, and the last belief with that row replaced and rescaled.
 
@@ -597,10 +674,20 @@ class Perceiver:
         row = {s: v for s, v in zip(shapes, sim) if s in belief.cols}
         new_belief = belief.with_row(str(blob.id), row)
         shown = tuple(s for s in shapes if s in belief.cols)
-        held = BlobObservation(blob.id, blob.colour, blob.position, 0.0,
-                               comp.n_pixels * camera.pixel_area(comp.depth), blob.isolation,
-                               shown, np.array([row[s] for s in shown]), matches, comp.centroid,
-                               self._contour(comp), comp.depth)
+        held = BlobObservation(
+            blob.id,
+            blob.colour,
+            blob.position,
+            0.0,
+            comp.n_pixels * camera.pixel_area(comp.depth),
+            blob.isolation,
+            shown,
+            np.array([row[s] for s in shown]),
+            matches,
+            comp.centroid,
+            self._contour(comp),
+            comp.depth,
+        )
         best = shown[int(np.argmax(held.similarity))]
         held.yaw = matches[best].yaw
         self.last = Observation(self.last.blobs, new_belief, self.last.stamp)

@@ -17,6 +17,7 @@ from dual_arm_htn.config import Puzzle
 from dual_arm_htn.perception.camera import Camera
 from dual_arm_htn.perception.xor import fill_polygon
 
+
 @dataclass(frozen=True)
 class SyntheticPiece:
     """A piece to draw.
@@ -83,7 +84,7 @@ def render(
         disc = np.stack([cx + r * np.cos(ang), cy + r * np.sin(ang), np.full(40, cz)], axis=1)
         items.append((float(camera.depth_of(disc).mean()), disc, disc, np.asarray(col, np.float32)))
     # Far to near so that nearer surfaces overwrite.
-    for d, face, far, col in sorted(items, key=lambda t: -t[0]):
+    for _d, face, far, col in sorted(items, key=lambda t: -t[0]):
         f_px, b_px = camera.project(face), camera.project(far)
         d_face = float(camera.depth_of(face).mean())
         d_far = float(camera.depth_of(far).mean())

@@ -70,16 +70,18 @@ def inset(vertices_px: np.ndarray, d: float = 0.5) -> np.ndarray:
     return v + d * m / denom
 
 
-def rasterize(vertices_px: np.ndarray, shape: Tuple[int, int], origin=(0, 0),
-              inset_px: float = 0.5) -> np.ndarray:
+def rasterize(
+    vertices_px: np.ndarray, shape: Tuple[int, int], origin=(0, 0), inset_px: float = 0.5
+) -> np.ndarray:
     """Fill a polygon (pixel coordinates, pixel centres at integers) into a bool mask of ``shape``
     whose top-left pixel is ``origin`` (u0, v0): the pixels whose centre is inside, approximately.
 
     :param inset_px: see :func:`inset`; 0 when the caller has inset the polygon already.
     """
     mask = np.zeros(shape, np.uint8)
-    fill_polygon(mask, np.asarray(vertices_px, dtype=float) - np.asarray(origin, dtype=float), 1,
-                 inset_px)
+    fill_polygon(
+        mask, np.asarray(vertices_px, dtype=float) - np.asarray(origin, dtype=float), 1, inset_px
+    )
     return mask.view(bool)
 
 

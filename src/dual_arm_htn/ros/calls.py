@@ -53,7 +53,9 @@ class Service:
     def _get(self) -> rospy.ServiceProxy:
         with self._lock:
             if self._proxy is None:
-                self._proxy = rospy.ServiceProxy(self.name, self.srv_type, persistent=self.persistent)
+                self._proxy = rospy.ServiceProxy(
+                    self.name, self.srv_type, persistent=self.persistent
+                )
             return self._proxy
 
     def _drop(self) -> None:

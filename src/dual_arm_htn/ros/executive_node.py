@@ -11,10 +11,7 @@ whole system stops with it).
 from __future__ import annotations
 
 import json
-import os
-import sys
 import threading
-import time
 from pathlib import Path
 from typing import Dict, Tuple
 
@@ -93,7 +90,10 @@ class RosRobot:
         """Run a trajectory; (success, error, simulated seconds)."""
         goal = self._goal_cls(trajectory=trajectory_msg(trajectory))
         self.action.send_goal(goal)
-        limit = self.timeouts["trajectory_base"] + self.timeouts["trajectory_factor"] * trajectory.duration
+        limit = (
+            self.timeouts["trajectory_base"]
+            + self.timeouts["trajectory_factor"] * trajectory.duration
+        )
         done = wait_until(
             lambda: self.action.get_state() not in (GoalStatus.PENDING, GoalStatus.ACTIVE), limit
         )
@@ -104,8 +104,14 @@ class RosRobot:
         wait_until(lambda: self.action.get_result() is not None, 2.0)
         res = self.action.get_result()
         if res is None:
-            return False, (f"execute_trajectory: goal ended ({GoalStatus.to_string(self.action.get_state())}) "
-                           "without a result"), 0.0
+            return (
+                False,
+                (
+                    f"execute_trajectory: goal ended ({GoalStatus.to_string(self.action.get_state())}) "
+                    "without a result"
+                ),
+                0.0,
+            )
         self._wait_joints_after()
         return bool(res.success), res.error, float(res.duration)
 
@@ -194,9 +200,20 @@ def save_scene(path: Path, joints: Dict[str, Tuple[float, ...]], scenario: str, 
         return False
     world = World(scenario, seed)
     try:
-        pieces = [(p.id, (p.pose.position.x, p.pose.position.y, p.pose.position.z),
-                   (p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
-                    p.pose.orientation.w), p.inserted) for p in ws.pieces]
+        pieces = [
+            (
+                p.id,
+                (p.pose.position.x, p.pose.position.y, p.pose.position.z),
+                (
+                    p.pose.orientation.x,
+                    p.pose.orientation.y,
+                    p.pose.orientation.z,
+                    p.pose.orientation.w,
+                ),
+                p.inserted,
+            )
+            for p in ws.pieces
+        ]
         snapshot.mirror(world, joints, pieces)
         snapshot.save_png(path, snapshot.render_scene(world))
     finally:
@@ -222,8 +239,13 @@ def main() -> int:
     seed = _param("seed", 0, int)
     out = Path(_param("out", "out/run", str))
     timeouts = {k: float(v) for k, v in _param("timeouts", {}).items()}
-    for k, v in {"startup": 60.0, "gripper": 20.0, "perception": 20.0, "trajectory_base": 30.0,
-                 "trajectory_factor": 2.0}.items():
+    for k, v in {
+        "startup": 60.0,
+        "gripper": 20.0,
+        "perception": 20.0,
+        "trajectory_base": 30.0,
+        "trajectory_factor": 2.0,
+    }.items():
         timeouts.setdefault(k, v)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -239,12 +261,24 @@ def main() -> int:
         if phase == "plan" and not shown:
             # The annotated ceiling view of the first observation (every piece on the table).
             shown.append(save_image(perception.last_image, out / "perception.png"))
-        line = (f"[progress] {phase:8s} inserted {m.inserted}/{m.pieces} replans {m.replans} "
-                f"mistakes {m.mistakes} plan {m.plan_s:.2f} s exec {m.exec_s:.1f} s | {message}")
+        line = (
+            f"[progress] {phase:8s} inserted {m.inserted}/{m.pieces} replans {m.replans} "
+            f"mistakes {m.mistakes} plan {m.plan_s:.2f} s exec {m.exec_s:.1f} s | {message}"
+        )
         print(line, flush=True)
-        pub.publish(Progress(phase=phase, piece=piece, message=message, inserted=m.inserted,
-                             pieces=m.pieces, replans=m.replans if m.replans is not None else -1,
-                             mistakes=m.mistakes, plan_s=m.plan_s, exec_s=m.exec_s))
+        pub.publish(
+            Progress(
+                phase=phase,
+                piece=piece,
+                message=message,
+                inserted=m.inserted,
+                pieces=m.pieces,
+                replans=m.replans if m.replans is not None else -1,
+                mistakes=m.mistakes,
+                plan_s=m.plan_s,
+                exec_s=m.exec_s,
+            )
+        )
 
     robot = RosRobot(timeouts)
     perception = RosPerception(timeouts)
@@ -272,17 +306,29 @@ def main() -> int:
         save_image(perception.last_image, out / "perception.png")
     save_scene(out / "scene_after.png", robot.joints(), scenario, seed)
     (out / "plan.txt").write_text(
-        "\n\n".join(f"=== plan {i + 1} ===\n{p}\n\n{t}" for i, (p, t) in
-                    enumerate(zip(result.plans, result.trees))) + "\n")
+        "\n\n".join(
+            f"=== plan {i + 1} ===\n{p}\n\n{t}"
+            for i, (p, t) in enumerate(zip(result.plans, result.trees))
+        )
+        + "\n"
+    )
     metrics = result.metrics.as_dict()
     (out / "metrics.json").write_text(json.dumps(metrics) + "\n")
     with open(out / "replans.json", "w") as f:
         json.dump({"replan_s": result.replan_times}, f)
     m = result.metrics
-    pub.publish(Progress(phase="finished" if result.solved else "stopped", message=result.reason,
-                         inserted=m.inserted, pieces=m.pieces,
-                         replans=m.replans if m.replans is not None else -1, mistakes=m.mistakes,
-                         plan_s=m.plan_s, exec_s=m.exec_s))
+    pub.publish(
+        Progress(
+            phase="finished" if result.solved else "stopped",
+            message=result.reason,
+            inserted=m.inserted,
+            pieces=m.pieces,
+            replans=m.replans if m.replans is not None else -1,
+            mistakes=m.mistakes,
+            plan_s=m.plan_s,
+            exec_s=m.exec_s,
+        )
+    )
     print(f"[progress] {'finished' if result.solved else 'stopped'}  {result.reason}", flush=True)
     print(json.dumps(metrics), flush=True)
     return 0 if result.solved else 1

@@ -26,8 +26,11 @@ def pose_msg(p: Pose):
 def trajectory_from_msg(msg) -> Trajectory:
     """Plain :class:`Trajectory` of a trajectory_msgs/JointTrajectory."""
     pts = tuple(
-        TrajectoryPoint(tuple(pt.positions), tuple(pt.velocities) or (0.0,) * len(pt.positions),
-                        pt.time_from_start.to_sec())
+        TrajectoryPoint(
+            tuple(pt.positions),
+            tuple(pt.velocities) or (0.0,) * len(pt.positions),
+            pt.time_from_start.to_sec(),
+        )
         for pt in msg.points
     )
     return Trajectory(tuple(msg.joint_names), pts)
@@ -41,8 +44,13 @@ def trajectory_to_msg(traj: Trajectory):
     msg = JointTrajectory()
     msg.joint_names = list(traj.joint_names)
     for p in traj.points:
-        msg.points.append(JointTrajectoryPoint(positions=list(p.positions), velocities=list(p.velocities),
-                                               time_from_start=rospy.Duration.from_sec(p.time_from_start)))
+        msg.points.append(
+            JointTrajectoryPoint(
+                positions=list(p.positions),
+                velocities=list(p.velocities),
+                time_from_start=rospy.Duration.from_sec(p.time_from_start),
+            )
+        )
     return msg
 
 
@@ -57,8 +65,9 @@ class RosGeometry(Geometry):
     :raises CallError: the services did not appear within ``wait``.
     """
 
-    def __init__(self, ns: str = "motion", timeout: float = 10.0, time_limit: float = 0.0,
-                 wait: float = 30.0):
+    def __init__(
+        self, ns: str = "motion", timeout: float = 10.0, time_limit: float = 0.0, wait: float = 30.0
+    ):
         from dual_arm_htn.srv import CheckState, ComputeIK, PlanCartesian, PlanMotion, UpdateScene
 
         self.time_limit = time_limit
@@ -74,8 +83,14 @@ class RosGeometry(Geometry):
     def ik(self, arm, pose, seed=None, other_joints=None):
         """See :meth:`Geometry.ik`."""
         try:
-            r = self._ik(arm=arm, pose=pose_msg(pose), seed=list(seed or []), timeout=0.0,
-                         avoid_collisions=True, other_joints=list(other_joints or []))
+            r = self._ik(
+                arm=arm,
+                pose=pose_msg(pose),
+                seed=list(seed or []),
+                timeout=0.0,
+                avoid_collisions=True,
+                other_joints=list(other_joints or []),
+            )
         except CallError as e:
             return IkResult(False, f"transport: {e}")
         return IkResult(r.success, r.error, tuple(r.joints))
@@ -83,10 +98,14 @@ class RosGeometry(Geometry):
     def plan(self, arm, start, goal=None, goal_poses=None, other_joints=None):
         """See :meth:`Geometry.plan`."""
         try:
-            r = self._plan(arm=arm, start=list(start), goal=list(goal) if goal is not None else [],
-                           goal_poses=[pose_msg(p) for p in (goal_poses or [])],
-                           other_joints=list(other_joints) if other_joints is not None else [],
-                           time_limit=self.time_limit)
+            r = self._plan(
+                arm=arm,
+                start=list(start),
+                goal=list(goal) if goal is not None else [],
+                goal_poses=[pose_msg(p) for p in (goal_poses or [])],
+                other_joints=list(other_joints) if other_joints is not None else [],
+                time_limit=self.time_limit,
+            )
         except CallError as e:
             return MotionResult(False, f"transport: {e}")
         if not r.success:
@@ -96,14 +115,22 @@ class RosGeometry(Geometry):
     def plan_cartesian(self, arm, start, waypoints, other_joints=None, check_collisions=True):
         """See :meth:`Geometry.plan_cartesian`; a partial path (fraction < 1) is a failure."""
         try:
-            r = self._cart(arm=arm, start=list(start), waypoints=[pose_msg(p) for p in waypoints],
-                           other_joints=list(other_joints) if other_joints is not None else [],
-                           max_step=0.0, check_collisions=check_collisions)
+            r = self._cart(
+                arm=arm,
+                start=list(start),
+                waypoints=[pose_msg(p) for p in waypoints],
+                other_joints=list(other_joints) if other_joints is not None else [],
+                max_step=0.0,
+                check_collisions=check_collisions,
+            )
         except CallError as e:
             return MotionResult(False, f"transport: {e}")
         if not r.success or r.fraction < 1.0 - 1e-6:
-            return MotionResult(False, r.error or f"motion/plan_cartesian {arm}: only "
-                                f"{100 * r.fraction:.0f}% of the line")
+            return MotionResult(
+                False,
+                r.error
+                or f"motion/plan_cartesian {arm}: only " f"{100 * r.fraction:.0f}% of the line",
+            )
         return MotionResult(True, "", r.duration, trajectory_from_msg(r.trajectory), r.cached)
 
     def check(self, picker_joints, catcher_joints):
@@ -114,16 +141,29 @@ class RosGeometry(Geometry):
             return CheckResult(False, f"transport: {e}")
         return CheckResult(r.success, r.error, r.in_collision, tuple(r.contacts))
 
-    def update_scene(self, pieces, held="", held_shape="", held_colour="",
-                     held_pose_in_tool: Optional[Pose] = None):
+    def update_scene(
+        self,
+        pieces,
+        held="",
+        held_shape="",
+        held_colour="",
+        held_pose_in_tool: Optional[Pose] = None,
+    ):
         """See :meth:`Geometry.update_scene`; -1 when the server refused or was unreachable."""
         from dual_arm_htn.msg import SceneObject
 
-        objs = [SceneObject(id=p.id, shape=p.shape, colour=p.colour, pose=pose_msg(p.pose))
-                for p in pieces]
+        objs = [
+            SceneObject(id=p.id, shape=p.shape, colour=p.colour, pose=pose_msg(p.pose))
+            for p in pieces
+        ]
         try:
-            r = self._scene(pieces=objs, held=held, held_shape=held_shape, held_colour=held_colour,
-                            held_pose_in_tool=pose_msg(held_pose_in_tool or Pose((0.0, 0.0, 0.0))))
+            r = self._scene(
+                pieces=objs,
+                held=held,
+                held_shape=held_shape,
+                held_colour=held_colour,
+                held_pose_in_tool=pose_msg(held_pose_in_tool or Pose((0.0, 0.0, 0.0))),
+            )
         except CallError:
             return -1
         return r.scene_version if r.success else -1

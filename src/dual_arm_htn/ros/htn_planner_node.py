@@ -20,10 +20,10 @@ import numpy as np
 import rospy
 
 from dual_arm_htn.config import ARMS, N_JOINTS, ConfigError
+from dual_arm_htn.executive.runner import BeliefBook, Observation
 from dual_arm_htn.htn import HtnConfig, Planner, State
 from dual_arm_htn.htn.plan import Plan, Trajectory, TrajectoryPoint
 from dual_arm_htn.ros.calls import CallError, Service
-from dual_arm_htn.executive.runner import BeliefBook, Observation
 from dual_arm_htn.ros.geometry_client import RosGeometry, trajectory_to_msg
 
 NODE_KEYS = ("timeout", "startup_timeout")
@@ -78,13 +78,15 @@ class HtnPlannerNode:
     """The node's state: the planner, the last observation and the joint states."""
 
     def __init__(self, params: Dict):
-        from dual_arm_htn.srv import Observe
         from sensor_msgs.msg import JointState
+
+        from dual_arm_htn.srv import Observe
 
         self.timeout = params["timeout"]
         self.observe = Service("perception/observe", Observe, self.timeout, persistent=True)
-        self.planner = Planner(params["cfg"], RosGeometry(timeout=self.timeout,
-                                                          wait=params["startup_timeout"]))
+        self.planner = Planner(
+            params["cfg"], RosGeometry(timeout=self.timeout, wait=params["startup_timeout"])
+        )
         self._joints: Dict[str, Optional[List[float]]] = {a: None for a in ARMS}
         self._last_obs = None
         self._lock = threading.Lock()
@@ -130,8 +132,12 @@ class HtnPlannerNode:
                 self._last_obs = obs
             obs = self._last_obs
             n, m = len(obs.S.rows), len(obs.S.cols)
-            seen = Observation(list(obs.blobs), list(obs.S.rows), list(obs.S.cols),
-                               np.array(obs.S.data, dtype=float).reshape(n, m))
+            seen = Observation(
+                list(obs.blobs),
+                list(obs.S.rows),
+                list(obs.S.cols),
+                np.array(obs.S.data, dtype=float).reshape(n, m),
+            )
             blobs, S = self.book.similarity(seen)
             try:
                 state = State.from_observation(blobs, S, dict(self._joints))
@@ -141,8 +147,10 @@ class HtnPlannerNode:
             unknown = [p for p in req.pieces if p not in state.pieces()]
             if unknown:
                 resp.success = False
-                resp.error = (f"unknown piece(s) {', '.join(unknown)}: the observed blobs are "
-                              f"{', '.join(state.pieces()) or 'none'}")
+                resp.error = (
+                    f"unknown piece(s) {', '.join(unknown)}: the observed blobs are "
+                    f"{', '.join(state.pieces()) or 'none'}"
+                )
                 return resp
             plan: Plan = self.planner.plan_sequence(state, strategy, list(req.pieces) or None)
         return self.response(plan, resp)
@@ -173,12 +181,12 @@ def main() -> None:
         params = read_params()
     except ConfigError as e:
         rospy.logfatal(str(e))
-        raise SystemExit(2)
+        raise SystemExit(2) from None
     try:
         node = HtnPlannerNode(params)
     except CallError as e:
         rospy.logfatal(f"htn_planner: {e}")
-        raise SystemExit(3)
+        raise SystemExit(3) from None
     rospy.Service("htn/plan", HtnPlan, node.handle)
     rospy.loginfo("htn_planner: ready")
     rospy.spin()

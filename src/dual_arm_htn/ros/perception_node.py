@@ -28,7 +28,7 @@ from dual_arm_htn.msg import Blob, LabeledMatrix
 from dual_arm_htn.perception.belief import Belief, ScalingError
 from dual_arm_htn.perception.camera import Camera, camera_from_world_yaml
 from dual_arm_htn.perception.debug import draw_debug
-from dual_arm_htn.perception.perceiver import PerceptionError, PerceptionParams, Perceiver
+from dual_arm_htn.perception.perceiver import Perceiver, PerceptionError, PerceptionParams
 from dual_arm_htn.srv import Examine, ExamineResponse, Observe, ObserveResponse
 
 WORLD_FRAME = "world"
@@ -88,11 +88,13 @@ def labeled(belief: Belief, which: str) -> LabeledMatrix:
 
 
 def _quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 class PerceptionNode:
@@ -115,8 +117,9 @@ class PerceptionNode:
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         self.debug_pub = rospy.Publisher("perception/debug_image", Image, queue_size=1, latch=True)
         rospy.Subscriber("kinect/rgb/image_raw", Image, self._on_rgb, queue_size=1, buff_size=2**24)
-        rospy.Subscriber("kinect/depth/image_raw", Image, self._on_depth, queue_size=1,
-                         buff_size=2**24)
+        rospy.Subscriber(
+            "kinect/depth/image_raw", Image, self._on_depth, queue_size=1, buff_size=2**24
+        )
         rospy.Subscriber("kinect/rgb/camera_info", CameraInfo, self._on_info, queue_size=1)
         self.observe_srv = rospy.Service("perception/observe", Observe, self.observe)
         self.examine_srv = rospy.Service("perception/examine", Examine, self.examine)
@@ -143,8 +146,12 @@ class PerceptionNode:
         with self._cond:
             while True:
                 rgb, depth = self._rgb, self._depth
-                if (rgb is not None and depth is not None and rgb.header.stamp >= since
-                        and depth.header.stamp >= since):
+                if (
+                    rgb is not None
+                    and depth is not None
+                    and rgb.header.stamp >= since
+                    and depth.header.stamp >= since
+                ):
                     return rgb, depth, self._info
                 left = deadline - time.monotonic()
                 if left <= 0 or rospy.is_shutdown():
@@ -165,7 +172,8 @@ class PerceptionNode:
             if time.monotonic() >= deadline or rospy.is_shutdown():
                 raise tf2_ros.LookupException(
                     f"no transform {WORLD_FRAME} -> {OPTICAL_FRAME} within "
-                    f"{self.params.tf_timeout:.1f} s")
+                    f"{self.params.tf_timeout:.1f} s"
+                )
             time.sleep(0.02)
 
     def _camera(self, info: Optional[CameraInfo], stamp: rospy.Time, shape) -> Camera:
@@ -182,11 +190,16 @@ class PerceptionNode:
                 T = np.eye(4)
                 T[:3, :3] = _quat_to_matrix(q.x, q.y, q.z, q.w)
                 T[:3, 3] = (t.x, t.y, t.z)
-            except (tf2_ros.LookupException, tf2_ros.ConnectivityException,
-                    tf2_ros.ExtrapolationException) as e:
+            except (
+                tf2_ros.LookupException,
+                tf2_ros.ConnectivityException,
+                tf2_ros.ExtrapolationException,
+            ) as e:
                 if not self._warned_tf:
-                    rospy.logwarn(f"perception: no TF {WORLD_FRAME} -> {OPTICAL_FRAME} ({e}); "
-                                  "using config/world.yaml's camera pose")
+                    rospy.logwarn(
+                        f"perception: no TF {WORLD_FRAME} -> {OPTICAL_FRAME} ({e}); "
+                        "using config/world.yaml's camera pose"
+                    )
                     self._warned_tf = True
         return Camera(K, T, shape[1], shape[0])
 
@@ -224,9 +237,13 @@ class PerceptionNode:
             res.S, res.P = labeled(obs.belief, "S"), labeled(obs.belief, "P")
             res.stamp = stamp.to_sec()
             res.success = True
-            self.debug_pub.publish(rgb_to_image(
-                draw_debug(rgb, obs.blobs, obs.belief.S, obs.belief.P, obs.belief.cols),
-                stamp, OPTICAL_FRAME))
+            self.debug_pub.publish(
+                rgb_to_image(
+                    draw_debug(rgb, obs.blobs, obs.belief.S, obs.belief.P, obs.belief.cols),
+                    stamp,
+                    OPTICAL_FRAME,
+                )
+            )
         except (ImageError, PerceptionError, ScalingError, ValueError) as e:
             res.error = f"observe: {e}"
             rospy.logwarn(f"perception: {res.error}")
@@ -245,10 +262,19 @@ class PerceptionNode:
             res.S, res.P = labeled(out.belief, "S"), labeled(out.belief, "P")
             res.success = True
             i = out.belief.rows.index(str(out.blob.id))
-            self.debug_pub.publish(rgb_to_image(
-                draw_debug(rgb, [out.blob], out.belief.S[i:i + 1], out.belief.P[i:i + 1],
-                           out.belief.cols),
-                stamp, OPTICAL_FRAME))
+            self.debug_pub.publish(
+                rgb_to_image(
+                    draw_debug(
+                        rgb,
+                        [out.blob],
+                        out.belief.S[i : i + 1],
+                        out.belief.P[i : i + 1],
+                        out.belief.cols,
+                    ),
+                    stamp,
+                    OPTICAL_FRAME,
+                )
+            )
         except (ImageError, PerceptionError, ScalingError, ValueError, KeyError) as e:
             res.error = f"examine: {e}"
             rospy.logwarn(f"perception: {res.error}")
@@ -262,5 +288,5 @@ def main() -> None:
         PerceptionNode()
     except ConfigError as e:
         rospy.logfatal(f"perception: bad parameters: {e}")
-        raise SystemExit(2)
+        raise SystemExit(2) from None
     rospy.spin()

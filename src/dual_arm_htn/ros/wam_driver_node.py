@@ -126,7 +126,13 @@ class DriverParams:
         self.idle_rate = float(d["idle_rate"])
         self.service_timeout = float(d["service_timeout"])
         self.send_timeout = float(d["send_timeout"])
-        for name in ("clock_period", "state_period", "idle_rate", "service_timeout", "send_timeout"):
+        for name in (
+            "clock_period",
+            "state_period",
+            "idle_rate",
+            "service_timeout",
+            "send_timeout",
+        ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise SimError(f"~driver/{name} must be > 0, got {v}")
@@ -454,7 +460,7 @@ def main() -> None:
         driver = WamDriver(params)
     except (SimError, ScenarioError) as e:
         rospy.logfatal("wam_driver: %s", e)
-        raise SystemExit(1)
+        raise SystemExit(1) from None
     rospy.loginfo(
         "wam_driver: scenario %s (seed %d), %d pieces",
         driver.world.scenario_name,

@@ -5,7 +5,7 @@ states and ground-truth piece poses) into a local world to render it."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Dict, Iterable, Optional, Sequence, Tuple
+from typing import Dict, Iterable, Sequence, Tuple
 
 import numpy as np
 
@@ -26,7 +26,9 @@ def render_scene(
     fov_deg: float = 48.0,
 ) -> np.ndarray:
     """An oblique RGB view of the world (HxWx3 uint8), with shadows."""
-    rgb, _ = world.render_view(eye, target, (0, 0, 1), width, height, fov_deg, 0.05, 8.0, shadow=True)
+    rgb, _ = world.render_view(
+        eye, target, (0, 0, 1), width, height, fov_deg, 0.05, 8.0, shadow=True
+    )
     return rgb
 
 

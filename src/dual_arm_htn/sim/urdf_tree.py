@@ -143,9 +143,7 @@ class UrdfTree:
             cur = j.parent
         return cur, t
 
-    def part_at(
-        self, carrier: str, members: Dict[str, np.ndarray], point: np.ndarray
-    ) -> str:
+    def part_at(self, carrier: str, members: Dict[str, np.ndarray], point: np.ndarray) -> str:
         """Which of the URDF links merged into ``carrier`` (``members``: link -> its frame in the
         carrier's) has the collision primitive nearest to ``point`` (carrier frame)."""
         best, best_d = carrier, float("inf")

@@ -603,7 +603,9 @@ class World:
         arms and with the fixed set-up every step, the explicit pairs every ``self_check_every``."""
         for c in self._pb_contacts():  # one call: the robot's contacts with anything
             if c[8] < -PENETRATION and (c[2] == self.robot or c[2] == self.support):
-                return self._contact_text(c[3], c[4] if c[2] == self.robot else -1, c[8], c[5], c[6])
+                return self._contact_text(
+                    c[3], c[4] if c[2] == self.robot else -1, c[8], c[5], c[6]
+                )
         if tick % int(self.params["physics"]["self_check_every"]) == 0:
             hits = self._check_pairs(self._self_pairs)
             if hits:
@@ -651,7 +653,7 @@ class World:
         n = int(round(seconds / self.dt))
         for arm in ARMS:
             self._command(arm, self._hold[arm], np.zeros(N_JOINTS))
-        for k in range(n):
+        for _k in range(n):
             self._advance()
             if on_tick:
                 on_tick(self.sim_time)
@@ -935,7 +937,9 @@ class World:
         self._grasp = None
 
     def _hand_parts(self) -> List[int]:
-        return sorted({self.link[n] for n in ("picker_gripper_link", "picker_link_7", "picker_tool")})
+        return sorted(
+            {self.link[n] for n in ("picker_gripper_link", "picker_link_7", "picker_tool")}
+        )
 
     def _sync_held(self) -> None:
         """After a teleport of the picker, carry the held piece along (the constraint alone would
@@ -1082,7 +1086,7 @@ class World:
                     part_quat,
                     lowerLimits=lo,
                     upperLimits=hi,
-                    jointRanges=[h - l for l, h in zip(lo, hi)],
+                    jointRanges=[h - lo_ for lo_, h in zip(lo, hi)],
                     restPoses=[cur[n] for n in names],
                     maxNumIterations=50,
                     residualThreshold=1e-5,
@@ -1225,9 +1229,7 @@ class World:
         joints = {
             n: s[0]
             for a in ARMS
-            for n, s in zip(
-                self.arm_joints[a], self._pb_states(self.robot, self._motor_args[0][a])
-            )
+            for n, s in zip(self.arm_joints[a], self._pb_states(self.robot, self._motor_args[0][a]))
         }
         pieces = {}
         for pid, piece in self.pieces.items():
