@@ -40,6 +40,9 @@ setup: $(STAMPS)/venv
 build: setup
 	@mkdir -p $(WS)/src $(ROOT)/build && touch $(ROOT)/build/CATKIN_IGNORE $(ROOT)/build/rospack_nosubdirs
 	@[ -L $(WS)/src/dual_arm_htn ] || ln -s $(ROOT) $(WS)/src/dual_arm_htn
+	@# control_msgs (message definitions only) is a package of its own: catkin does not look for
+	@# packages inside one, so it is linked into the workspace beside dual_arm_htn.
+	@[ -L $(WS)/src/control_msgs ] || ln -s $(ROOT)/control_msgs $(WS)/src/control_msgs
 	cd $(WS) && catkin_make -j$(JOBS) -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON \
 	  -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS) > $(WS)/catkin_make.log 2>&1 || { tail -40 $(WS)/catkin_make.log; exit 1; }
 	cd $(WS) && catkin_make -j$(JOBS) tests >> $(WS)/catkin_make.log 2>&1 || { tail -40 $(WS)/catkin_make.log; exit 1; }

@@ -30,6 +30,7 @@
   <depend>visualization_msgs</depend>
   <depend>actionlib</depend>
   <depend>actionlib_msgs</depend>
+  <depend>control_msgs</depend>
   <depend>tf2_ros</depend>
   <depend>orocos_kdl</depend>
   <depend>kdl_parser</depend>
