@@ -198,7 +198,7 @@ def _grasp_off_examine_insert(w, perceiver, pid, off_deg, correct):
     """Grasp ``pid`` with the tool yaw ``off_deg`` away from the piece's true yaw, examine it at the
     close look, (optionally) correct, insert into its own cavity: the gripper's outcome."""
     from dual_arm_htn.sim import reference as ref
-    from dual_arm_htn.sim.geometry import quat_to_matrix
+    from dual_arm_htn.transforms import quat_to_matrix
 
     w.reset("s1_five_pieces", 0)
     obs = perceiver.observe(*_frame(w), stamp=w.sim_time)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from dual_arm_htn.sim import reference as ref
-from dual_arm_htn.sim.geometry import quat_to_matrix
 from dual_arm_htn.sim.scenarios import ScenarioError
 from dual_arm_htn.sim.world import SimError, World
+from dual_arm_htn.transforms import quat_to_matrix
 
 ARRIVAL_TOLERANCE = 0.01  # rad
 DURATION_TOLERANCE = 0.05  # relative

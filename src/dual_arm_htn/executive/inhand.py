@@ -40,6 +40,7 @@ import numpy as np
 
 from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
 from dual_arm_htn.profiles import trapezoidal_profile
+from dual_arm_htn.transforms import yaw_of_quat
 
 #: The joint whose axis is the picker's tool z axis (the TCP lies on it).
 WRIST_JOINT = "picker_joint_7"
@@ -102,12 +103,6 @@ def assumed_inhand_yaw(piece_yaw: float, grasp_tool_yaw: float) -> float:
 def measured_inhand_yaw(look_tool_yaw: float, view_yaw: float) -> float:
     """In-hand yaw from the close view: close-look tool yaw minus the mirrored footprint's yaw."""
     return look_tool_yaw - view_yaw
-
-
-def tool_yaw_of_quat(q: Sequence[float]) -> float:
-    """Yaw about world z of the x axis of a frame with quaternion (x, y, z, w)."""
-    x, y, z, w = (float(v) for v in q)
-    return math.atan2(2.0 * (x * y + z * w), 1.0 - 2.0 * (y * y + z * z))
 
 
 def correction(
@@ -291,7 +286,7 @@ def correct_plan(
             and "grasp_yaw" in sp
         ):
             assumed = assumed_inhand_yaw(float(sp["piece_yaw"]), float(sp["grasp_yaw"]))
-    measured = measured_inhand_yaw(tool_yaw_of_quat(look.orientation), view_yaw)
+    measured = measured_inhand_yaw(yaw_of_quat(look.orientation), view_yaw)
     # The remaining picker trajectories: after the examine segment in its step, then later steps.
     later = []
     j = next((i for i, g in enumerate(step.segments) if g is segment), len(step.segments))
@@ -321,7 +316,7 @@ def correct_held_plan(
     """
     if look is None or not math.isfinite(view_yaw):
         return Correction(0.0, 0.0, False, "in-hand yaw unknown: no correction"), None
-    measured = measured_inhand_yaw(tool_yaw_of_quat(look.orientation), view_yaw)
+    measured = measured_inhand_yaw(yaw_of_quat(look.orientation), view_yaw)
     later = [(s, i) for s in plan.steps for i in range(len(s.segments))]
     return _offset_later(later, 0.0, measured, symmetry, joints, params)
 

@@ -46,6 +46,7 @@ from dual_arm_htn.htn.poses import Poses, yaw_options
 from dual_arm_htn.htn.realise import run_spec
 from dual_arm_htn.htn.state import HOME, PoseId, State, moved, pose_text
 from dual_arm_htn.perception.belief import ScalingError
+from dual_arm_htn.transforms import yaw_quat
 
 CLOSE_LOOK: PoseId = ("close-look",)
 
@@ -139,7 +140,7 @@ class HtnDomain:
     def sync_scene(self, state: State) -> None:
         """Send the state's pieces (and the held one) to the geometry (memoised: only on change)."""
         pieces = [
-            ScenePiece(b, "", o.colour, Pose(o.position, _yaw_quat(o.yaw)))
+            ScenePiece(b, "", o.colour, Pose(o.position, tuple(float(v) for v in yaw_quat(o.yaw))))
             for b, o in sorted(state.objects.items())
             if b != state.holding
         ]
@@ -597,10 +598,6 @@ class HtnDomain:
     def m20(self, state: State, p1: PoseId, p2: PoseId):
         """robots_at -> picker first, then the catcher."""
         return [("robot_at", "picker", p1), ("robot_at", "catcher", p2)]
-
-
-def _yaw_quat(yaw: float) -> Tuple[float, float, float, float]:
-    return (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
 
 
 def _est_isolation(state: State, blob: str) -> float:

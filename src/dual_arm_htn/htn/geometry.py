@@ -27,6 +27,8 @@ import numpy as np
 
 from dual_arm_htn.config import ARMS, N_JOINTS, load_world
 from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
+from dual_arm_htn.transforms import quat_to_matrix, quat_tuple
+from dual_arm_htn.wam import WAM_DH, WAM_LIMITS
 
 Joints = Tuple[float, ...]
 
@@ -44,12 +46,12 @@ class Pose:
     @classmethod
     def from_matrix(cls, T: np.ndarray) -> "Pose":
         """From a 4x4 homogeneous transform."""
-        return cls(tuple(float(v) for v in T[:3, 3]), quat_from_matrix(T[:3, :3]))
+        return cls(tuple(float(v) for v in T[:3, 3]), quat_tuple(T[:3, :3]))
 
     def matrix(self) -> np.ndarray:
         """As a 4x4 homogeneous transform."""
         T = np.eye(4)
-        T[:3, :3] = matrix_from_quat(self.orientation)
+        T[:3, :3] = quat_to_matrix(self.orientation)
         T[:3, 3] = self.position
         return T
 
@@ -259,64 +261,6 @@ class CachedGeometry(Geometry):
             return version
 
 
-# ------------------------------------------------------------------------------------------------
-# Rotations
-# ------------------------------------------------------------------------------------------------
-def quat_from_matrix(R: np.ndarray) -> Tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w) of a rotation matrix, w >= 0."""
-    m = R
-    t = m[0, 0] + m[1, 1] + m[2, 2]
-    if t > 0:
-        s = math.sqrt(t + 1.0) * 2
-        w, x, y, z = (
-            0.25 * s,
-            (m[2, 1] - m[1, 2]) / s,
-            (m[0, 2] - m[2, 0]) / s,
-            (m[1, 0] - m[0, 1]) / s,
-        )
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        w, x, y, z = (
-            (m[2, 1] - m[1, 2]) / s,
-            0.25 * s,
-            (m[0, 1] + m[1, 0]) / s,
-            (m[0, 2] + m[2, 0]) / s,
-        )
-    elif m[1, 1] > m[2, 2]:
-        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        w, x, y, z = (
-            (m[0, 2] - m[2, 0]) / s,
-            (m[0, 1] + m[1, 0]) / s,
-            0.25 * s,
-            (m[1, 2] + m[2, 1]) / s,
-        )
-    else:
-        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        w, x, y, z = (
-            (m[1, 0] - m[0, 1]) / s,
-            (m[0, 2] + m[2, 0]) / s,
-            (m[1, 2] + m[2, 1]) / s,
-            0.25 * s,
-        )
-    q = np.array([x, y, z, w])
-    q /= np.linalg.norm(q)
-    if q[3] < 0:
-        q = -q
-    return tuple(float(v) for v in q)
-
-
-def matrix_from_quat(q: Sequence[float]) -> np.ndarray:
-    """Rotation matrix of a quaternion (x, y, z, w)."""
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 def _rot_error(R_goal: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Axis-angle vector (world frame) rotating R onto R_goal."""
     E = R_goal @ R.T
@@ -427,9 +371,6 @@ def joint_names(arm: str) -> Tuple[str, ...]:
 # ------------------------------------------------------------------------------------------------
 # The in-process model
 # ------------------------------------------------------------------------------------------------
-#: WAM DH (a, alpha, d) and limits, as in sim/urdf_model.py (the URDF's source).
-from dual_arm_htn.sim.urdf_model import WAM_DH, WAM_LIMITS  # noqa: E402
-
 _LO = np.array([lo for lo, _ in WAM_LIMITS])
 _HI = np.array([hi for _, hi in WAM_LIMITS])
 

@@ -27,8 +27,9 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from dual_arm_htn.config import Puzzle
-from dual_arm_htn.htn.geometry import Geometry, Pose, quat_from_matrix
+from dual_arm_htn.htn.geometry import Geometry, Pose
 from dual_arm_htn.htn.state import Obj, PoseId, State
+from dual_arm_htn.transforms import quat_tuple, rot_z
 
 #: Rotation of a held piece in the picker's tool frame (tool z down, piece z up, x shared).
 HELD_IN_TOOL = np.diag([1.0, -1.0, -1.0])
@@ -44,20 +45,15 @@ def wrap(a: float) -> float:
 FINGER_REACH = 0.052
 
 
-def _rz3(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-
-
 def tool_down(p: Sequence[float], yaw: float) -> Pose:
     """Tool z pointing down (world -z), tool x at ``yaw`` about world z."""
-    R = _rz3(yaw) @ HELD_IN_TOOL
-    return Pose(tuple(float(v) for v in p), quat_from_matrix(R))
+    R = rot_z(yaw) @ HELD_IN_TOOL
+    return Pose(tuple(float(v) for v in p), quat_tuple(R))
 
 
 def tool_up(p: Sequence[float], yaw: float) -> Pose:
     """Tool z pointing up, tool x at ``yaw``."""
-    return Pose(tuple(float(v) for v in p), quat_from_matrix(_rz3(yaw)))
+    return Pose(tuple(float(v) for v in p), quat_tuple(rot_z(yaw)))
 
 
 def yaw_options(base: float, symmetry: int, n_any: int = 4) -> List[float]:
@@ -214,7 +210,7 @@ class Poses:
         choice = None
         for psi in self.show_cavity_yaws:
             Tw = np.eye(4)
-            Tw[:3, :3], Tw[:3, 3] = _rz3(psi), target
+            Tw[:3, :3], Tw[:3, 3] = rot_z(psi), target
             pose = Pose.from_matrix(Tw @ np.linalg.inv(Tc))
             if choice is None:
                 choice = (pose, psi)

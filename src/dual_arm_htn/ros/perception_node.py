@@ -30,6 +30,7 @@ from dual_arm_htn.perception.camera import Camera, camera_from_world_yaml
 from dual_arm_htn.perception.debug import draw_debug
 from dual_arm_htn.perception.perceiver import Perceiver, PerceptionError, PerceptionParams
 from dual_arm_htn.srv import Examine, ExamineResponse, Observe, ObserveResponse
+from dual_arm_htn.transforms import quat_to_matrix
 
 WORLD_FRAME = "world"
 OPTICAL_FRAME = "kinect_rgb_optical_frame"
@@ -85,16 +86,6 @@ def labeled(belief: Belief, which: str) -> LabeledMatrix:
     m.cols = [str(c) for c in belief.cols]
     m.data = [float(v) for v in np.asarray(getattr(belief, which)).ravel()]
     return m
-
-
-def _quat_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 class PerceptionNode:
@@ -188,7 +179,7 @@ class PerceptionNode:
                 tr = self._lookup_camera_pose()
                 q, t = tr.transform.rotation, tr.transform.translation
                 T = np.eye(4)
-                T[:3, :3] = _quat_to_matrix(q.x, q.y, q.z, q.w)
+                T[:3, :3] = quat_to_matrix((q.x, q.y, q.z, q.w))
                 T[:3, 3] = (t.x, t.y, t.z)
             except (
                 tf2_ros.LookupException,

@@ -10,7 +10,7 @@ import rospy
 from geometry_msgs.msg import Pose, TransformStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from dual_arm_htn.sim.geometry import matrix_to_quat
+from dual_arm_htn.transforms import matrix_to_quat
 
 
 def rgb_image(rgb: np.ndarray, stamp: rospy.Time, frame_id: str) -> Image:

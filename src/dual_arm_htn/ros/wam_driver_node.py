@@ -43,7 +43,6 @@ from dual_arm_htn.msg import (
     PieceState,
 )
 from dual_arm_htn.ros import sim_conversions as conv
-from dual_arm_htn.sim.geometry import matrix_to_quat, transform
 from dual_arm_htn.sim.scenarios import ScenarioError
 from dual_arm_htn.sim.world import SimError, World, load_sim_params
 from dual_arm_htn.srv import (
@@ -56,6 +55,7 @@ from dual_arm_htn.srv import (
     WorldState,
     WorldStateResponse,
 )
+from dual_arm_htn.transforms import matrix_to_quat, transform
 
 CAMERA_FRAME = "kinect_rgb_optical_frame"
 #: /clock at start-up (s): some ROS code treats time 0 as "not initialised".

@@ -13,8 +13,8 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 
 from dual_arm_htn.profiles import trapezoidal_profile
-from dual_arm_htn.sim.geometry import matrix_to_quat, quat_to_matrix
 from dual_arm_htn.sim.world import World
+from dual_arm_htn.transforms import matrix_to_quat, quat_to_matrix, rot_z
 
 #: Pre-grasp / post-grasp / pre-insert height above the grasp or insert pose (m), as in common.md.
 APPROACH = 0.10
@@ -28,12 +28,6 @@ SEEDS = (
 )
 #: Tool pointing down (world -z) with its x along world x.
 DOWN = np.diag([1.0, -1.0, -1.0])
-
-
-def rot_z(yaw: float) -> np.ndarray:
-    """Rotation about world z."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def solve(

@@ -12,30 +12,9 @@ import math
 from typing import List, Sequence
 
 from dual_arm_htn.config import load_world
+from dual_arm_htn.wam import WAM_DH, WAM_EFFORT, WAM_LIMITS, WAM_VELOCITY
 
-#: WAM standard DH (a, alpha, d) per joint, from the WAM arm manual (metres, radians).
-WAM_DH = (
-    (0.0, -math.pi / 2, 0.0),
-    (0.0, math.pi / 2, 0.0),
-    (0.045, -math.pi / 2, 0.55),
-    (-0.045, math.pi / 2, 0.0),
-    (0.0, -math.pi / 2, 0.3),
-    (0.0, math.pi / 2, 0.0),
-    (0.0, 0.0, 0.06),
-)
-#: Joint position limits (rad), WAM manual; velocity limit 1.0 rad/s as in the Kinetic-era WAM
-#: MoveIt configuration (config/joint_limits.yaml also carries the acceleration limit).
-WAM_LIMITS = (
-    (-2.6, 2.6),
-    (-2.0, 2.0),
-    (-2.8, 2.8),
-    (-0.9, 3.1),
-    (-4.76, 1.24),
-    (-1.6, 1.6),
-    (-3.0, 3.0),
-)
-WAM_VELOCITY = 1.0
-WAM_EFFORT = (30.0, 30.0, 15.0, 15.0, 5.0, 5.0, 2.0)
+#: Masses of the simulated links 1..7 (kg).
 LINK_MASS = (8.0, 4.0, 3.5, 2.0, 1.2, 0.8, 0.4)
 
 

@@ -33,17 +33,17 @@ from pybullet_utils import bullet_client
 
 from dual_arm_htn.config import ARMS, CONFIG_DIR, N_JOINTS, Puzzle, load_puzzle, load_world
 from dual_arm_htn.sim import scenarios as scen
-from dual_arm_htn.sim.geometry import (
+from dual_arm_htn.sim.geometry import prism_mesh
+from dual_arm_htn.sim.scenery import Scenery
+from dual_arm_htn.sim.urdf_tree import UrdfTree
+from dual_arm_htn.transforms import (
     angle_between,
     matrix_to_quat,
-    prism_mesh,
     quat_to_matrix,
     transform,
     wrap_symmetric,
     yaw_quat,
 )
-from dual_arm_htn.sim.scenery import Scenery
-from dual_arm_htn.sim.urdf_tree import UrdfTree
 
 URDF_PATH = Path(__file__).resolve().parents[3] / "urdf" / "dual_arm_setup.urdf"
 SIM_YAML = "sim.yaml"
