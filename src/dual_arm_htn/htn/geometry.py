@@ -5,11 +5,10 @@ both, Cartesian plans, state checks, scene updates). Two implementations exist:
 
 - :class:`dual_arm_htn.ros.geometry_client.RosGeometry` calls the ``motion_planner`` node's services
   (OMPL + KDL + FCL): used by the ``htn_planner`` node and the executive;
-- :class:`LocalGeometry` (here) is a small numpy model for the unit tests: forward kinematics from
-  the WAM DH table and config/world.yaml (the same chain as the URDF), damped-least-squares IK,
-  sphere-swept collision between the two arms and with the table top, and *straight-line* joint
-  motions with the same trapezoidal timing as the real planner (1.0 rad/s, 1.0 rad/s^2 per joint). It
-  has no sampling-based planner on purpose: a straight line that collides fails, which is what the
+- :class:`LocalGeometry` (here) is a small numpy model for the unit tests: the WAM's FK and IK of
+  :mod:`dual_arm_htn.kinematics` (the same chain as the URDF), sphere-swept collision between the
+  two arms and with the table top, and *straight-line* joint motions with the same trapezoidal
+  timing as the real planner (1.0 rad/s, 1.0 rad/s^2 per joint). It has no sampling-based planner on purpose: a straight line that collides fails, which is what the
   domain tests need (m17 vs m18 vs one arm at a time).
 
 :class:`CachedGeometry` memoises every query on (call, arm, start, goal, other arm, scene), within
@@ -27,8 +26,8 @@ import numpy as np
 
 from dual_arm_htn.config import ARMS, N_JOINTS, load_world
 from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
+from dual_arm_htn.kinematics import LOWER, UPPER, WamKinematics
 from dual_arm_htn.transforms import quat_to_matrix, quat_tuple
-from dual_arm_htn.wam import WAM_DH, WAM_LIMITS
 
 Joints = Tuple[float, ...]
 
@@ -261,23 +260,6 @@ class CachedGeometry(Geometry):
             return version
 
 
-def _rot_error(R_goal: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """Axis-angle vector (world frame) rotating R onto R_goal."""
-    E = R_goal @ R.T
-    c = max(-1.0, min(1.0, (np.trace(E) - 1) / 2))
-    angle = math.acos(c)
-    v = np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-    s = np.linalg.norm(v)
-    if s < 1e-9:
-        if angle < 1e-6:
-            return np.zeros(3)
-        # 180 deg: axis from the symmetric part.
-        M = (E + np.eye(3)) / 2
-        axis = M[:, int(np.argmax(np.diag(M)))]
-        return math.pi * axis / np.linalg.norm(axis)
-    return angle * v / s
-
-
 # ------------------------------------------------------------------------------------------------
 # Timing shared with the real planner: per-joint trapezoid, all joints synchronised
 # ------------------------------------------------------------------------------------------------
@@ -371,21 +353,6 @@ def joint_names(arm: str) -> Tuple[str, ...]:
 # ------------------------------------------------------------------------------------------------
 # The in-process model
 # ------------------------------------------------------------------------------------------------
-_LO = np.array([lo for lo, _ in WAM_LIMITS])
-_HI = np.array([hi for _, hi in WAM_LIMITS])
-
-
-def _rz(t: float) -> np.ndarray:
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
-
-
-def _origin(a: float, alpha: float, d: float) -> np.ndarray:
-    """Tx(a) Rx(alpha) Tz(d), the URDF joint origin of the modified-DH split."""
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    return np.array([[1, 0, 0, a], [0, ca, -sa, -d * sa], [0, sa, ca, d * ca], [0, 0, 0, 1.0]])
-
-
 class LocalGeometry(Geometry):
     """In-process geometry for unit tests (see the module docstring).
 
@@ -405,45 +372,21 @@ class LocalGeometry(Geometry):
     ):
         self.world = world or load_world()
         self.vmax, self.amax, self.check_step, self.margin = vmax, amax, check_step, margin
-        self.home = {a: np.array(self.world["arms"][a]["home"], dtype=float) for a in ARMS}
-        sh = float(self.world["shoulder_height"])
-        self._base = {}
-        self._tool = {}
-        for arm in ARMS:
-            cfg = self.world["arms"][arm]
-            T = np.eye(4)
-            T[:3, 3] = cfg["mount"]
-            T = T @ _rz(float(cfg["yaw"]))
-            self._base[arm] = T
-            self._tool[arm] = float(cfg["tool_offset"])
-        self._origins = [_origin(0.0, 0.0, sh)] + [
-            _origin(WAM_DH[i - 1][0], WAM_DH[i - 1][1], WAM_DH[i][2]) for i in range(1, N_JOINTS)
-        ]
-        self._shoulder = {a: (self._base[a] @ self._origins[0])[:3, 3] for a in ARMS}
-        self._reach = math.hypot(WAM_DH[2][2], WAM_DH[2][0]) + math.hypot(
-            WAM_DH[4][2], WAM_DH[3][0]
-        )
+        self.kinematics = WamKinematics(self.world)
+        self.home = self.kinematics.home
         t = self.world["table"]
         self._table = (t["center"], t["size"], float(t["top_z"]))
         self.scene_version = 0
         self.calls = 0
 
-    # ---- kinematics ----------------------------------------------------------------------------
+    # ---- kinematics (dual_arm_htn.kinematics) -------------------------------------------------------
     def frames(self, arm: str, q: Sequence[float]) -> List[np.ndarray]:
         """World transforms of link_1 .. link_7 and the tool frame (8 matrices)."""
-        T = self._base[arm]
-        out = []
-        for i in range(N_JOINTS):
-            T = T @ self._origins[i] @ _rz(float(q[i]))
-            out.append(T)
-        Tt = T.copy()
-        Tt[:3, 3] = T[:3, 3] + T[:3, 2] * self._tool[arm]
-        out.append(Tt)
-        return out
+        return self.kinematics.frames(arm, q)
 
     def fk(self, arm: str, q: Sequence[float]) -> np.ndarray:
         """4x4 world transform of the arm's tool frame."""
-        return self.frames(arm, q)[-1]
+        return self.kinematics.fk(arm, q)
 
     def spheres(self, arm: str, q: Sequence[float]) -> Tuple[np.ndarray, np.ndarray, List[str]]:
         """Collision spheres of one arm: centres (N, 3), radii (N,), link names."""
@@ -468,7 +411,7 @@ class LocalGeometry(Geometry):
                 names.append(name)
         if arm == "catcher":
             centres.append(p[7])
-            radii.append(self._tool[arm] - 0.10)
+            radii.append(self.kinematics.tool_offset(arm) - 0.10)
             names.append("catcher_sphere")
         return np.array(centres), np.array(radii), names
 
@@ -494,10 +437,10 @@ class LocalGeometry(Geometry):
         q = np.asarray(q, dtype=float)
         if q.shape != (N_JOINTS,) or not np.all(np.isfinite(q)):
             return f"need {N_JOINTS} finite joint values, got {list(q)}"
-        bad = np.flatnonzero((q < _LO - 1e-6) | (q > _HI + 1e-6))
+        bad = np.flatnonzero((q < LOWER - 1e-6) | (q > UPPER + 1e-6))
         if len(bad):
             i = bad[0]
-            return f"joint_{i + 1} = {q[i]:.3f} outside [{_LO[i]}, {_HI[i]}]"
+            return f"joint_{i + 1} = {q[i]:.3f} outside [{LOWER[i]}, {UPPER[i]}]"
         return ""
 
     def _other(self, arm: str, other: Optional[Sequence[float]]) -> np.ndarray:
@@ -514,20 +457,11 @@ class LocalGeometry(Geometry):
         if arm not in ARMS:
             return IkResult(False, f"unknown arm {arm!r}")
         other = self._other(arm, other_joints)
-        Tg = pose.matrix()
-        # Cheap reach test first: the wrist centre must lie within the shoulder-wrist reach.
-        wrist = Tg[:3, 3] - Tg[:3, 2] * (self._tool[arm] + WAM_DH[6][2])
-        if np.linalg.norm(wrist - self._shoulder[arm]) > self._reach:
+        target = pose.matrix()
+        if not self.kinematics.within_reach(arm, target):
             return IkResult(False, f"compute_ik {arm}: {pose.position} out of reach")
-        seeds = [np.asarray(seed, dtype=float)] if seed is not None and len(seed) else []
-        seeds.append(self.home[arm])
-        rng = np.random.default_rng(7)
-        seeds += [rng.uniform(_LO * 0.8, _HI * 0.8) for _ in range(6)]
         last = "no IK solution"
-        for q0 in seeds:
-            q = self._dls(arm, Tg, np.clip(q0, _LO, _HI))
-            if q is None:
-                continue
+        for q in self.kinematics.ik_solutions(arm, target, seed):
             if avoid_collisions:
                 col = self._collisions(*self._pair(arm, q, other))
                 if col:
@@ -535,30 +469,6 @@ class LocalGeometry(Geometry):
                     continue
             return IkResult(True, "", tuple(float(v) for v in q))
         return IkResult(False, f"compute_ik {arm}: {last} for {pose.position}")
-
-    def _dls(
-        self, arm: str, Tg: np.ndarray, q: np.ndarray, iters: int = 150
-    ) -> Optional[np.ndarray]:
-        lam = 0.05
-        for _ in range(iters):
-            F = self.frames(arm, q)
-            T = F[-1]
-            ep = Tg[:3, 3] - T[:3, 3]
-            er = _rot_error(Tg[:3, :3], T[:3, :3])
-            if np.linalg.norm(ep) < 2e-4 and np.linalg.norm(er) < 2e-3:
-                return q
-            J = np.zeros((6, N_JOINTS))
-            for i in range(N_JOINTS):
-                z, o = F[i][:3, 2], F[i][:3, 3]
-                J[:3, i] = np.cross(z, T[:3, 3] - o)
-                J[3:, i] = z
-            e = np.concatenate([ep, 0.5 * er])
-            dq = J.T @ np.linalg.solve(J @ J.T + lam * lam * np.eye(6), e)
-            n = np.max(np.abs(dq))
-            if n > 0.3:
-                dq *= 0.3 / n
-            q = np.clip(q + dq, _LO, _HI)
-        return None
 
     # ---- motions -------------------------------------------------------------------------------
     def _check_line(self, qa_p, qa_c, qb_p, qb_c) -> Tuple[str, float]:
@@ -645,7 +555,7 @@ class LocalGeometry(Geometry):
                 f = k / n
                 Ti = Tg.copy()
                 Ti[:3, 3] = T[:3, 3] + f * (Tg[:3, 3] - T[:3, 3])
-                qn = self._dls(arm, Ti, q, iters=60)
+                qn = self.kinematics.solve(arm, Ti, q, iterations=60)
                 if qn is None or np.max(np.abs(qn - q)) > 0.5:
                     return MotionResult(False, f"{tag}: no IK along the line to {wp.position}")
                 if check_collisions:
