@@ -5,15 +5,12 @@ from typing import List
 import numpy as np
 import pytest
 
-from dual_arm_htn.executive.runner import (
-    RULED_OUT,
-    BeliefBook,
-    Executive,
-    GripperOutcome,
-    Observation,
-)
+from dual_arm_htn.executive.observer import PIECE_EVENTS, RunObserver
+from dual_arm_htn.executive.robot import GripperOutcome
+from dual_arm_htn.executive.runner import Executive
 from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
 from dual_arm_htn.perception.belief import Belief
+from dual_arm_htn.perception.book import RULED_OUT, BeliefBook, Observation
 
 SHAPES = ["triangle", "octagram", "hexagon"]
 TRAJ = Trajectory(
@@ -181,3 +178,71 @@ def test_belief_book_deletes_inserted_columns_and_rules_out_mistakes():
     assert data[0].tolist() == [0.9, 0.2]  # examined row wins over the ceiling's
     assert data[1, 1] == pytest.approx(RULED_OUT)
     assert [b["id"] for b in blobs] == ["0", "1"]
+
+
+class Recorder(RunObserver):
+    """Records every call the executive makes to its observers."""
+
+    def __init__(self):
+        self.calls = []
+
+    def observed(self, observation, belief):
+        rows, cols, S = belief
+        assert S.shape == (len(rows), len(cols))
+        self.calls.append(("observed", tuple(rows)))
+
+    def planned(self, plan):
+        self.calls.append(("planned", plan.order[0]))
+
+    def step_started(self, plan, index):
+        self.calls.append(("step_started", plan.steps[index].op))
+
+    def step_finished(self, plan, index, ok):
+        self.calls.append(("step_finished", plan.steps[index].op, ok))
+
+    def piece(self, blob, event):
+        assert event in PIECE_EVENTS
+        self.calls.append(("piece", blob, event))
+
+    def finished(self, metrics):
+        self.calls.append(("finished", metrics["inserted"]))
+
+
+def test_observers_hear_every_event_in_order():
+    w = FakeWorld()
+    rec = Recorder()
+    ex = Executive(w, w, FakePlanner(w, examine=True), realise=None, observers=[rec])
+    res = ex.run("fake", "D", 0)
+    assert res.solved, res.reason
+    names = [c[0] for c in rec.calls]
+    assert names[0] == "observed" and names[-1] == "finished"
+    assert rec.calls[-1] == ("finished", 3)
+    assert names.count("step_started") == names.count("step_finished")
+    # Every step that starts finishes before the next starts.
+    opened = 0
+    for c in rec.calls:
+        opened += {"step_started": 1, "step_finished": -1}.get(c[0], 0)
+        assert opened in (0, 1)
+    events = {(c[1], c[2]) for c in rec.calls if c[0] == "piece"}
+    for blob in ("0", "1", "2"):
+        assert {(blob, "picked"), (blob, "examined"), (blob, "inserted")} <= events
+    # A failed examination ends its step not ok, and the plan with it.
+    assert ("step_finished", "examine", False) in rec.calls
+    assert names.index("planned") > names.index("observed")
+
+
+def test_an_unknown_segment_kind_stops_the_run_with_a_reason():
+    w = FakeWorld()
+    planner = FakePlanner(w, examine=False)
+    plan_next = planner.plan_next
+
+    def odd_plan(state, strategy, rng=None):
+        plan = plan_next(state, strategy, rng)
+        plan.steps[0].segments.insert(0, Segment("teleport"))
+        return plan
+
+    planner.plan_next = odd_plan
+    res = Executive(w, w, planner, realise=None).run("fake", "D", 0)
+    assert not res.solved
+    assert "unknown segment kind 'teleport'" in res.reason
+    assert res.metrics.inserted == 0

@@ -1,8 +1,9 @@
 """The ``executive`` node: runs :class:`dual_arm_htn.executive.runner.Executive` over ROS.
 
-Params (config/executive.yaml, overridable from launch args): ``strategy``, ``scenario``, ``seed``,
-``out`` (folder for metrics.json, plan.txt, perception.png, scene_before.png, scene_after.png),
-``reset`` (reset the simulator to the scenario first), ``timeouts`` (wall seconds).
+Params (private, read and checked once by :func:`read_params`): ``strategy``, ``scenario``,
+``seed``, ``out`` (folder for metrics.json, plan.txt, perception.png, scene_before.png,
+scene_after.png) from the launch args, and ``timeouts`` (wall seconds) from config/executive.yaml,
+the one place of their values.
 Publishes ``htn/progress`` (dual_arm_htn/Progress); prints one ``[progress]`` line per event and the
 metrics JSON as its last line; exits when the run is over (the launch file marks it required, so the
 whole system stops with it).
@@ -13,8 +14,9 @@ from __future__ import annotations
 import json
 import threading
 from pathlib import Path
-from typing import Dict, Tuple
+from typing import Dict, List, Tuple
 
+import cv2
 import numpy as np
 import rospy
 from actionlib import SimpleActionClient
@@ -23,11 +25,22 @@ from sensor_msgs.msg import Image, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from dual_arm_htn.config import ARMS, N_JOINTS
-from dual_arm_htn.executive.runner import Executive, GripperOutcome, Metrics, Observation
+from dual_arm_htn.executive.metrics import Metrics
+from dual_arm_htn.executive.observer import RunObserver
+from dual_arm_htn.executive.robot import GripperOutcome
+from dual_arm_htn.executive.runner import Executive
+from dual_arm_htn.htn import HtnConfig, Planner, realise
 from dual_arm_htn.htn.plan import Trajectory
+from dual_arm_htn.htn.strategies import STRATEGIES
+from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryGoal, Progress
+from dual_arm_htn.perception.book import Observation
 from dual_arm_htn.ros.calls import CallError, Service, wait_until
+from dual_arm_htn.ros.geometry_client import RosGeometry
+from dual_arm_htn.sim import scenarios
+from dual_arm_htn.srv import Dwell, Examine, Gripper, Observe, WorldState
 
-STRATEGIES = "ABCDEF"
+#: The node's timeouts (config/executive.yaml ``timeouts``, wall seconds), every one required.
+TIMEOUT_KEYS = ("startup", "gripper", "perception", "trajectory_base", "trajectory_factor")
 
 
 def trajectory_msg(traj: Trajectory) -> JointTrajectory:
@@ -47,10 +60,6 @@ class RosRobot:
     """The wam_driver: joint states, the execute_trajectory action, the gripper and dwell services."""
 
     def __init__(self, timeouts: Dict[str, float]):
-        from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryGoal
-        from dual_arm_htn.srv import Dwell, Gripper
-
-        self._goal_cls = ExecuteTrajectoryGoal
         self.timeouts = timeouts
         self._joints: Dict[str, Tuple[float, ...]] = {}
         self._lock = threading.Lock()
@@ -88,7 +97,7 @@ class RosRobot:
 
     def execute(self, trajectory: Trajectory):
         """Run a trajectory; (success, error, simulated seconds)."""
-        goal = self._goal_cls(trajectory=trajectory_msg(trajectory))
+        goal = ExecuteTrajectoryGoal(trajectory=trajectory_msg(trajectory))
         self.action.send_goal(goal)
         limit = (
             self.timeouts["trajectory_base"]
@@ -142,8 +151,6 @@ class RosPerception:
     """perception/observe and perception/examine."""
 
     def __init__(self, timeouts: Dict[str, float]):
-        from dual_arm_htn.srv import Examine, Observe
-
         self.observe_srv = Service("perception/observe", Observe, timeouts["perception"])
         self.examine_srv = Service("perception/examine", Examine, timeouts["perception"])
         self.last_image = None
@@ -177,8 +184,6 @@ class RosPerception:
 
 def save_image(msg: Image, path: Path) -> bool:
     """Write an rgb8 sensor_msgs/Image as PNG (numpy, no cv_bridge)."""
-    import cv2
-
     if msg is None or msg.encoding not in ("rgb8", "bgr8"):
         return False
     img = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.width, 3)
@@ -189,9 +194,9 @@ def save_image(msg: Image, path: Path) -> bool:
 
 def save_scene(path: Path, joints: Dict[str, Tuple[float, ...]], scenario: str, seed: int) -> bool:
     """An oblique picture of the ground truth (sim/world_state) rendered in a local PyBullet world."""
+    # The simulator's renderer is needed only here (a simulation's pictures): imported when used.
     from dual_arm_htn.sim import snapshot
     from dual_arm_htn.sim.world import World
-    from dual_arm_htn.srv import WorldState
 
     try:
         ws = Service("sim/world_state", WorldState, 10.0)()
@@ -221,37 +226,65 @@ def save_scene(path: Path, joints: Dict[str, Tuple[float, ...]], scenario: str, 
     return True
 
 
-def _param(name: str, default=None, kind=None):
-    if default is None and not rospy.has_param(f"~{name}"):
-        raise SystemExit(f"executive: missing parameter ~{name}")
-    v = rospy.get_param(f"~{name}", default)
-    return kind(v) if kind else v
+class ParamError(ValueError):
+    """A parameter of the node is missing or invalid (the message names it)."""
+
+
+def read_params() -> dict:
+    """Every parameter of the node, read once and checked (config/executive.yaml, the launch args).
+
+    :raises ParamError: a missing or invalid parameter, named.
+    """
+
+    def get(name: str):
+        if not rospy.has_param(f"~{name}"):
+            raise ParamError(f"missing parameter ~{name}")
+        return rospy.get_param(f"~{name}")
+
+    p = {"strategy": str(get("strategy")).strip().upper(), "scenario": str(get("scenario"))}
+    if p["strategy"] not in STRATEGIES:
+        raise ParamError(f"~strategy must be one of {', '.join(STRATEGIES)}, not {p['strategy']!r}")
+    try:
+        p["seed"] = int(get("seed"))
+    except (TypeError, ValueError):
+        raise ParamError(f"~seed must be an integer, not {get('seed')!r}") from None
+    p["out"] = Path(str(get("out")))
+    given = get("timeouts")
+    if not isinstance(given, dict):
+        raise ParamError("~timeouts must be a mapping")
+    timeouts = {}
+    for k in TIMEOUT_KEYS:
+        if k not in given:
+            raise ParamError(f"missing parameter ~timeouts/{k}")
+        try:
+            timeouts[k] = float(given[k])
+        except (TypeError, ValueError):
+            raise ParamError(f"~timeouts/{k} must be a number, not {given[k]!r}") from None
+        if not timeouts[k] > 0:
+            raise ParamError(f"~timeouts/{k} must be > 0, not {timeouts[k]}")
+    unknown = sorted(set(given) - set(TIMEOUT_KEYS))
+    if unknown:
+        raise ParamError(f"unknown parameters ~timeouts/{unknown}; known: {list(TIMEOUT_KEYS)}")
+    p["timeouts"] = timeouts
+    return p
+
+
+def observers() -> List[RunObserver]:
+    """The run's observers (each hears every event of the run; see executive/observer.py)."""
+    return []
 
 
 def main() -> int:
     """Parse params, run one strategy, write the metrics; exit status 0 when solved."""
     rospy.init_node("executive")
-    strategy = _param("strategy", kind=str).upper()
-    if strategy not in STRATEGIES:
-        rospy.logfatal(f"executive: ~strategy must be one of {STRATEGIES}, not {strategy!r}")
+    try:
+        params = read_params()
+    except ParamError as e:
+        rospy.logfatal(f"executive: {e}")
         return 2
-    scenario = _param("scenario", kind=str)
-    seed = _param("seed", 0, int)
-    out = Path(_param("out", "out/run", str))
-    timeouts = {k: float(v) for k, v in _param("timeouts", {}).items()}
-    for k, v in {
-        "startup": 60.0,
-        "gripper": 20.0,
-        "perception": 20.0,
-        "trajectory_base": 30.0,
-        "trajectory_factor": 2.0,
-    }.items():
-        timeouts.setdefault(k, v)
+    strategy, scenario, seed = params["strategy"], params["scenario"], params["seed"]
+    out, timeouts = params["out"], params["timeouts"]
     out.mkdir(parents=True, exist_ok=True)
-
-    from dual_arm_htn.htn import HtnConfig, Planner, realise
-    from dual_arm_htn.msg import Progress
-    from dual_arm_htn.ros.geometry_client import RosGeometry
 
     pub = rospy.Publisher("htn/progress", Progress, queue_size=20, latch=True)
 
@@ -291,12 +324,10 @@ def main() -> int:
         rospy.logfatal(f"executive: start-up failed: {e}")
         return 3
     save_scene(out / "scene_before.png", robot.joints(), scenario, seed)
-    from dual_arm_htn.sim import scenarios
-
     # The kit in play (which shapes this puzzle has), as a user would tell the robot: not where the
     # pieces are, nor which is which.
     in_play = sorted({p.shape for p in scenarios.load(scenario, seed).pieces})
-    ex = Executive(robot, perception, planner, realise, progress)
+    ex = Executive(robot, perception, planner, realise, progress, observers=observers())
     try:
         result = ex.run(scenario, strategy, seed, in_play)
     except CallError as e:

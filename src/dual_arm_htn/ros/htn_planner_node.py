@@ -20,9 +20,9 @@ import numpy as np
 import rospy
 
 from dual_arm_htn.config import ARMS, N_JOINTS, ConfigError
-from dual_arm_htn.executive.runner import BeliefBook, Observation
 from dual_arm_htn.htn import HtnConfig, Planner, State
 from dual_arm_htn.htn.plan import Plan, Trajectory, TrajectoryPoint
+from dual_arm_htn.perception.book import BeliefBook, Observation
 from dual_arm_htn.ros.calls import CallError, Service
 from dual_arm_htn.ros.geometry_client import RosGeometry, trajectory_to_msg
 

@@ -1,0 +1,68 @@
+"""One run's metrics and result (no ROS).
+
+The metrics object has the keys of the system's metrics line, in its order: ``plan_s`` the wall
+seconds spent computing plans and motions, ``exec_s`` the simulated seconds of execution,
+``total_s = plan_s + exec_s`` as in the paper's Table I.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import List, Optional
+
+
+@dataclass
+class Metrics:
+    """One run's metrics (the system's metrics line).
+
+    :ivar replans: re-plans counted as the paper's §VI defines them (None for A and B).
+    """
+
+    scenario: str
+    strategy: str
+    seed: int
+    plan_s: float = 0.0
+    exec_s: float = 0.0
+    replans: Optional[int] = 0
+    mistakes: int = 0
+    inserted: int = 0
+    pieces: int = 0
+    wall_s: float = 0.0
+
+    @property
+    def total_s(self) -> float:
+        """plan_s + exec_s, as in Table I."""
+        return self.plan_s + self.exec_s
+
+    def as_dict(self) -> dict:
+        """The metrics object with the keys of the metrics line, in its order."""
+        return {
+            "scenario": self.scenario,
+            "strategy": self.strategy,
+            "seed": self.seed,
+            "plan_s": round(self.plan_s, 4),
+            "exec_s": round(self.exec_s, 3),
+            "total_s": round(self.total_s, 3),
+            "replans": self.replans,
+            "mistakes": self.mistakes,
+            "inserted": self.inserted,
+            "pieces": self.pieces,
+            "wall_s": round(self.wall_s, 2),
+        }
+
+    def line(self) -> str:
+        """The metrics as one JSON line."""
+        return json.dumps(self.as_dict())
+
+
+@dataclass
+class RunResult:
+    """The end of a run: metrics, whether the puzzle was solved, and why it stopped."""
+
+    metrics: Metrics
+    solved: bool
+    reason: str
+    trees: List[str] = field(default_factory=list)
+    plans: List[str] = field(default_factory=list)
+    replan_times: List[float] = field(default_factory=list)

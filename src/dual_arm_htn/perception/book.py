@@ -1,0 +1,114 @@
+"""The belief book: what a client of perception remembers between observations (no ROS).
+
+A ceiling observation (:class:`Observation`, the fields of ``perception/observe``) says what the
+camera sees now; the book keeps what the run has learnt since it started, and turns each new
+observation into the blobs and S to plan with (:meth:`BeliefBook.similarity`):
+
+- the shapes in play (the puzzle's kit, known before the run as the sphere's cavities are; a colour
+  whose pieces are all on the table then forms a square block of S, and a lone piece of a colour
+  whose other shapes are not in play is certain without a look, as the paper's §IV says);
+- the shapes already inserted (their columns leave S);
+- the close-view rows of examined blobs (a close look is better evidence than the ceiling view, so
+  it replaces the blob's row for the rest of the run);
+- the (blob, shape) pairs that a release ruled out (that entry of S drops to :data:`RULED_OUT`);
+- the blobs whose last insertion did not fit (they get a close look however certain they seem);
+- how a held blob sits in the hand after a close look that did not confirm its shape.
+
+The executive keeps one book per run; the htn_planner node keeps one for the kit in play.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Dict, List, Mapping, Optional, Tuple
+
+import numpy as np
+
+#: S value given to a (blob, shape) pair that a release ruled out (the perception's own floor is
+#: 1e-3: this keeps total support while making the pair the least likely by far).
+RULED_OUT = 1e-6
+
+
+@dataclass
+class Observation:
+    """What perception/observe returned: blobs (dicts or Blob messages) and S with labels.
+
+    :param blobs: the blobs of the ceiling view (``id``, ``colour``, ``position``, ... as Blob.msg).
+    :param rows: S's row labels (blob ids as text).
+    :param cols: S's column labels (shape names).
+    :param S: the similarity matrix, rows x cols.
+    :param stamp: simulated time of the image (s).
+    """
+
+    blobs: list
+    rows: List[str]
+    cols: List[str]
+    S: np.ndarray
+    stamp: float = 0.0
+
+
+def blob_id(blob) -> str:
+    """The id of a blob given as a dict or a Blob message, as text."""
+    return str(blob["id"] if isinstance(blob, Mapping) else blob.id)
+
+
+@dataclass
+class BeliefBook:
+    """What is remembered across observations (see the module docstring).
+
+    :ivar in_play: the shapes of the kit (None: every shape of the colours seen).
+    :ivar inserted_shapes: shapes whose piece went in.
+    :ivar examined: blob -> its close view's row (shape -> similarity).
+    :ivar ruled_out: blob -> shapes it was released at without going in.
+    :ivar misfits: blobs whose last insertion did not fit.
+    :ivar in_hand: held blob -> (close-look tool pose, view yaw) of a close look that did not confirm
+        the shape it examined: the re-plan inserts the shape it saw, corrected by that view's yaw.
+    """
+
+    in_play: Optional[List[str]] = None
+    inserted_shapes: List[str] = field(default_factory=list)
+    examined: Dict[str, Dict[str, float]] = field(default_factory=dict)
+    ruled_out: Dict[str, List[str]] = field(default_factory=dict)
+    misfits: List[str] = field(default_factory=list)
+    in_hand: Dict[str, tuple] = field(default_factory=dict)
+
+    def similarity(self, obs: Observation, held: Optional[str] = None) -> Tuple[list, dict]:
+        """The blobs to plan with and S as a LabeledMatrix-like dict (``rows``, ``cols``, ``data``).
+
+        Inserted shapes' columns are deleted; examined rows replace the ceiling rows; ruled-out pairs
+        drop to :data:`RULED_OUT`. A held blob (not on the table, so not observed) keeps a row from
+        its examination.
+        """
+        cols = [
+            c
+            for c in obs.cols
+            if c not in self.inserted_shapes and (self.in_play is None or c in self.in_play)
+        ]
+        keep = [obs.cols.index(c) for c in cols]
+        rows = list(obs.rows)
+        S = np.array(obs.S, dtype=float).reshape(len(obs.rows), len(obs.cols))[:, keep]
+        if held is not None and held not in rows and held in self.examined:
+            rows.append(held)
+            S = np.vstack([S, np.zeros(len(cols))])
+        for i, r in enumerate(rows):
+            if r in self.examined:
+                ex = self.examined[r]
+                # The close view covers the blob's colour: its shapes take the close values.
+                for j, c in enumerate(cols):
+                    if c in ex:
+                        S[i, j] = ex[c]
+            for c in self.ruled_out.get(r, []):
+                if c in cols and S[i, cols.index(c)] > 0:
+                    S[i, cols.index(c)] = RULED_OUT
+        # Blobs whose every available shape is gone (a shape inserted by mistake elsewhere) cannot
+        # be planned; keep only rows with support.
+        ok = [i for i in range(len(rows)) if S[i].max(initial=0.0) > 0]
+        rows = [rows[i] for i in ok]
+        S = S[ok]
+        # Columns no blob can be (their piece is held or was not seen) would break the scaling's
+        # support only if some row needed them; drop the empty ones.
+        used = [j for j in range(len(cols)) if S[:, j].max(initial=0.0) > 0]
+        cols = [cols[j] for j in used]
+        S = S[:, used]
+        blobs = [b for b in obs.blobs if blob_id(b) in rows]
+        return blobs, {"rows": rows, "cols": cols, "data": S.ravel().tolist()}
