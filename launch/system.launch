@@ -3,7 +3,7 @@
        planner, perception, the HTN planner and the executive, which runs the strategy on the scenario
        and stops everything when it is done. -->
   <arg name="scenario" default="s1_five_pieces" doc="scenario in config/scenarios/ (s1_five_pieces, s2_ten_pieces, s3_push_required), a file, or random"/>
-  <arg name="strategy" default="F" doc="A..F: the strategies of the paper's section VI"/>
+  <arg name="strategy" default="F" doc="A..F, the strategies of the paper's section VI: A always believe perception; B never believe perception; C examine when necessary; D lowest cost plan; E lowest cost plan with a longer horizon; F simple position-based heuristic"/>
   <arg name="seed" default="0" doc="seed of the camera noise, random layouts and strategies A/B's random order"/>
   <arg name="out" default="$(find dual_arm_htn)/out/run" doc="folder for metrics.json, plan.txt and pictures"/>
   <arg name="executive" default="true" doc="false: bring the system up without running a strategy"/>

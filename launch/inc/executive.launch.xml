@@ -1,5 +1,5 @@
 <launch>
-  <arg name="strategy" doc="A..F, the strategies of the paper's section VI"/>
+  <arg name="strategy" doc="A..F, the strategies of the paper's section VI: A always believe perception; B never believe perception; C examine when necessary; D lowest cost plan; E lowest cost plan with a longer horizon; F simple position-based heuristic"/>
   <arg name="scenario" doc="scenario name in config/scenarios/ or a file"/>
   <arg name="seed" default="0" doc="seed of the layout, the camera noise and of strategies A/B's random order"/>
   <arg name="out" doc="folder for metrics.json, plan.txt and the pictures"/>

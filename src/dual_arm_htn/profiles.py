@@ -1,14 +1,59 @@
-"""Time parameterisation of a straight move under velocity and acceleration limits (pure Python).
+"""Time profiles of straight moves under velocity and acceleration limits (pure Python and numpy): the
+one home of the rest-to-rest trapezoid on the Python side (the C++ motion planner's
+``trajectory.cpp`` times its paths the same way).
 
-Shared by the simulation's reference joint moves (:func:`dual_arm_htn.sim.reference.joint_move`)
-and the executive's wrist turn (:func:`dual_arm_htn.executive.inhand.wrist_turn`); kept apart from
-both so that the executive does not import the simulation (PyBullet).
+- :func:`trapezoid_time`: the duration alone;
+- :func:`trapezoidal_profile`: samples ``(t, s, v)`` of the path parameter (the simulation's
+  reference joint moves, the executive's wrist turn);
+- :func:`time_path`: samples ``(t, q, qd)`` of a piecewise-linear joint path timed along its
+  L-infinity arc length (the planner's in-process geometry).
+
+Kept apart from the parts that use it so that none of them imports another for it.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import List, Tuple
+
+import numpy as np
+
+
+def _shape(dist: float, vmax: float, amax: float) -> Tuple[float, float, float]:
+    """(acceleration time, peak speed, duration) of the rest-to-rest profile over ``dist`` >= 0."""
+    t_acc = vmax / amax
+    if dist < vmax * t_acc:  # never reaches full speed: a triangle
+        t_acc = math.sqrt(dist / amax)
+        return t_acc, amax * t_acc, 2 * t_acc
+    return t_acc, vmax, 2 * t_acc + (dist - vmax * t_acc) / vmax
+
+
+def trapezoid_time(distance: float, vmax: float = 1.0, amax: float = 1.0) -> float:
+    """Minimum time (s) to move ``|distance|`` from rest to rest under the speed and acceleration
+    limits."""
+    return _shape(abs(distance), vmax, amax)[2]
+
+
+def _samples(
+    dist: float, vmax: float, amax: float, dt: float, min_steps: int
+) -> Tuple[float, List[Tuple[float, float, float]]]:
+    t_acc, v_peak, total = _shape(dist, vmax, amax)
+    n = max(min_steps, int(math.ceil(total / dt)))
+    samples = []
+    for i in range(n + 1):
+        t = total * i / n
+        if i == n:
+            s, v = dist, 0.0
+        elif t < t_acc:
+            s, v = 0.5 * amax * t * t, amax * t
+        elif t > total - t_acc:
+            r = total - t
+            s, v = dist - 0.5 * amax * r * r, amax * r
+        else:
+            s, v = 0.5 * amax * t_acc * t_acc + v_peak * (t - t_acc), v_peak
+        samples.append((t, min(dist, max(0.0, s)), v))
+    return total, samples
 
 
 def trapezoidal_profile(
@@ -23,24 +68,28 @@ def trapezoidal_profile(
     :returns: ``(total, samples)``: the duration and the samples ``(t, s, v)`` at
         ``t = total * i / n`` for ``i = 0..n``; the last is exactly ``s = dist, v = 0``.
     """
-    t_acc = vmax / amax
-    if dist < vmax * t_acc:  # never reaches full speed
-        t_acc = math.sqrt(dist / amax)
-        v_peak, total = amax * t_acc, 2 * t_acc
-    else:
-        v_peak, total = vmax, 2 * t_acc + (dist - vmax * t_acc) / vmax
-    n = max(2, int(math.ceil(total / dt)))
-    samples = []
-    for i in range(n + 1):
-        t = total * i / n
-        if i == n:
-            s, v = dist, 0.0
-        elif t < t_acc:
-            s, v = 0.5 * amax * t * t, amax * t
-        elif t > total - t_acc:
-            r = total - t
-            s, v = dist - 0.5 * amax * r * r, amax * r
-        else:
-            s, v = 0.5 * amax * t_acc * t_acc + v_peak * (t - t_acc), v_peak
-        samples.append((t, s, v))
-    return total, samples
+    return _samples(dist, vmax, amax, dt, 2)
+
+
+def time_path(
+    path: Sequence[Sequence[float]], vmax: float = 1.0, amax: float = 1.0, dt: float = 0.1
+) -> List[Tuple[float, np.ndarray, np.ndarray]]:
+    """Time a piecewise-linear joint path with one trapezoid over its L-infinity arc length, so that
+    no joint exceeds ``vmax`` / ``amax``; sampled every ``dt`` s (at least once) and at the end.
+
+    :param path: at least one configuration (rad); one configuration gives one sample at rest.
+    :returns: samples ``(t, q, qd)``, the last exactly at the path's end.
+    """
+    p = np.asarray(path, dtype=float)
+    if len(p) == 1:
+        return [(0.0, p[0].copy(), np.zeros(p.shape[1]))]
+    seg = np.max(np.abs(np.diff(p, axis=0)), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    _, samples = _samples(float(arc[-1]), vmax, amax, dt, 1)
+    out = []
+    for t, s, v in samples:
+        i = int(np.clip(np.searchsorted(arc, s, side="right") - 1, 0, len(seg) - 1))
+        f = 0.0 if seg[i] == 0 else (s - arc[i]) / seg[i]
+        direction = (p[i + 1] - p[i]) / seg[i] if seg[i] > 0 else np.zeros(p.shape[1])
+        out.append((float(t), p[i] + f * (p[i + 1] - p[i]), direction * v))
+    return out

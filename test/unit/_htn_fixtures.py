@@ -7,7 +7,8 @@ import numpy as np
 
 from dual_arm_htn.config import load_puzzle, load_world
 from dual_arm_htn.htn import State
-from dual_arm_htn.htn.geometry import LocalGeometry
+from dual_arm_htn.htn.geometry import MotionResult
+from dual_arm_htn.htn.local_geometry import LocalGeometry
 
 PUZZLE = load_puzzle()
 WORLD = load_world()
@@ -68,8 +69,6 @@ class ScriptedGeometry(LocalGeometry):
 
     @staticmethod
     def _fail(arm, why):
-        from dual_arm_htn.htn.geometry import MotionResult
-
         return MotionResult(False, f"motion/plan {arm}: {why}")
 
 

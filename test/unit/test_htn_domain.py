@@ -5,7 +5,7 @@ import pytest
 from _htn_fixtures import HOME, ScriptedGeometry, at_home, blob, observation, three_pieces
 
 from dual_arm_htn.htn import HtnConfig, Planner, State
-from dual_arm_htn.htn.geometry import LocalGeometry
+from dual_arm_htn.htn.local_geometry import LocalGeometry
 
 COLLISION = "picker_link_6 collides with catcher_sphere"
 

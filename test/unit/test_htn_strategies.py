@@ -1,12 +1,14 @@
 """Strategies A-F: piece orderings, symbolic vs geometric steps, examinations, realise."""
 
 import random
+import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import pytest
 from _htn_fixtures import three_pieces
 
-from dual_arm_htn.htn import HtnConfig, Planner, realise
-from dual_arm_htn.htn.geometry import LocalGeometry
+from dual_arm_htn.htn import HtnConfig, Planner, realise, registry
+from dual_arm_htn.htn.local_geometry import LocalGeometry
 
 
 @pytest.fixture(scope="module")
@@ -112,3 +114,43 @@ def test_plan_sequence_covers_every_piece_and_bad_input(planner):
     assert not planner.plan_next(s, "Z").success
     bad = planner.plan_next(s, "F", ["99"])
     assert not bad.success and "99" in bad.error
+
+
+def test_registry_holds_the_papers_six_strategies():
+    assert registry.LETTERS == "ABCDEF"
+    assert [s.letter for s in registry.STRATEGIES.values() if s.automaton] == ["A", "B"]
+    assert registry.get(" e ").horizon == 2
+    assert {s.letter for s in registry.STRATEGIES.values() if s.horizon != 1} == {"E"}
+    assert {s.letter: s.order for s in registry.STRATEGIES.values()} == {
+        "A": registry.RANDOM,
+        "B": registry.RANDOM,
+        "C": registry.LEAST_ENTROPY,
+        "D": registry.LOWEST_COST,
+        "E": registry.LOWEST_COST,
+        "F": registry.LOWEST_Y,
+    }
+    # Only D, E and F check geometry while planning; only B always examines, A never.
+    assert [s.letter for s in registry.STRATEGIES.values() if s.options.geometric] == list("DEF")
+    assert registry.get("B").options.examine == "always"
+    assert registry.get("A").options.examine == "never"
+    with pytest.raises(registry.UnknownStrategy, match="A, B, C, D, E, F"):
+        registry.get("G")
+
+
+def test_planner_answers_an_unknown_letter_with_the_registrys_message(planner):
+    p = planner.plan_next(three_pieces(), "Z")
+    assert not p.success and "use one of A, B, C, D, E, F" in p.error
+    # Lower case is the same strategy.
+    assert planner.plan_next(three_pieces(), "f").order == ["3"]
+
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize("launch", sorted(ROOT.glob("launch/**/*.launch*")), ids=lambda p: p.name)
+def test_launch_files_document_the_strategy_arg_from_the_registry(launch):
+    """A drift guard: every launch file's ``strategy`` argument says what registry.launch_doc()
+    says (the doc= attribute cannot import Python)."""
+    for arg in ET.parse(launch).getroot().iter("arg"):
+        if arg.get("name") == "strategy" and arg.get("doc") is not None:
+            assert arg.get("doc") == registry.launch_doc(), launch

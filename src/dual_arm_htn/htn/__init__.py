@@ -3,7 +3,7 @@
 How the executive calls it (no ROS needed here; the node and the executive share this library)::
 
     from dual_arm_htn.htn import HtnConfig, Planner, State, realise
-    from dual_arm_htn.ros.geometry_client import RosGeometry     # or htn.geometry.LocalGeometry()
+    from dual_arm_htn.ros.geometry_client import RosGeometry  # or htn.local_geometry's in tests
 
     planner = Planner(HtnConfig.load(), RosGeometry())            # once; thread-safe, keeps a memo
     # 1. build the state from perception/observe (blobs, S) and the joint states
@@ -29,16 +29,17 @@ chains ``plan_next`` over the predicted states (all remaining pieces; the ``htn/
 
 Modules: :mod:`.engine` (the HTN engine and its trace), :mod:`.state` (the state), :mod:`.plan`
 (Plan / Step / Segment plain data), :mod:`.domain` (operators and methods m1..m22),
-:mod:`.poses` (pose ids -> tool poses), :mod:`.geometry` (the geometry interface, memo, and the
-in-process model for tests), :mod:`.realise` (motions of a step), :mod:`.strategies` (A-F).
+:mod:`.poses` (pose ids -> tool poses), :mod:`.geometry` (the geometry interface), :mod:`.memo`
+(its memo), :mod:`.local_geometry` (an in-process geometry for tests), :mod:`.realise` (motions of
+a step), :mod:`.registry` (the strategies A-F), :mod:`.strategies` (the planner).
 """
 
 from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
 
 # Bound after the submodule import, so that ``dual_arm_htn.htn.realise`` names the function.
-from dual_arm_htn.htn.realise import realise  # noqa: E402
+from dual_arm_htn.htn.realise import realise
 from dual_arm_htn.htn.state import HOME, Obj, State, pose_text
-from dual_arm_htn.htn.strategies import HtnConfig, Planner  # noqa: E402
+from dual_arm_htn.htn.strategies import HtnConfig, Planner
 
 __all__ = [
     "Plan",

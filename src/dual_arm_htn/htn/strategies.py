@@ -1,13 +1,13 @@
-"""The strategies of paper §VI and the planner object the executive and the node use.
+"""The planner object the executive and the node use: the strategies of paper §VI (defined in
+:mod:`.registry`) over the HTN domain.
 
-- **A** always believe perception: an automaton (no symbolic planning), a random next piece, one arm
-  at a time, home between moves, no examinations. Steps are symbolic (motions at execution time).
-- **B** as A, always examining.
-- **C** symbolic HTN (the domain with no geometric checks), one arm at a time, home frequently,
-  examinations when needed (§IV), the least-entropy piece first. Steps are symbolic.
-- **D** the HTN with geometric checks for every remaining piece; the cheapest plan is taken.
-- **E** as D over every ordered pair of pieces (horizon 2); the first piece of the cheapest pair.
-- **F** the HTN with geometric checks for the piece with the lowest Y (nearest the catcher).
+- ``random`` (A, B): an automaton applies a fixed operator sequence for a random piece, one arm at a
+  time, home between moves (B examines every piece). Steps are symbolic (motions at execution time).
+- ``least entropy`` (C): the symbolic HTN (no geometric checks), the first plannable piece in order
+  of the entropy of its row of P. Steps are symbolic.
+- ``lowest cost`` (D, horizon 1; E, horizon 2): every candidate (E: every ordered pair) planned with
+  geometric checks; the first piece of the cheapest.
+- ``lowest y`` (F): the HTN with geometric checks, the first plannable piece nearest the catcher.
 
 Each returns the plan of the NEXT piece; when a piece is held (a re-plan after a failed examination)
 the next piece is the held one (the plan continues with m2: grasped is empty).
@@ -26,24 +26,13 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 import yaml
 
 from dual_arm_htn.config import CONFIG_DIR, ConfigError, load_puzzle, load_world
-from dual_arm_htn.htn import engine
-from dual_arm_htn.htn.domain import CLOSE_LOOK, HtnDomain, Options, examination_passes
-from dual_arm_htn.htn.geometry import CachedGeometry, Geometry
+from dual_arm_htn.htn import engine, registry
+from dual_arm_htn.htn.domain import CLOSE_LOOK, HtnDomain, examination_passes
+from dual_arm_htn.htn.geometry import Geometry
+from dual_arm_htn.htn.memo import CachedGeometry
 from dual_arm_htn.htn.plan import Plan, Step
 from dual_arm_htn.htn.poses import Poses
 from dual_arm_htn.htn.state import HOME, State
-
-STRATEGIES = ("A", "B", "C", "D", "E", "F")
-
-OPTIONS = {
-    "C": Options(geometric=False, dual_arm=False, home_between=True, examine="needed"),
-    "D": Options(geometric=True, dual_arm=True, home_between=False, examine="needed"),
-    "E": Options(geometric=True, dual_arm=True, home_between=False, examine="needed"),
-    "F": Options(geometric=True, dual_arm=True, home_between=False, examine="needed"),
-    # A and B do not use the HTN's methods; their automaton applies the operators symbolically.
-    "A": Options(geometric=False, dual_arm=False, home_between=True, examine="never"),
-    "B": Options(geometric=False, dual_arm=False, home_between=True, examine="always"),
-}
 
 
 @dataclass(frozen=True)
@@ -114,21 +103,19 @@ class Planner:
     Thread-safe: planning calls are serialised by a lock (the geometry server is one resource).
 
     :param cfg: thresholds, costs and planner parameters.
-    :param geometry: the geometry (wrapped in a :class:`CachedGeometry` unless it is one already).
+    :param geometry: the geometry (wrapped in a :class:`~dual_arm_htn.htn.memo.CachedGeometry`
+        unless it is one already): the motion planner's, or the in-process one in tests.
+    :param puzzle: config/puzzle.yaml (default: loaded); :param world: config/world.yaml.
     """
 
     def __init__(
         self,
-        cfg: Optional[HtnConfig] = None,
-        geometry: Optional[Geometry] = None,
+        cfg: HtnConfig,
+        geometry: Geometry,
         puzzle=None,
         world: Optional[dict] = None,
     ):
-        self.cfg = cfg or HtnConfig()
-        if geometry is None:
-            from dual_arm_htn.htn.geometry import LocalGeometry
-
-            geometry = LocalGeometry(world)
+        self.cfg = cfg
         self.geometry = (
             geometry if isinstance(geometry, CachedGeometry) else CachedGeometry(geometry)
         )
@@ -145,10 +132,12 @@ class Planner:
         )
         self._domains: Dict[str, HtnDomain] = {}
         self._lock = threading.RLock()
+        #: ``lowest cost`` by horizon: one piece (D) or every ordered pair (E).
+        self._lowest_cost = {1: self._cheapest, 2: self._pairs}
 
     def domain(self, strategy: str) -> HtnDomain:
-        """The domain bound to a strategy's options (built once)."""
-        opts = OPTIONS[strategy]
+        """The domain bound to a strategy's options (built once per distinct options)."""
+        opts = registry.get(strategy).options
         key = repr(opts)
         if key not in self._domains:
             self._domains[key] = HtnDomain(self.cfg, self.poses, self.geometry, opts)
@@ -202,38 +191,30 @@ class Planner:
         """The plan of the next piece under a strategy.
 
         :param state: the current state (:meth:`State.from_observation`).
-        :param strategy: "A" .. "F".
+        :param strategy: a letter of :data:`~dual_arm_htn.htn.registry.STRATEGIES`.
         :param pieces: candidate blobs (default: every piece still to insert).
         :param rng: random source of A and B's piece choice (default: seeded 0).
         :returns: a :class:`Plan` (``success`` False with ``error`` when nothing can be planned).
         """
-        if strategy not in STRATEGIES:
-            return Plan(
-                False,
-                f"unknown strategy {strategy!r}; use one of {', '.join(STRATEGIES)}",
-                strategy,
-            )
+        try:
+            chosen = registry.get(strategy)
+        except registry.UnknownStrategy as e:
+            return Plan(False, str(e), strategy)
+        strategy = chosen.letter
         with self._lock:
             t0 = time.perf_counter()
             cands = self._candidates(state, pieces)
             if isinstance(cands, str):
                 return Plan(False, cands, strategy)
-            if strategy in ("A", "B"):
+            if chosen.order == registry.RANDOM:
                 plan = self._automaton(state, strategy, cands, rng or random.Random(0))
-            elif strategy == "C":
-                plan = self._first_feasible(
-                    state, strategy, sorted(cands, key=lambda b: (state.entropy(b), _num(b)))
-                )
-            elif strategy == "F":
-                plan = self._first_feasible(
-                    state,
-                    strategy,
-                    sorted(cands, key=lambda b: (state.objects[b].position[1], _num(b))),
-                )
-            elif strategy == "D":
-                plan = self._cheapest(state, strategy, cands)
+            elif chosen.order == registry.LOWEST_COST:
+                plan = self._lowest_cost[chosen.horizon](state, strategy, cands)
             else:
-                plan = self._pairs(state, strategy, cands)
+                key = _ORDER_KEYS[chosen.order]
+                plan = self._first_feasible(
+                    state, strategy, sorted(cands, key=lambda b: key(state, b))
+                )
             plan.planning_time = time.perf_counter() - t0
             return plan
 
@@ -307,11 +288,11 @@ class Planner:
         )
 
     def _cheapest(self, state: State, strategy: str, cands: List[str]) -> Plan:
-        """D: plan every candidate; the cheapest."""
+        """``lowest cost`` over one piece (D): plan every candidate; the cheapest."""
         plans = [self.plan_piece(state, b, strategy) for b in cands]
         ok = [p for p in plans if p.success]
         lines = [
-            f"# D: {p.order[0]}: "
+            f"# {strategy}: {p.order[0]}: "
             + (f"cost {p.total_cost:.2f} s" if p.success else f"failed: {p.error}")
             for p in plans
         ]
@@ -322,28 +303,28 @@ class Planner:
         return best
 
     def _pairs(self, state: State, strategy: str, cands: List[str]) -> Plan:
-        """E: every ordered pair (horizon 2); the first piece of the cheapest pair."""
+        """``lowest cost`` over two pieces (E): every ordered pair; the first piece of the cheapest."""
         firsts = {b: self.plan_piece(state, b, strategy) for b in cands}
         lines = []
         best, best_cost = None, math.inf
         for a, pa in firsts.items():
             if not pa.success:
-                lines.append(f"# E: {a} first: failed: {pa.error}")
+                lines.append(f"# {strategy}: {a} first: failed: {pa.error}")
                 continue
             rest = [b for b in cands if b != a and b in pa.final_state.pieces()]
             if not rest:
                 cost = pa.total_cost
-                lines.append(f"# E: ({a}): {cost:.2f} s")
+                lines.append(f"# {strategy}: ({a}): {cost:.2f} s")
                 if cost < best_cost:
                     best, best_cost = pa, cost
                 continue
             for b in rest:
                 pb = self.plan_piece(pa.final_state, b, strategy)
                 if not pb.success:
-                    lines.append(f"# E: ({a}, {b}): failed: {pb.error}")
+                    lines.append(f"# {strategy}: ({a}, {b}): failed: {pb.error}")
                     continue
                 cost = pa.total_cost + pb.total_cost
-                lines.append(f"# E: ({a}, {b}): {cost:.2f} s")
+                lines.append(f"# {strategy}: ({a}, {b}): {cost:.2f} s")
                 if cost < best_cost - 1e-9:
                     best, best_cost = pa, cost
         if best is None:
@@ -355,7 +336,8 @@ class Planner:
 
     # ---- A and B ------------------------------------------------------------------------------
     def _automaton(self, state: State, strategy: str, cands: List[str], rng: random.Random) -> Plan:
-        """A/B: a fixed sequence of operators, one arm at a time, home between moves."""
+        """``random`` (A, B): a fixed sequence of operators, one arm at a time, home between moves;
+        the piece is examined when the strategy always examines (B)."""
         t0 = time.perf_counter()
         dom = self.domain(strategy)
         blob = state.holding if state.holding is not None else rng.choice(sorted(cands, key=_num))
@@ -385,7 +367,8 @@ class Planner:
             seq.append(("pick", blob))
             at["picker"] = ("post-grasp", blob)
             go("picker", HOME)
-        if strategy == "B" and state.verified.get(blob) != shape and at.get("picker") != CLOSE_LOOK:
+        examine = dom.options.examine == "always"
+        if examine and state.verified.get(blob) != shape and at.get("picker") != CLOSE_LOOK:
             go("picker", CLOSE_LOOK)
             seq.append(("examine", blob, shape))
         go("picker", HOME)
@@ -434,4 +417,11 @@ def _num(b: str):
     return (0, int(b), "") if str(b).lstrip("-").isdigit() else (1, 0, str(b))
 
 
-__all__ = ["HtnConfig", "Planner", "STRATEGIES", "OPTIONS"]
+#: The first-feasible orders of the registry: a blob's sort key in a state (ties by blob number).
+_ORDER_KEYS = {
+    registry.LEAST_ENTROPY: lambda state, b: (state.entropy(b), _num(b)),
+    registry.LOWEST_Y: lambda state, b: (state.objects[b].position[1], _num(b)),
+}
+
+
+__all__ = ["HtnConfig", "Planner"]

@@ -20,7 +20,7 @@ import numpy as np
 import rospy
 
 from dual_arm_htn.config import ARMS, N_JOINTS, ConfigError
-from dual_arm_htn.htn import HtnConfig, Planner, State
+from dual_arm_htn.htn import HtnConfig, Planner, State, registry
 from dual_arm_htn.htn.plan import Plan, Trajectory, TrajectoryPoint
 from dual_arm_htn.perception.book import BeliefBook, Observation
 from dual_arm_htn.ros.calls import CallError, Service
@@ -111,9 +111,10 @@ class HtnPlannerNode:
         from dual_arm_htn.srv import HtnPlanResponse
 
         resp = HtnPlanResponse()
-        strategy = req.strategy.strip().upper()
-        if strategy not in "ABCDEF" or len(strategy) != 1:
-            resp.success, resp.error = False, f"unknown strategy {req.strategy!r}: use A .. F"
+        try:
+            strategy = registry.get(req.strategy).letter
+        except registry.UnknownStrategy as e:
+            resp.success, resp.error = False, str(e)
             return resp
         missing = [a for a in ARMS if self._joints[a] is None]
         if missing:
