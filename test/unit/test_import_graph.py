@@ -12,6 +12,7 @@ that no longer occurs fails the test too, so that it is deleted with the import 
 from __future__ import annotations
 
 import ast
+import importlib
 from pathlib import Path
 
 import pytest
@@ -51,7 +52,6 @@ SHARED_ORDER = ("__init__", "config", "transforms", "wam", "profiles", "kinemati
 
 #: (importing module, imported part) -> who removes it. Shrinks to nothing.
 KNOWN_EXCEPTIONS = {
-    ("dual_arm_htn.executive.demo", "benchmark"): "executive: the demo entry point moves",
     ("dual_arm_htn.ros.executive_node", "sim"): "executive: pictures and the kit from sim",
     ("dual_arm_htn.ros.htn_planner_node", "sim"): "planner: the kit from sim.scenarios",
 }
@@ -177,3 +177,16 @@ def test_the_checker_flags_each_rule(tmp_path):
         ("dual_arm_htn.ros.perception_node", "sim"),
         ("dual_arm_htn.wam", "kinematics"),
     ]
+
+
+@pytest.mark.parametrize(
+    "module",
+    sorted(
+        _module_of(p)
+        for p in PACKAGE.rglob("*.py")
+        if p.name != "__main__.py" and not p.name.startswith("_probe")
+    ),
+)
+def test_every_module_imports(module):
+    """Every module imports without a master (a moved name breaks here, not in a rostest)."""
+    importlib.import_module(module)

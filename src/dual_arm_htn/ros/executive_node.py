@@ -31,7 +31,7 @@ from dual_arm_htn.executive.robot import GripperOutcome
 from dual_arm_htn.executive.runner import Executive
 from dual_arm_htn.htn import HtnConfig, Planner, realise
 from dual_arm_htn.htn.plan import Trajectory
-from dual_arm_htn.htn.strategies import STRATEGIES
+from dual_arm_htn.htn.registry import STRATEGIES
 from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryGoal, Progress
 from dual_arm_htn.perception.book import Observation
 from dual_arm_htn.ros.calls import CallError, Service, wait_until
