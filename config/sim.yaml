@@ -1,4 +1,4 @@
-# Parameters of the simulated world (src/dual_arm_htn/sim/world.py) and of its ROS driver
+# Parameters of the simulated world (src/dual_arm_htn/sim/, loaded by sim/params.py) and of its ROS driver
 # (scripts/wam_driver). Units: metres, radians, seconds (simulated unless marked "wall").
 physics:
   time_step: 0.004166666666666667   # 1/240 s: PyBullet's default step, the control rate too

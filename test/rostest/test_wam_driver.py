@@ -13,8 +13,10 @@ import unittest
 
 import actionlib
 import numpy as np
+import rosgraph
 import rospy
 import rostest
+import tf2_ros
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -129,8 +131,6 @@ class TestWamDriver(unittest.TestCase):
         self.assertTrue(wait_until(lambda: self.clock - c0 >= res.duration - 0.01, 5.0))
 
     def test_tf_of_the_tool_matches_the_joint_states(self):
-        import tf2_ros
-
         buf = tf2_ros.Buffer()
         tf2_ros.TransformListener(buf)
         start = self.q("picker")
@@ -284,8 +284,6 @@ class TestWamDriver(unittest.TestCase):
         """/clock keeps coming at a wall rate while the robot moves (a message every
         ``clock_period`` wall seconds, monotonic), and the driver, its publisher, does not
         subscribe to it (its rospy time is set where it publishes)."""
-        import rosgraph
-
         stamps = []
         sub = rospy.Subscriber("/clock", Clock, lambda m: stamps.append(m.clock.to_sec()))
         try:

@@ -211,7 +211,7 @@ def test_slow_finger_sweep_pushes_a_piece(fresh):
     travel = 0.005 + 0.05
     for k in range(1, 12):
         target = start + np.array([0.0, travel * k / 11, 0.0])
-        qn = w.ik("picker", target, ref.matrix_to_quat(r), seed=q)
+        qn = ref.ik(w, "picker", target, ref.matrix_to_quat(r), seed=q)
         assert qn is not None
         ok, err, _ = w.execute(w.arm_joints["picker"], ref.joint_move(q, qn, vmax=0.1))
         assert ok, err

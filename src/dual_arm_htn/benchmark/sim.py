@@ -28,6 +28,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+import rospy
+
+from dual_arm_htn.ros.sim_client import SimClient, process_cpu_seconds, world_launch
+from dual_arm_htn.sim import reference as ref
+from dual_arm_htn.sim.world import World
 
 
 def main(argv=None) -> int:
@@ -40,9 +45,6 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-
-    from dual_arm_htn.ros.sim_client import SimClient, process_cpu_seconds, world_launch
-    from dual_arm_htn.sim.world import World
 
     local = World(args.scenario)
     local.render_camera()  # the first frame also loads the render-only copy of the scene
@@ -70,8 +72,6 @@ def main(argv=None) -> int:
     local.close()
 
     with world_launch(out / "bench_sim_roslaunch.log", args.scenario, 0) as launch_pid:
-        import rospy
-
         rospy.init_node("bench_sim", anonymous=True, disable_signals=True)
         client = SimClient(timeout=60.0)
         rtf, rtf_cpu, traj_s = [], [], []
@@ -124,8 +124,6 @@ def main(argv=None) -> int:
 
 def _trajectory(start, legs):
     """Joint moves through ``legs`` from ``start``, as one list of (t, q, qd) points."""
-    from dual_arm_htn.sim import reference as ref
-
     pts = []
     for a, b in zip([start] + legs[:-1], legs):
         leg = ref.joint_move(a, b)

@@ -10,9 +10,17 @@ import threading
 from pathlib import Path
 from typing import Dict, Iterator, Optional, Sequence
 
+import actionlib
 import numpy as np
+import rospy
+from sensor_msgs.msg import Image, JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryGoal
+from dual_arm_htn.ros.calls import CallError, Service, wait_until
 from dual_arm_htn.ros.launching import free_port, launch_file, stop_launch
+from dual_arm_htn.ros.sim_conversions import image_to_array
+from dual_arm_htn.srv import Dwell, Gripper, ResetSim, WorldState
 
 
 @contextlib.contextmanager
@@ -72,16 +80,7 @@ class SimClient:
     """
 
     def __init__(self, timeout: float = 60.0):
-        import actionlib
-        import rospy
-        from sensor_msgs.msg import Image, JointState
-
-        from dual_arm_htn.msg import ExecuteTrajectoryAction
-        from dual_arm_htn.ros.calls import CallError, Service, wait_until
-        from dual_arm_htn.srv import Dwell, Gripper, ResetSim, WorldState
-
         self.timeout = timeout
-        self._wait_until = wait_until
         self.gripper = Service("picker/gripper", Gripper, timeout=timeout)
         self.reset = Service("sim/reset", ResetSim, timeout=timeout)
         self.world_state = Service("sim/world_state", WorldState, timeout=timeout)
@@ -120,13 +119,6 @@ class SimClient:
         :returns: the ExecuteTrajectoryResult.
         :raises CallError: no result in time.
         """
-        import actionlib
-        import rospy
-        from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
-        from dual_arm_htn.msg import ExecuteTrajectoryGoal
-        from dual_arm_htn.ros.calls import CallError
-
         traj = JointTrajectory(joint_names=list(joint_names))
         for t, q, v in points:
             traj.points.append(
@@ -138,7 +130,7 @@ class SimClient:
             )
         self.action.send_goal(ExecuteTrajectoryGoal(trajectory=traj))
         active = (actionlib.GoalStatus.PENDING, actionlib.GoalStatus.ACTIVE)
-        if not self._wait_until(
+        if not wait_until(
             lambda: self.action.get_state() not in active and self.action.get_result() is not None,
             self.timeout + float(points[-1][0]),
         ):
@@ -148,8 +140,6 @@ class SimClient:
 
     def latest_rgb(self) -> Optional[np.ndarray]:
         """The last Kinect colour image as HxWx3 uint8 (None before the first)."""
-        from dual_arm_htn.ros.sim_conversions import image_to_array
-
         with self._lock:
             msg = self.images.get("rgb")
         return None if msg is None else image_to_array(msg).copy()

@@ -32,6 +32,7 @@ import rospy
 import tf2_ros
 from geometry_msgs.msg import TransformStamped
 from rosgraph_msgs.msg import Clock
+from rospy.impl import simtime
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from tf2_msgs.msg import TFMessage
 
@@ -43,8 +44,9 @@ from dual_arm_htn.msg import (
     PieceState,
 )
 from dual_arm_htn.ros import sim_conversions as conv
+from dual_arm_htn.sim.params import SimError, load_sim_params
 from dual_arm_htn.sim.scenarios import ScenarioError
-from dual_arm_htn.sim.world import SimError, World, load_sim_params
+from dual_arm_htn.sim.world import World
 from dual_arm_htn.srv import (
     Dwell,
     DwellResponse,
@@ -94,8 +96,6 @@ def _stop_hearing_own_clock() -> bool:
     /clock, so that every message it publishes comes back over TCP and wakes a receiving thread
     (which takes the interpreter lock from the simulation). Drop that subscription; the driver
     sets rospy's time itself when it publishes (True). False: no sim time, nothing to do."""
-    from rospy.impl import simtime
-
     sub = getattr(simtime, "_clock_sub", None)
     if sub is None:
         return False

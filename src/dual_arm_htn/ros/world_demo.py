@@ -11,6 +11,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+import rospy
+
+from dual_arm_htn.ros.calls import CallError, wait_until
+from dual_arm_htn.ros.sim_client import SimClient, world_launch
+from dual_arm_htn.sim import reference as ref
+from dual_arm_htn.sim import snapshot
+from dual_arm_htn.sim.world import World
 
 
 def main(argv=None) -> int:
@@ -24,12 +31,6 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-
-    from dual_arm_htn.ros.calls import CallError, wait_until
-    from dual_arm_htn.ros.sim_client import SimClient, world_launch
-    from dual_arm_htn.sim import reference as ref
-    from dual_arm_htn.sim import snapshot
-    from dual_arm_htn.sim.world import World
 
     # Goal configurations from PyBullet IK on a local copy of the world: the catcher shows the
     # octagram's cavity while the picker goes above a piece, both in one synchronised motion; the
@@ -58,8 +59,6 @@ def main(argv=None) -> int:
         return 1
 
     with world_launch(out / "roslaunch.log", args.scenario, args.seed):
-        import rospy
-
         rospy.init_node("demo", anonymous=True, disable_signals=True)
         try:
             client = SimClient(timeout=60.0)

@@ -15,30 +15,6 @@ import numpy as np
 # --------------------------------------------------------------------------------------------------
 # Footprints
 # --------------------------------------------------------------------------------------------------
-def is_convex(poly: np.ndarray) -> bool:
-    """True when a counter-clockwise polygon is convex."""
-    d = np.roll(poly, -1, axis=0) - poly
-    cross = d[:, 0] * np.roll(d, -1, axis=0)[:, 1] - d[:, 1] * np.roll(d, -1, axis=0)[:, 0]
-    return bool(np.all(cross >= -1e-12))
-
-
-def convex_parts(poly: np.ndarray) -> List[np.ndarray]:
-    """Convex pieces covering a footprint: the polygon itself when convex, else the fan of triangles
-    from the centroid (the origin).
-
-    The puzzle's non-convex footprints (cross, octagram) are star-shaped about their centroid, so the
-    fan is an exact decomposition; the collision shape is then their union, not the convex hull,
-    which would fill the cross's corners and change how pieces touch.
-    """
-    if is_convex(poly):
-        return [poly]
-    parts = []
-    for i in range(len(poly)):
-        tri = np.array([[0.0, 0.0], poly[i], poly[(i + 1) % len(poly)]])
-        parts.append(tri)
-    return parts
-
-
 def prism_mesh(poly: np.ndarray, z0: float, z1: float):
     """A closed triangle mesh of the footprint extruded from z0 to z1, flat-shaded.
 

@@ -7,7 +7,9 @@ checks them and generates new seeded layouts (``scripts/generate_scenario``). No
 
 from __future__ import annotations
 
+import argparse
 import math
+import sys
 import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -343,9 +345,6 @@ def _clutter(sc: Scenario, rng: np.random.Generator, puzzle: Puzzle) -> Scenario
 
 def generate_main(argv: Optional[Sequence[str]] = None) -> int:
     """Command line of ``scripts/generate_scenario``: ``--seed N [--pieces K] [--clutter] [--out F]``."""
-    import argparse
-    import sys
-
     ap = argparse.ArgumentParser(
         description="Write a seeded random layout of puzzle pieces (scenario YAML)."
     )

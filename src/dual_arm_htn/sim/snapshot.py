@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Dict, Iterable, Sequence, Tuple
 
+import cv2
 import numpy as np
 
 from dual_arm_htn.sim.world import World
@@ -52,8 +53,6 @@ def mirror(
 
 def save_png(path: Path, rgb: np.ndarray) -> Path:
     """Write an RGB array as PNG (OpenCV wants BGR)."""
-    import cv2
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(path), np.ascontiguousarray(rgb[:, :, ::-1])):
