@@ -408,3 +408,23 @@ def test_execute_can_be_cancelled(fresh):
     ok, err, dur = w.execute(w.arm_joints["picker"], ref.joint_move(q0, goal), should_stop=stop)
     every = int(w.params["control"]["cancel_check_every"])  # the request is polled this often
     assert not ok and err == "cancelled" and abs(dur - 11 * every * w.dt) < 1e-6
+
+
+def test_reference_ik_puts_the_simulated_tool_at_the_target(fresh):
+    """The reference IK (dual_arm_htn.kinematics) checked by the simulator's own model: PyBullet's
+    link poses of the URDF are the independent oracle here."""
+    w = fresh
+    for arm in ("picker", "catcher"):
+        # 10 cm in front of and 5 cm below where the tool is at home, same orientation.
+        t0 = w.tool_pose(arm)
+        pos, r = t0[:3, 3] + [0.10, 0.0, -0.05], t0[:3, :3]
+        q = ref.ik(w, arm, pos, ref.matrix_to_quat(r), avoid_collisions=True)
+        assert q is not None, arm
+        before = w.joint_positions(arm)
+        w.set_joint_positions(arm, q)
+        t = w.tool_pose(arm)
+        assert np.linalg.norm(t[:3, 3] - pos) < 1e-3 and np.abs(t[:3, :3] - r).max() < 2e-3
+        assert w.in_collision() is None
+        w.set_joint_positions(arm, before)
+    # Out of reach: no solution.
+    assert ref.ik(w, "picker", [3.0, 0.0, 0.8], ref.matrix_to_quat(ref.DOWN)) is None

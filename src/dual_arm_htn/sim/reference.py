@@ -1,5 +1,6 @@
-"""Reference motions on a :class:`~dual_arm_htn.sim.world.World`: an IK (PyBullet's, on the world's
-own robot), grasp, show-cavity and insert configurations and simple time-parameterised joint moves.
+"""Reference motions on a :class:`~dual_arm_htn.sim.world.World`: an IK (the WAM's one Python IK,
+:mod:`dual_arm_htn.kinematics`, with the world's own collision check), grasp, show-cavity and insert
+configurations and simple time-parameterised joint moves.
 
 For the simulation's own tests, its demo and its benchmark, so that they do not depend on the motion
 planner. The planner proper (OMPL, KDL, collision-free paths) is ``motion_planner``.
@@ -12,7 +13,7 @@ from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from dual_arm_htn.config import ARMS
+from dual_arm_htn.kinematics import WamKinematics
 from dual_arm_htn.profiles import trapezoidal_profile
 from dual_arm_htn.transforms import matrix_to_quat, quat_to_matrix, rot_z, transform
 
@@ -40,64 +41,34 @@ def ik(
     position: Sequence[float],
     quaternion: Sequence[float],
     seed: Optional[Sequence[float]] = None,
-    tol: float = 1e-3,
-    iterations: int = 60,
     avoid_collisions: bool = False,
 ) -> Optional[np.ndarray]:
-    """Joints putting ``arm``'s tool at a pose, by PyBullet's damped least squares iterated on the
-    world's robot; the arms are restored afterwards. None when not within ``tol`` metres (and
-    about 1 degree), or, with ``avoid_collisions``, when the solution puts the arms in collision
-    (with the other arm where it is now).
+    """Joints putting ``arm``'s tool at a pose: :class:`~dual_arm_htn.kinematics.WamKinematics`'s
+    IK from ``seed`` (default: where the arm is now), then its fallback starts. With
+    ``avoid_collisions`` the first solution that puts the world's robot in no collision (the other
+    arm where it is now), by the world's own check; the arm is restored afterwards. None when there
+    is no such solution.
     """
     robot = world.robot
     robot.check_arm(arm)
+    kin = WamKinematics(world.world_cfg)
+    start = robot.joint_positions(arm) if seed is None else seed
+    solutions = kin.ik_solutions(arm, transform(position, quaternion), start)
+    if not avoid_collisions:
+        return next(solutions, None)
     p, body = world.client, robot.id
-    saved = {a: robot.joint_positions(a) for a in ARMS}
-    names = [n for a in ARMS for n in robot.arm_joints[a]]
-    joints = robot.arm_joints[arm]
-    if seed is not None:
-        for n, v in zip(joints, seed):
-            p.resetJointState(body, robot.joint_index[n], float(v))
-    target_r = quat_to_matrix(quaternion)
-    # PyBullet's IK places a part's frame: the tool's part where the tool is at the target.
-    part = robot.link[f"{arm}_tool"]
-    target = transform(position, quaternion) @ np.linalg.inv(robot.offset[f"{arm}_tool"])
-    part_pos, part_quat = list(target[:3, 3]), list(matrix_to_quat(target[:3, :3]))
-    # PyBullet orders the IK's result by its movable joints (here all 14, by joint index).
-    movable = sorted(names, key=lambda n: robot.joint_index[n])
-    cols = [movable.index(n) for n in joints]
-    arm_lo, arm_hi = [robot.limits[n][0] for n in joints], [robot.limits[n][1] for n in joints]
-    sol = None
+    index = [robot.joint_index[n] for n in robot.arm_joints[arm]]
+    saved = robot.joint_positions(arm)
     try:
-        for _ in range(iterations):
-            cur = {n: p.getJointState(body, robot.joint_index[n])[0] for n in movable}
-            res = p.calculateInverseKinematics(
-                body,
-                part,
-                part_pos,
-                part_quat,
-                lowerLimits=[robot.limits[n][0] for n in movable],
-                upperLimits=[robot.limits[n][1] for n in movable],
-                jointRanges=[robot.limits[n][1] - robot.limits[n][0] for n in movable],
-                restPoses=[cur[n] for n in movable],
-                maxNumIterations=50,
-                residualThreshold=1e-5,
-            )
-            q = np.clip(np.array([res[c] for c in cols]), arm_lo, arm_hi)
-            for n, v in zip(joints, q):
-                p.resetJointState(body, robot.joint_index[n], float(v))
-            t = robot.tool_pose(arm)
-            perr = np.linalg.norm(t[:3, 3] - np.asarray(position))
-            rerr = np.linalg.norm(t[:3, :3] - target_r)
-            if perr < tol and rerr < 0.02:
-                if not (avoid_collisions and robot.in_collision()):
-                    sol = q
-                break
+        for q in solutions:
+            for j, v in zip(index, q):
+                p.resetJointState(body, j, float(v))
+            if robot.in_collision() is None:
+                return q
     finally:
-        for a in ARMS:
-            for n, v in zip(robot.arm_joints[a], saved[a]):
-                p.resetJointState(body, robot.joint_index[n], float(v))
-    return sol
+        for j, v in zip(index, saved):
+            p.resetJointState(body, j, float(v))
+    return None
 
 
 def solve(
