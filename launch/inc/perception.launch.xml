@@ -7,7 +7,9 @@
   <arg name="image_timeout" default="5.0"
        doc="wall seconds a request waits for an image at least as new as its sim time"/>
   <arg name="use_tf" default="true"
-       doc="camera pose from TF (world -> kinect_rgb_optical_frame); false: config/world.yaml"/>
+       doc="camera pose from TF (world -> the colour image's frame_id); false: config/world.yaml"/>
+  <arg name="camera" default="kinect"
+       doc="namespace of the camera's topics rgb/image_raw, depth/image_raw, rgb/camera_info (the simulated Kinect's is kinect; a Kinect driver's usually camera)"/>
   <arg name="output" default="log" doc="screen or log"/>
 
   <node pkg="dual_arm_htn" type="perception_node" name="perception" output="$(arg output)"
@@ -15,5 +17,8 @@
     <rosparam command="load" file="$(arg params)"/>
     <param name="image_timeout" value="$(arg image_timeout)"/>
     <param name="use_tf" value="$(arg use_tf)"/>
+    <remap from="kinect/rgb/image_raw" to="$(arg camera)/rgb/image_raw"/>
+    <remap from="kinect/depth/image_raw" to="$(arg camera)/depth/image_raw"/>
+    <remap from="kinect/rgb/camera_info" to="$(arg camera)/rgb/camera_info"/>
   </node>
 </launch>

@@ -11,7 +11,7 @@ import rostest
 
 from dual_arm_htn.srv import Examine, Observe, WorldState
 
-POSITION_TOLERANCE = 0.005  # 5 mm, the acceptance figure
+POSITION_TOLERANCE = 0.005  # 5 mm: a grasp tolerates it (the fingers open 9 cm apart)
 WAIT = 30.0  # wall s for the services to come up (the driver loads PyBullet)
 CALL = 15.0  # wall s per call
 

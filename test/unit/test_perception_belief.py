@@ -14,7 +14,7 @@ from dual_arm_htn.perception.belief import (
     sinkhorn,
 )
 
-TOL = 1e-9  # the tolerance on row and column sums
+TOL = 1e-9  # belief.DEFAULT_TOL, the tolerance on row and column sums
 
 
 def _block_matrix(rng, sizes=(3, 3, 2, 2), floor=1e-3):

@@ -9,7 +9,7 @@ from dual_arm_htn.perception.perceiver import Perceiver, load_params
 
 World = pytest.importorskip("dual_arm_htn.sim.world").World
 
-POSITION_TOLERANCE = 0.005  # 5 mm, the acceptance figure
+POSITION_TOLERANCE = 0.005  # 5 mm: a grasp tolerates it (the fingers open 9 cm apart)
 
 
 @pytest.fixture(scope="module")

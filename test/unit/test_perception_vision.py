@@ -7,6 +7,7 @@ import pytest
 
 from dual_arm_htn.config import ConfigError, load_puzzle, load_world
 from dual_arm_htn.perception.camera import camera_from_world_yaml
+from dual_arm_htn.perception.close_view import mirrored_view_yaw, wrap_period
 from dual_arm_htn.perception.debug import draw_debug
 from dual_arm_htn.perception.perceiver import (
     Perceiver,
@@ -15,6 +16,7 @@ from dual_arm_htn.perception.perceiver import (
     load_params,
 )
 from dual_arm_htn.perception.synthetic import SyntheticPiece, render
+from dual_arm_htn.perception.tracker import BlobTracker
 from dual_arm_htn.perception.xor import best_alignment, footprint_pixels, iou, rasterize
 
 POSITION_TOLERANCE = 0.003  # 3 mm on noise-free synthetic images (the sim target is 5 mm)
@@ -219,3 +221,111 @@ def test_blurred_template_matches_blurred_blob(puzzle):
     )
     assert like.score > 0.95
     assert like.score > plain.score + 0.1
+
+
+def test_close_view_yaw_is_the_mirrored_footprints_yaw(puzzle, camera, perceiver):
+    """The close look reports (srv/Examine.srv ``yaw``) the yaw of the footprint as the camera sees
+    it, mirrored: a piece held base up with yaw 0.7 rad reads 0.7 modulo its symmetry."""
+    pieces = _layout(puzzle, 5)
+    obs = perceiver.observe(*render(camera, puzzle, pieces), camera)
+    base = np.asarray(load_world()["close_look"]["position"]) + [0, 0, puzzle.height / 2]
+    checked = 0
+    for p in pieces:
+        symmetry = puzzle.shapes[p.shape].symmetry
+        b = _nearest(obs.blobs, p)
+        held = SyntheticPiece(p.shape, tuple(base), 0.7, flipped=True)
+        others = [q for q in pieces if q is not p]
+        res = perceiver.examine(*render(camera, puzzle, others + [held]), camera, b.id)
+        if res.shapes[int(np.argmax(res.similarity))] != p.shape:
+            continue  # a wrong shape's yaw says nothing (this image is noise-free: never here)
+        checked += 1
+        if symmetry == 0:
+            assert math.isfinite(res.view_yaw)
+            continue
+        err = wrap_period(res.view_yaw - 0.7, 2 * math.pi / symmetry)
+        assert abs(math.degrees(err)) < 3.0, (p.shape, math.degrees(res.view_yaw))
+    assert checked == len(pieces)
+
+
+def test_mirror_symmetric_direct_match_is_converted_to_the_mirrored_yaw(puzzle):
+    tri = puzzle.shapes["triangle"]  # vertex up: its mirror over x is itself turned 60 deg
+    y = mirrored_view_yaw(math.radians(100), False, tri.polygon, tri.symmetry)
+    assert math.degrees(y) == pytest.approx(40.0, abs=0.5)
+    assert mirrored_view_yaw(0.3, True, tri.polygon, tri.symmetry) == 0.3
+    trap = puzzle.shapes["trapezoid"]  # symmetric about y only, symmetry 1: same idea
+    assert math.isfinite(mirrored_view_yaw(0.3, False, trap.polygon, trap.symmetry))
+
+
+def test_wrap_period():
+    p = math.radians(60)
+    assert wrap_period(math.radians(50), p) == pytest.approx(math.radians(-10))
+    assert wrap_period(math.radians(-70), p) == pytest.approx(math.radians(-10))
+    assert wrap_period(math.radians(20), p) == pytest.approx(math.radians(20))
+    assert wrap_period(1.0, 0.0) == 0.0
+
+
+def test_tracker_keeps_the_id_of_a_blob_that_was_away():
+    """A picked piece is not on the table while held; back near where it was last seen (a release
+    that did not go in), it gets its old id, and no id is reused or made up meanwhile."""
+    tr = BlobTracker(gate=0.12)
+    first = tr.assign(
+        ["green", "green", "blue"], [(0.40, 0.10, 0.7), (0.50, 0.10, 0.7), (0.60, 0.20, 0.7)]
+    )
+    assert first == [0, 1, 2]
+    # Picked up: two observations without it; its neighbour of the same colour is pushed 3 cm
+    # towards the empty spot meanwhile.
+    assert tr.assign(["green", "blue"], [(0.50, 0.10, 0.7), (0.60, 0.20, 0.7)]) == [1, 2]
+    assert tr.assign(["blue", "green"], [(0.60, 0.20, 0.7), (0.47, 0.10, 0.7)]) == [2, 1]
+    # Put back 1 cm from where it was picked up.
+    back = tr.assign(
+        ["green", "green", "blue"], [(0.41, 0.11, 0.7), (0.47, 0.10, 0.7), (0.60, 0.20, 0.7)]
+    )
+    assert back == first
+    # A piece that never comes back (inserted) keeps its id out of use: a new blob far from every
+    # track is new.
+    tr.assign(["green", "blue"], [(0.47, 0.10, 0.7), (0.60, 0.20, 0.7)])
+    assert tr.assign(["green"], [(0.80, 0.40, 0.7)]) == [3]
+
+
+def test_a_piece_put_back_where_it_was_picked_up_keeps_its_id(puzzle, camera, perceiver):
+    """The same on images: a piece is lifted to the close-look pose (examined there, not on the
+    table), then lies again 8 mm from where it was picked up, turned: its blob has its old id."""
+    pieces = _layout(puzzle, 4)
+    first = perceiver.observe(*render(camera, puzzle, pieces), camera, stamp=1.0)
+    ids = sorted(b.id for b in first.blobs)
+    k = 4
+    picked = _nearest(first.blobs, pieces[k])
+    close = np.asarray(load_world()["close_look"]["position"]) + [0, 0, puzzle.height / 2]
+    p = pieces[k]
+    held = SyntheticPiece(p.shape, tuple(close), 0.3, flipped=True)
+    others = pieces[:k] + pieces[k + 1 :]
+    away = perceiver.observe(*render(camera, puzzle, others + [held]), camera, stamp=2.0)
+    assert picked.id not in [b.id for b in away.blobs]
+    assert len(away.blobs) == len(pieces) - 1
+    # Examined after a view that did not see it: its row comes back into the belief.
+    res = perceiver.examine(*render(camera, puzzle, others + [held]), camera, picked.id)
+    assert res.belief.best(str(picked.id)) == p.shape
+    assert sorted(res.belief.rows, key=int) == [str(i) for i in ids]
+    again = SyntheticPiece(p.shape, (p.position[0] + 0.008, p.position[1], 0.70), p.yaw + 0.4)
+    back = perceiver.observe(*render(camera, puzzle, others + [again]), camera, stamp=3.0)
+    assert sorted(b.id for b in back.blobs) == ids
+    assert _nearest(back.blobs, again).id == picked.id
+
+
+def test_examine_a_lone_colour_held_before_the_view(puzzle, camera, perceiver):
+    """A piece whose colour no other piece on the table has, picked before the last view: the
+    examination adds its colour's columns to the belief."""
+    red = [s for s in puzzle.shape_names if puzzle.shapes[s].colour == "red"]
+    lone = SyntheticPiece(red[0], (0.45, 0.15, 0.70), 0.2)
+    rest = [p for p in _layout(puzzle, 7) if puzzle.shapes[p.shape].colour != "red"]
+    first = perceiver.observe(*render(camera, puzzle, rest + [lone]), camera, stamp=1.0)
+    blob = _nearest(first.blobs, lone)
+    close = np.asarray(load_world()["close_look"]["position"]) + [0, 0, puzzle.height / 2]
+    held = SyntheticPiece(lone.shape, tuple(close), 0.5, flipped=True)
+    view = perceiver.observe(*render(camera, puzzle, rest + [held]), camera, stamp=2.0)
+    assert not set(red) & set(view.belief.cols)
+    res = perceiver.examine(*render(camera, puzzle, rest + [held]), camera, blob.id)
+    assert set(red) <= set(res.belief.cols) and res.shapes == tuple(red)
+    assert res.belief.best(str(blob.id)) == lone.shape
+    with pytest.raises(PerceptionError, match="unknown blob"):
+        perceiver.examine(*render(camera, puzzle, rest + [held]), camera, 99)

@@ -45,7 +45,7 @@ def run(layouts: int = 20, first_seed: int = 0, close_looks: bool = True) -> dic
         world.reset(layout, seed)
         rgb, depth, K, T = world.render_camera()
         cam = Camera(K, T, rgb.shape[1], rgb.shape[0])
-        perceiver.tracker.reset()
+        perceiver.reset()
         t0 = time.perf_counter()
         obs = perceiver.observe(rgb, depth, cam, stamp=0.0)
         t_obs.append((time.perf_counter() - t0) * 1e3)

@@ -38,7 +38,7 @@ from typing import Dict, Hashable, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-#: Tolerance on row and column sums (absolute), as the issue asks.
+#: Tolerance on row and column sums (absolute): far below any difference the planner acts on.
 DEFAULT_TOL = 1e-9
 #: Bound on the alternating normalisations; a fully positive 10x10 matrix needs a few dozen.
 DEFAULT_MAX_ITER = 20000

@@ -1,9 +1,12 @@
 """The ``perception`` node: a thin rospy adapter around :class:`dual_arm_htn.perception.perceiver.Perceiver`.
 
-Subscribes ``kinect/rgb/image_raw`` (rgb8), ``kinect/depth/image_raw`` (32FC1 m, or 16UC1 mm) and
-``kinect/rgb/camera_info``; takes the camera pose from TF (``world`` -> ``kinect_rgb_optical_frame``)
-or, if TF has none, from config/world.yaml. Provides ``perception/observe`` (Observe.srv),
-``perception/examine`` (Examine.srv) and publishes ``perception/debug_image`` (rgb8, latched).
+Subscribes ``kinect/rgb/image_raw`` (rgb8, bgr8, rgba8, bgra8), ``kinect/depth/image_raw`` (32FC1 m,
+or 16UC1 mm) and ``kinect/rgb/camera_info``, the names a Kinect driver publishes under its namespace
+(launch/inc/perception.launch.xml's ``camera`` arg remaps all three to another one); takes the
+camera pose from TF (``world`` -> the colour image's frame_id, ``kinect_rgb_optical_frame`` when it
+names none) or, if TF has none, from config/world.yaml. Provides ``perception/observe``
+(Observe.srv), ``perception/examine`` (Examine.srv, its ``yaw`` the perception's own reading of the
+close view) and publishes ``perception/debug_image`` (rgb8, latched).
 
 Every request waits (wall-clock timeout ``~image_timeout``) for an RGB and a depth image stamped at or
 after the sim time of the request, so that an observation never describes the world before the last
@@ -23,7 +26,6 @@ from geometry_msgs.msg import Point
 from sensor_msgs.msg import CameraInfo, Image
 
 from dual_arm_htn.config import ConfigError, load_puzzle, load_world
-from dual_arm_htn.executive.inhand import close_view_yaw
 from dual_arm_htn.msg import Blob, LabeledMatrix
 from dual_arm_htn.perception.belief import Belief, ScalingError
 from dual_arm_htn.perception.camera import Camera, camera_from_world_yaml
@@ -33,7 +35,8 @@ from dual_arm_htn.srv import Examine, ExamineResponse, Observe, ObserveResponse
 from dual_arm_htn.transforms import quat_to_matrix
 
 WORLD_FRAME = "world"
-OPTICAL_FRAME = "kinect_rgb_optical_frame"
+#: The camera's optical frame when its images name none (header.frame_id empty).
+DEFAULT_OPTICAL_FRAME = "kinect_rgb_optical_frame"
 
 
 class ImageError(RuntimeError):
@@ -153,21 +156,20 @@ class PerceptionNode:
                     )
                 self._cond.wait(min(left, 0.1))
 
-    def _lookup_camera_pose(self):
+    def _lookup_camera_pose(self, frame: str):
         """The latest world -> optical frame transform, waiting up to ``~tf_timeout`` WALL seconds:
         tf2's own timeout sleeps in sim time, which stands still while the robot is idle."""
         deadline = time.monotonic() + self.params.tf_timeout
         while True:
-            if self.tf_buffer.can_transform(WORLD_FRAME, OPTICAL_FRAME, rospy.Time(0)):
-                return self.tf_buffer.lookup_transform(WORLD_FRAME, OPTICAL_FRAME, rospy.Time(0))
+            if self.tf_buffer.can_transform(WORLD_FRAME, frame, rospy.Time(0)):
+                return self.tf_buffer.lookup_transform(WORLD_FRAME, frame, rospy.Time(0))
             if time.monotonic() >= deadline or rospy.is_shutdown():
                 raise tf2_ros.LookupException(
-                    f"no transform {WORLD_FRAME} -> {OPTICAL_FRAME} within "
-                    f"{self.params.tf_timeout:.1f} s"
+                    f"no transform {WORLD_FRAME} -> {frame} within {self.params.tf_timeout:.1f} s"
                 )
             time.sleep(0.02)
 
-    def _camera(self, info: Optional[CameraInfo], stamp: rospy.Time, shape) -> Camera:
+    def _camera(self, info: Optional[CameraInfo], frame: str, shape) -> Camera:
         """Intrinsics from camera_info (else world.yaml), pose from TF (else world.yaml)."""
         if info is not None and info.K[0] > 0:
             K = np.array(info.K, dtype=float).reshape(3, 3)
@@ -176,7 +178,7 @@ class PerceptionNode:
         T = self._fallback.T_world_optical
         if self.params.use_tf:
             try:
-                tr = self._lookup_camera_pose()
+                tr = self._lookup_camera_pose(frame)
                 q, t = tr.transform.rotation, tr.transform.translation
                 T = np.eye(4)
                 T[:3, :3] = quat_to_matrix((q.x, q.y, q.z, q.w))
@@ -188,20 +190,23 @@ class PerceptionNode:
             ) as e:
                 if not self._warned_tf:
                     rospy.logwarn(
-                        f"perception: no TF {WORLD_FRAME} -> {OPTICAL_FRAME} ({e}); "
+                        f"perception: no TF {WORLD_FRAME} -> {frame} ({e}); "
                         "using config/world.yaml's camera pose"
                     )
                     self._warned_tf = True
         return Camera(K, T, shape[1], shape[0])
 
     def _inputs(self):
+        """The newest images, the camera that took them and their stamp and optical frame (the
+        colour image's frame_id: a Kinect driver names its own)."""
         since = rospy.get_rostime()
         rgb_msg, depth_msg, info = self._wait_images(since)
         rgb, depth = image_to_rgb(rgb_msg), image_to_depth(depth_msg)
         if rgb.shape[:2] != depth.shape:
             raise ImageError(f"rgb {rgb.shape[:2]} and depth {depth.shape} sizes differ")
-        cam = self._camera(info, rgb_msg.header.stamp, rgb.shape)
-        return rgb, depth, cam, rgb_msg.header.stamp
+        frame = rgb_msg.header.frame_id.lstrip("/") or DEFAULT_OPTICAL_FRAME
+        cam = self._camera(info, frame, rgb.shape)
+        return rgb, depth, cam, rgb_msg.header.stamp, frame
 
     # --------------------------------------------------------------- services
     def _blob_msg(self, b) -> Blob:
@@ -222,7 +227,7 @@ class PerceptionNode:
         res = ObserveResponse(success=False)
         try:
             with self._busy:
-                rgb, depth, cam, stamp = self._inputs()
+                rgb, depth, cam, stamp, frame = self._inputs()
                 obs = self.perceiver.observe(rgb, depth, cam, stamp.to_sec())
             res.blobs = [self._blob_msg(b) for b in obs.blobs]
             res.S, res.P = labeled(obs.belief, "S"), labeled(obs.belief, "P")
@@ -232,7 +237,7 @@ class PerceptionNode:
                 rgb_to_image(
                     draw_debug(rgb, obs.blobs, obs.belief.S, obs.belief.P, obs.belief.cols),
                     stamp,
-                    OPTICAL_FRAME,
+                    frame,
                 )
             )
         except (ImageError, PerceptionError, ScalingError, ValueError) as e:
@@ -245,11 +250,11 @@ class PerceptionNode:
         res = ExamineResponse(success=False)
         try:
             with self._busy:
-                rgb, depth, cam, stamp = self._inputs()
+                rgb, depth, cam, stamp, frame = self._inputs()
                 out = self.perceiver.examine(rgb, depth, cam, int(req.blob_id))
             res.shapes = list(out.shapes)
             res.similarity = [float(v) for v in out.similarity]
-            res.yaw = close_view_yaw(out, self.perceiver.puzzle)
+            res.yaw = out.view_yaw
             res.S, res.P = labeled(out.belief, "S"), labeled(out.belief, "P")
             res.success = True
             i = out.belief.rows.index(str(out.blob.id))
@@ -263,7 +268,7 @@ class PerceptionNode:
                         out.belief.cols,
                     ),
                     stamp,
-                    OPTICAL_FRAME,
+                    frame,
                 )
             )
         except (ImageError, PerceptionError, ScalingError, ValueError, KeyError) as e:
