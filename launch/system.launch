@@ -17,10 +17,7 @@
   </include>
   <include file="$(find dual_arm_htn)/launch/inc/motion_planner.launch.xml"/>
   <include file="$(find dual_arm_htn)/launch/inc/perception.launch.xml"/>
-  <include file="$(find dual_arm_htn)/launch/inc/htn_planner.launch.xml">
-    <arg name="scenario" value="$(arg scenario)"/>
-    <arg name="seed" value="$(arg seed)"/>
-  </include>
+  <include file="$(find dual_arm_htn)/launch/inc/htn_planner.launch.xml"/>
   <include if="$(arg executive)" file="$(find dual_arm_htn)/launch/inc/executive.launch.xml">
     <arg name="strategy" value="$(arg strategy)"/>
     <arg name="scenario" value="$(arg scenario)"/>

@@ -1,20 +1,17 @@
 <?xml version="1.0"?>
 <!-- The HTN planner node: service htn/plan (dual_arm_htn/HtnPlan). Needs motion_planner and
-     perception. Included by the top-level launch files and the rostests. -->
+     perception, and joint_states; reads the kit parameter (the shapes in play) of the namespace it
+     is included in on every request. Included by the top-level launch files and the rostests. -->
 <launch>
   <arg name="params" default="$(find dual_arm_htn)/config/htn.yaml"
        doc="planner parameter file (examine thresholds, dwell costs, planner parameters)"/>
   <arg name="timeout" default="10.0" doc="wall seconds per service call to motion_planner / perception"/>
   <arg name="startup_timeout" default="60.0" doc="wall seconds to wait for the motion planner's services"/>
   <arg name="output" default="log" doc="screen or log"/>
-  <arg name="scenario" default="" doc="scenario whose kit of shapes is in play (empty: every shape)"/>
-  <arg name="seed" default="0" doc="seed of a random scenario"/>
 
   <node pkg="dual_arm_htn" type="htn_planner" name="htn_planner" output="$(arg output)" required="false">
     <rosparam command="load" file="$(arg params)"/>
     <param name="timeout" value="$(arg timeout)"/>
     <param name="startup_timeout" value="$(arg startup_timeout)"/>
-    <param name="scenario" value="$(arg scenario)"/>
-    <param name="seed" value="$(arg seed)"/>
   </node>
 </launch>

@@ -56,6 +56,22 @@ class HtnPlanService(unittest.TestCase):
         self.assertFalse(r.success)
         self.assertIn("strategy", r.error)
 
+    def test_kit_is_read_on_every_request(self):
+        """The kit parameter of the launch namespace, read per request: a bad one is a clear error
+        (and the node stays up for the next request)."""
+        old = rospy.get_param("kit", None)
+        rospy.set_param("kit", "hexagon,dodecagon")
+        try:
+            r = self.plan(strategy="F", pieces=[], observe=False)
+        finally:
+            if old is None:
+                rospy.delete_param("kit")
+            else:
+                rospy.set_param("kit", old)
+        self.assertFalse(r.success)
+        self.assertIn("dodecagon", r.error)
+        self.assertTrue(self.plan(strategy="F", pieces=[], observe=False).success)
+
     def test_unknown_piece_is_a_clear_error(self):
         r = self.plan(strategy="F", pieces=["99"], observe=False)
         self.assertFalse(r.success)

@@ -53,7 +53,6 @@ SHARED_ORDER = ("__init__", "config", "transforms", "wam", "profiles", "kinemati
 #: (importing module, imported part) -> who removes it. Shrinks to nothing.
 KNOWN_EXCEPTIONS = {
     ("dual_arm_htn.ros.executive_node", "sim"): "executive: pictures and the kit from sim",
-    ("dual_arm_htn.ros.htn_planner_node", "sim"): "planner: the kit from sim.scenarios",
 }
 
 

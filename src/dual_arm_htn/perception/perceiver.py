@@ -389,7 +389,7 @@ class Perceiver:
         return out
 
     def reset(self) -> None:
-        """Forget the run: blob ids restart, no blob was seen (a new run, e.g. after sim/reset)."""
+        """Forget the run: blob ids restart, no blob was seen (a new run: a reset world)."""
         self.tracker.reset()
         self.seen.clear()
 

@@ -1,14 +1,17 @@
 """The ``htn_planner`` node: service ``htn/plan`` (dual_arm_htn/HtnPlan).
 
-Builds the state from ``perception/observe`` (blobs, S) and the arms' ``joint_states``, plans with the
-requested strategy every given piece in turn (:meth:`dual_arm_htn.htn.Planner.plan_sequence`) and
-answers the steps, the total expected cost, the planning time and the decomposition tree. Nothing is
-executed, so a user can plan from the shell::
+Builds the state from ``perception/observe`` (blobs, S) and the arms' ``joint_states`` (all 14
+joints on one topic; per-arm ``<arm>/joint_states`` are read too), keeps to the shapes of the
+``kit`` parameter (read on every request: the shapes in play), plans with the requested strategy
+every given piece in turn (:meth:`dual_arm_htn.htn.Planner.plan_sequence`) and answers the steps,
+the total expected cost, the planning time and the decomposition tree. Nothing is executed, so a
+user can plan from the shell::
 
     rosservice call /htn/plan "{strategy: 'F', pieces: [], observe: true}"
 
 Parameters (private, config/htn.yaml): the planner's thresholds and costs (see that file), plus
-``timeout`` (wall s per service call) and ``startup_timeout`` (wall s to wait for the services).
+``timeout`` (wall s per service call) and ``startup_timeout`` (wall s to wait for the services);
+``kit`` in the launch namespace (:mod:`dual_arm_htn.ros.kit`).
 """
 
 from __future__ import annotations
@@ -18,17 +21,22 @@ from typing import Dict, List, Optional
 
 import numpy as np
 import rospy
+from sensor_msgs.msg import JointState
 
-from dual_arm_htn.config import ARMS, N_JOINTS, ConfigError
+from dual_arm_htn.config import ARMS, ConfigError, load_puzzle
 from dual_arm_htn.htn import HtnConfig, Planner, State, registry
 from dual_arm_htn.htn.plan import Plan, Trajectory, TrajectoryPoint
+from dual_arm_htn.msg import PlanStep
 from dual_arm_htn.perception.book import BeliefBook, Observation
 from dual_arm_htn.ros.calls import CallError, Service
 from dual_arm_htn.ros.geometry_client import RosGeometry, trajectory_to_msg
+from dual_arm_htn.ros.kit import read_kit
+from dual_arm_htn.srv import HtnPlan, HtnPlanResponse, Observe
+from dual_arm_htn.wam import joint_names
 
 NODE_KEYS = ("timeout", "startup_timeout")
-#: String params of the node: the scenario and seed name the kit of shapes in play.
-KIT_KEYS = ("scenario", "seed")
+#: Joint state topics: every joint on one (the standard), or one per arm.
+JOINT_TOPICS = ("joint_states",) + tuple(f"{a}/joint_states" for a in ARMS)
 
 
 def read_params() -> Dict[str, float]:
@@ -43,16 +51,23 @@ def read_params() -> Dict[str, float]:
             flat.update(v)
         else:
             flat[k] = v
-    node = {"timeout": 10.0, "startup_timeout": 60.0, "scenario": "", "seed": 0}
-    for k in KIT_KEYS:
-        if k in flat:
-            node[k] = flat.pop(k)
+    node = {"timeout": 10.0, "startup_timeout": 60.0}
     for k in NODE_KEYS:
         if k in flat:
             node[k] = float(flat.pop(k))
             if not node[k] > 0:
                 raise ConfigError(f"htn_planner: {k} must be > 0")
     return {"cfg": HtnConfig.from_dict(flat), **node}
+
+
+def arm_joints(names, positions) -> Dict[str, List[float]]:
+    """arm -> its 7 positions (joint 1 first), for every arm whose joints a JointState names."""
+    pos = dict(zip(names, positions))
+    return {
+        arm: [float(pos[n]) for n in joint_names(arm)]
+        for arm in ARMS
+        if all(n in pos for n in joint_names(arm))
+    }
 
 
 def joined(plan_step) -> Optional[Trajectory]:
@@ -78,38 +93,23 @@ class HtnPlannerNode:
     """The node's state: the planner, the last observation and the joint states."""
 
     def __init__(self, params: Dict):
-        from sensor_msgs.msg import JointState
-
-        from dual_arm_htn.srv import Observe
-
         self.timeout = params["timeout"]
         self.observe = Service("perception/observe", Observe, self.timeout, persistent=True)
         self.planner = Planner(
             params["cfg"], RosGeometry(timeout=self.timeout, wait=params["startup_timeout"])
         )
+        self.shapes = load_puzzle().shape_names
         self._joints: Dict[str, Optional[List[float]]] = {a: None for a in ARMS}
         self._last_obs = None
         self._lock = threading.Lock()
-        # The kit in play bounds S's columns, as in the executive (BeliefBook).
-        self.book = BeliefBook()
-        if params["scenario"]:
-            from dual_arm_htn.sim import scenarios
+        for topic in JOINT_TOPICS:
+            rospy.Subscriber(topic, JointState, self._on_joints, queue_size=1)
 
-            sc = scenarios.load(str(params["scenario"]), int(params["seed"]))
-            self.book.in_play = sorted({p.shape for p in sc.pieces})
-        for arm in ARMS:
-            rospy.Subscriber(f"{arm}/joint_states", JointState, self._on_joints, arm, queue_size=1)
-
-    def _on_joints(self, msg, arm: str) -> None:
-        pos = dict(zip(msg.name, msg.position))
-        names = [f"{arm}_joint_{i}" for i in range(1, N_JOINTS + 1)]
-        if all(n in pos for n in names):
-            self._joints[arm] = [pos[n] for n in names]
+    def _on_joints(self, msg) -> None:
+        self._joints.update(arm_joints(msg.name, msg.position))
 
     def handle(self, req):
         """``htn/plan``: answers success=false with the reason on bad input or no plan."""
-        from dual_arm_htn.srv import HtnPlanResponse
-
         resp = HtnPlanResponse()
         try:
             strategy = registry.get(req.strategy).letter
@@ -118,7 +118,13 @@ class HtnPlannerNode:
             return resp
         missing = [a for a in ARMS if self._joints[a] is None]
         if missing:
-            resp.success, resp.error = False, f"no joint_states yet from {', '.join(missing)}"
+            resp.success, resp.error = False, f"no joint_states yet of the {' and '.join(missing)}"
+            return resp
+        try:
+            # The kit bounds S's columns, as in the executive (BeliefBook).
+            book = BeliefBook(in_play=read_kit(self.shapes))
+        except ConfigError as e:
+            resp.success, resp.error = False, str(e)
             return resp
         with self._lock:
             if req.observe or self._last_obs is None:
@@ -139,7 +145,7 @@ class HtnPlannerNode:
                 list(obs.S.cols),
                 np.array(obs.S.data, dtype=float).reshape(n, m),
             )
-            blobs, S = self.book.similarity(seen)
+            blobs, S = book.similarity(seen)
             try:
                 state = State.from_observation(blobs, S, dict(self._joints))
             except ValueError as e:
@@ -159,8 +165,6 @@ class HtnPlannerNode:
     @staticmethod
     def response(plan: Plan, resp):
         """Fill an HtnPlanResponse from a :class:`Plan`."""
-        from dual_arm_htn.msg import PlanStep
-
         resp.success, resp.error = plan.success, plan.error
         resp.total_cost, resp.planning_time = plan.total_cost, plan.planning_time
         resp.tree, resp.order = plan.tree, list(plan.order)
@@ -175,8 +179,6 @@ class HtnPlannerNode:
 
 def main() -> None:
     """Start the node; exit code 2 on a bad parameter, 3 when the services never appeared."""
-    from dual_arm_htn.srv import HtnPlan
-
     rospy.init_node("htn_planner")
     try:
         params = read_params()

@@ -1,0 +1,45 @@
+"""The htn_planner node's inputs without a master: the kit parameter and the joint states."""
+
+import pytest
+
+from dual_arm_htn.config import ConfigError, load_puzzle
+from dual_arm_htn.ros.htn_planner_node import arm_joints
+from dual_arm_htn.ros.kit import parse_kit
+from dual_arm_htn.wam import joint_names
+
+SHAPES = load_puzzle().shape_names
+
+
+@pytest.mark.parametrize(
+    "value",
+    [
+        ["hexagon", "circle", "triangle"],
+        "hexagon, circle,triangle",
+        ("triangle", "hexagon", "circle"),
+    ],
+)
+def test_kit_is_a_list_or_a_comma_separated_string_in_the_puzzles_order(value):
+    kit = parse_kit(value, SHAPES)
+    assert sorted(kit) == ["circle", "hexagon", "triangle"]
+    assert kit == [s for s in SHAPES if s in kit]
+
+
+@pytest.mark.parametrize("value", [None, "", " , ", []])
+def test_no_kit_means_every_shape(value):
+    assert parse_kit(value, SHAPES) is None
+
+
+def test_bad_kit_is_a_clear_error():
+    with pytest.raises(ConfigError, match="unknown shape.*dodecagon"):
+        parse_kit("hexagon,dodecagon", SHAPES)
+    with pytest.raises(ConfigError, match="list of shape names"):
+        parse_kit(5, SHAPES)
+
+
+def test_joint_states_of_both_arms_on_one_topic_or_one_each():
+    both = list(joint_names("both"))
+    got = arm_joints(list(reversed(both)), list(reversed(range(14))))
+    assert got == {"picker": list(range(7)), "catcher": list(range(7, 14))}
+    assert arm_joints(list(joint_names("catcher")), range(7)) == {"catcher": list(range(7))}
+    # An arm with a joint missing is not taken.
+    assert arm_joints(both[:13], range(13)) == {"picker": list(range(7))}
