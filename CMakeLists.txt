@@ -40,6 +40,13 @@ catkin_package(
 include_directories(include ${catkin_INCLUDE_DIRS} ${orocos_kdl_INCLUDE_DIRS} ${OMPL_INCLUDE_DIRS}
                     ${EIGEN3_INCLUDE_DIR} ${FCL_INCLUDE_DIRS})
 
+# --- loopback_bind: roscpp's XML-RPC server listens on every interface whatever ROS_IP says (ROS 1
+# has no authentication); preloaded into the system's roscpp processes, this library keeps them on
+# the loopback interface while ROS_IP (or ROS_HOSTNAME) is a loopback address. See its source. ---
+add_library(${PROJECT_NAME}_loopback_bind SHARED src/loopback_bind/loopback_bind.cpp)
+target_link_libraries(${PROJECT_NAME}_loopback_bind ${CMAKE_DL_LIBS})
+target_compile_options(${PROJECT_NAME}_loopback_bind PRIVATE -Wall -Wextra)
+
 # --- motion planner (C++): the OMPL/KDL/FCL core as a ROS-free library, and the node ---
 option(BUILD_MOTION_PLANNER "build the C++ motion planner (off: interfaces and Python only)" ON)
 if(BUILD_MOTION_PLANNER)
@@ -51,9 +58,19 @@ endif()
 ################################################################################
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
+  find_package(roslaunch REQUIRED)
   if(BUILD_MOTION_PLANNER)
     include(test/gtest/gtest.cmake OPTIONAL)
   endif()
+  # Every rostest, so that `catkin_make run_tests` and catkin_test_results see them (make test runs
+  # the same files through test/run_tests.py). CONFIGURE_DEPENDS: a new .test file is picked up by
+  # the next build without a manual cmake run.
+  file(GLOB _rostests CONFIGURE_DEPENDS RELATIVE ${PROJECT_SOURCE_DIR} test/rostest/*.test)
+  foreach(_rostest ${_rostests})
+    add_rostest(${_rostest})
+  endforeach()
+  # roslaunch-check of the launch files: substitutions, included files and node types resolve.
+  roslaunch_add_file_check(launch)
 endif()
 
 ################################################################################
@@ -61,8 +78,18 @@ endif()
 ################################################################################
 # Node scripts run with the Python first on PATH (the project's venv), so they are installed as
 # plain programs rather than catkin_install_python relays bound to the build interpreter.
+# Every program in scripts/ (test/system/test_install_space.py checks that each one is installed).
 install(PROGRAMS
-  scripts/wam_driver scripts/perception_node scripts/htn_planner scripts/executive
-  scripts/generate_urdf scripts/generate_scenario
+  scripts/demo
+  scripts/executive
+  scripts/generate_scenario
+  scripts/generate_urdf
+  scripts/htn_planner
+  scripts/perception_node
+  scripts/wam_driver
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# The files the nodes find through the package's share folder (dual_arm_htn.config.share_dir and
+# $(find dual_arm_htn)); the Python subpackages are installed by catkin_python_setup (setup.py), the
+# messages, services and actions by generate_messages, package.xml by catkin_package.
 install(DIRECTORY launch config urdf DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(TARGETS ${PROJECT_NAME}_loopback_bind LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})

@@ -4,7 +4,11 @@
 SHELL := /bin/bash
 .SHELLFLAGS := -eo pipefail -c
 ROOT := $(abspath .)
-WS ?= $(ROOT)/build/ws
+# The catkin workspace. Its src/ links back to this folder, which is the package: roslib's search of a
+# package's files (roslaunch/rostest <package> <file>, node types) walks the package folder, links
+# included, and skips only hidden folders; a visible workspace inside the package would make it find
+# every file twice. Hence a hidden folder (or WS=... anywhere outside this folder).
+WS ?= $(ROOT)/build/.ws
 VENV := $(ROOT)/.venv
 STAMPS := $(ROOT)/build/stamps
 OUT ?= $(ROOT)/out
@@ -14,11 +18,16 @@ JOBS ?= 2
 SEEDS ?= 3
 # Extra CMake flags, e.g. CMAKE_ARGS=-DBUILD_MOTION_PLANNER=OFF for a Python-only workspace.
 CMAKE_ARGS ?=
-# Every ROS command runs with the workspace sourced and the venv's python3 first on PATH.
-RUN := source $(WS)/devel/setup.bash && export PATH=$(VENV)/bin:$$PATH ROS_HOME=$(ROOT)/build/ros_home \
-       PYTHONDONTWRITEBYTECODE=1 &&
+# Every ROS command runs with the workspace sourced and the venv's python3 first on PATH, on the
+# loopback interface unless the user set ROS_IP or ROS_HOSTNAME (ROS 1 has no authentication: a node
+# listening on every interface offers its topics and services to the whole network), with a master
+# on 127.0.0.1 unless ROS_MASTER_URI is set (the tests and benchmarks start private masters anyway).
+LOOPBACK := [ -n "$${ROS_IP}$${ROS_HOSTNAME}" ] || export ROS_IP=127.0.0.1; \
+       export ROS_MASTER_URI=$${ROS_MASTER_URI:-http://$${ROS_HOSTNAME:-$$ROS_IP}:11311};
+RUN := source $(WS)/devel/setup.bash && $(LOOPBACK) export PATH=$(VENV)/bin:$$PATH \
+       ROS_HOME=$(ROOT)/build/ros_home PYTHONDONTWRITEBYTECODE=1 &&
 
-.PHONY: all setup build lint format test test-unit test-gtest test-rostest demo demo-world bench-sim bench-motion \
+.PHONY: all setup build lint format test test-unit test-gtest test-rostest test-system demo demo-world bench-sim bench-motion \
         bench-perception bench-plan bench-table urdf clean
 
 all: build
@@ -38,6 +47,8 @@ $(STAMPS)/venv: requirements.txt $(STAMPS)/debian
 setup: $(STAMPS)/venv
 
 build: setup
+	@# A workspace left at build/ws by an older checkout links back to the package as well: remove it.
+	@[ ! -L $(ROOT)/build/ws/src/dual_arm_htn ] || rm -rf $(ROOT)/build/ws
 	@mkdir -p $(WS)/src $(ROOT)/build && touch $(ROOT)/build/CATKIN_IGNORE $(ROOT)/build/rospack_nosubdirs
 	@[ -L $(WS)/src/dual_arm_htn ] || ln -s $(ROOT) $(WS)/src/dual_arm_htn
 	@# control_msgs (message definitions only) is a package of its own: catkin does not look for
@@ -75,6 +86,11 @@ test-gtest: build
 test-rostest: build
 	$(RUN) python3 test/run_tests.py --ws $(WS) --results $(ROOT)/build/test-results --only rostest
 
+# Whole-system tests: catkin_make install into a temporary folder and s1 with F run from that install
+# space alone; no listening socket off the loopback interface with the default network settings.
+test-system: build
+	$(RUN) python3 test/run_tests.py --ws $(WS) --results $(ROOT)/build/test-results --only system
+
 demo: build
 	$(RUN) python3 scripts/demo --out $(OUT)/demo
 
@@ -101,7 +117,7 @@ bench-table: build
 	$(RUN) python3 -m dual_arm_htn.benchmark.table --out $(OUT)/bench --seeds $(SEEDS)
 
 urdf: setup
-	PYTHONPATH=$(ROOT)/src $(VENV)/bin/python3 scripts/generate_urdf
+	PYTHONPATH=$(ROOT)/src ROS_PACKAGE_PATH=$(ROOT) $(VENV)/bin/python3 scripts/generate_urdf
 
 clean:
 	rm -rf build out

@@ -1,8 +1,12 @@
 #!/usr/bin/env python3
-"""Run every test tier (pytest unit tests, C++ gtests, rostests) and print one summary line.
+"""Run every test tier (pytest unit tests, C++ gtests, rostests, whole-system tests) and print one
+summary line.
 
-The last line reads ``N passed, N failed, N skipped`` over all three tiers; the exit status is non-zero
-when any test failed or a tier could not run.
+The last line reads ``N passed, N failed, N skipped`` over all tiers; the exit status is non-zero when
+any test failed or a tier could not run. The rostests are the ones ``catkin_make run_tests`` runs
+(each registered with ``add_rostest``), one rostest call per file so that each has its own log. The
+whole-system tests (``test/system``) bring the system up themselves, as a user or the launch helpers
+do: from an install space, and with the default network settings.
 """
 
 from __future__ import annotations
@@ -57,7 +61,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--ws", required=True, help="catkin workspace")
     ap.add_argument("--results", required=True, help="folder for the JUnit XML files")
-    ap.add_argument("--only", choices=["unit", "gtest", "rostest"], help="run one tier")
+    ap.add_argument("--only", choices=["unit", "gtest", "rostest", "system"], help="run one tier")
     args = ap.parse_args()
     res = Path(args.results)
     for old in res.glob("**/*.xml"):
@@ -79,24 +83,15 @@ def main() -> int:
         totals[1] += f
         totals[2] += s
 
+    def pytest(tier: str, folder: str, timeout: float):
+        xml = res / f"{tier}.xml"
+        cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", folder]
+        rc = run(cmd + [f"--junitxml={xml}"], res / f"{tier}.log", timeout)
+        add(xml, f"pytest {folder}", rc if rc != 5 else 0)
+
     t0 = time.time()
     if args.only in (None, "unit"):
-        xml = res / "unit.xml"
-        rc = run(
-            [
-                sys.executable,
-                "-m",
-                "pytest",
-                "-q",
-                "-p",
-                "no:cacheprovider",
-                "test/unit",
-                f"--junitxml={xml}",
-            ],
-            res / "unit.log",
-            900,
-        )
-        add(xml, "pytest", rc if rc != 5 else 0)
+        pytest("unit", "test/unit", 900)
     if args.only in (None, "gtest"):
         bins = sorted(glob.glob(os.path.join(args.ws, "devel/lib/dual_arm_htn/test_*")))
         for b in bins:
@@ -106,11 +101,8 @@ def main() -> int:
     if args.only in (None, "rostest"):
         for t in sorted((ROOT / "test/rostest").glob("*.test")):
             d = res / "rostest" / t.stem  # one folder per file: its results are all in it
-            # The file's full path, not "dual_arm_htn <name>": rostest's package lookup walks the
-            # package following symlinks, and build/ws/src/dual_arm_htn links back to the package,
-            # so it finds every file several times and refuses ("multiple files named ...").
             rc = run(
-                ["rostest", "--results-base-dir", str(d), str(t)],
+                ["rostest", "--results-base-dir", str(d), "dual_arm_htn", t.name],
                 res / f"rostest-{t.stem}.log",
                 900,
             )
@@ -122,6 +114,10 @@ def main() -> int:
             for x in nodes:
                 add(x, t.name, rc)
                 rc = 0  # a failed run is charged once
+    if args.only in (None, "system"):
+        # The install-space test installs this workspace's build into a temporary folder.
+        os.environ["DUAL_ARM_HTN_WS"] = str(Path(args.ws).resolve())
+        pytest("system", "test/system", 900)
     if broken:
         print("runners that failed without a passing result:", ", ".join(broken))
     print(f"total {time.time() - t0:.0f} s")

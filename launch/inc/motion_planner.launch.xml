@@ -10,6 +10,9 @@
   <arg name="output" default="log" doc="screen or log"/>
 
   <node pkg="dual_arm_htn" type="motion_planner" name="motion_planner" output="$(arg output)" required="true">
+    <!-- roscpp's XML-RPC server listens on every interface whatever ROS_IP says: this library keeps
+         it on the loopback interface while ROS_IP is a loopback address (src/loopback_bind). -->
+    <env name="LD_PRELOAD" value="libdual_arm_htn_loopback_bind.so $(optenv LD_PRELOAD)"/>
     <rosparam command="load" file="$(arg params)"/>
     <rosparam command="load" file="$(arg extra_params)"/>
     <rosparam command="load" file="$(find dual_arm_htn)/config/joint_limits.yaml"/>

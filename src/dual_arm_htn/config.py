@@ -2,11 +2,13 @@
 (``config/world.yaml``).
 
 Every part (simulation, perception, planning) reads the puzzle through this module so that there is
-one source of truth. Nothing here imports ROS.
+one source of truth. Nothing here talks to ROS: rospkg only reads the ``package.xml`` files on
+``ROS_PACKAGE_PATH`` to find the package's share folder.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from dataclasses import dataclass
@@ -14,19 +16,43 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
+import rospkg
 import yaml
 
-#: The package's ``config/`` folder (overridable with ``DUAL_ARM_HTN_CONFIG`` for tests).
-CONFIG_DIR = Path(
-    os.environ.get("DUAL_ARM_HTN_CONFIG", Path(__file__).resolve().parents[2] / "config")
-)
-
-ARMS = ("picker", "catcher")
-N_JOINTS = 7
+PACKAGE = "dual_arm_htn"
 
 
 class ConfigError(ValueError):
     """A configuration file is missing a key or holds an invalid value."""
+
+
+@functools.lru_cache(maxsize=1)
+def share_dir() -> Path:
+    """The package's share folder: where its ``config/``, ``launch/`` and ``urdf/`` are.
+
+    Found by rospkg on ``ROS_PACKAGE_PATH`` (set by a workspace's ``setup.bash``), as ``rospack
+    find`` and ``$(find dual_arm_htn)`` find it: the package's source folder when a devel space is
+    sourced, ``share/dual_arm_htn`` when an install space is. rospkg reads ``package.xml`` files
+    only and needs no master. Every file of the package is looked up from here, never from this
+    module's own path (which in an install space is the Python package's, not the share folder).
+
+    :raises ConfigError: the package is on no ``ROS_PACKAGE_PATH`` (no workspace sourced).
+    """
+    try:
+        return Path(rospkg.RosPack().get_path(PACKAGE))
+    except rospkg.ResourceNotFound:
+        raise ConfigError(
+            f"package {PACKAGE} is not on ROS_PACKAGE_PATH "
+            f"({os.environ.get('ROS_PACKAGE_PATH', 'unset')}): source the setup.bash of a "
+            "workspace that has it (devel or install space)"
+        ) from None
+
+
+#: The package's ``config/`` folder (overridable with ``DUAL_ARM_HTN_CONFIG`` for tests).
+CONFIG_DIR = Path(os.environ.get("DUAL_ARM_HTN_CONFIG") or share_dir() / "config")
+
+ARMS = ("picker", "catcher")
+N_JOINTS = 7
 
 
 @dataclass(frozen=True)

@@ -1,11 +1,14 @@
 """The shared configuration: puzzle and URDF."""
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from dual_arm_htn.config import ConfigError, _centre, load_puzzle
+from dual_arm_htn.config import CONFIG_DIR, ConfigError, _centre, load_puzzle, share_dir
 from dual_arm_htn.sim.urdf_model import generate
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -39,6 +42,33 @@ def test_one_cavity_per_shape_on_the_sphere():
 def test_unknown_colour_is_a_clear_error():
     with pytest.raises(ConfigError, match="unknown colour"):
         load_puzzle().shapes_of("purple")
+
+
+def test_share_dir_is_the_package_found_on_the_ros_package_path():
+    """The sourced workspace's package (here the devel space's: the source folder), found as
+    ``rospack find`` finds it, and the config folder in it."""
+    share = share_dir()
+    assert (share / "package.xml").is_file()
+    assert "<name>dual_arm_htn</name>" in (share / "package.xml").read_text()
+    assert share.resolve() == ROOT
+    assert CONFIG_DIR == share / "config"
+    found = subprocess.run(["rospack", "find", "dual_arm_htn"], capture_output=True, text=True)
+    assert found.stdout.strip() == str(share)
+
+
+def test_share_dir_without_a_workspace_is_a_clear_error():
+    """No workspace sourced: importing the configuration says what to do."""
+    env = {k: v for k, v in os.environ.items() if k not in ("DUAL_ARM_HTN_CONFIG",)}
+    env["ROS_PACKAGE_PATH"] = str(ROOT / "test")  # a folder with no package in it
+    proc = subprocess.run(
+        [sys.executable, "-c", "import dual_arm_htn.config"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT / "test",
+    )
+    assert proc.returncode != 0
+    assert "ConfigError" in proc.stderr and "source the setup.bash" in proc.stderr, proc.stderr
 
 
 def test_committed_urdf_is_what_the_generator_writes():

@@ -2,8 +2,8 @@
 
 Each file is parsed by roslaunch's own XmlLoader into a ROSLaunchConfig (substitutions resolved,
 includes followed, rosparam and textfile files read); then the node and test types are checked
-against the package's programs. Files are named from the repository root: a package-relative
-lookup of a file would find it twice (the source tree and the workspace's link to it).
+against the package's programs. Files are named from the repository root (the tests live in the
+source tree only).
 """
 
 import os

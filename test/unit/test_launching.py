@@ -8,8 +8,15 @@ import time
 
 import pytest
 
+from dual_arm_htn.config import share_dir
 from dual_arm_htn.profiles import trapezoidal_profile
-from dual_arm_htn.ros.launching import free_port, launch_file, stop_launch
+from dual_arm_htn.ros.launching import (
+    LOOPBACK_BIND_LIBRARY,
+    free_port,
+    launch_file,
+    ros_env,
+    stop_launch,
+)
 
 
 def _alive(pid):
@@ -32,12 +39,70 @@ def test_free_port_can_be_bound():
     port = free_port()
     assert 1024 <= port < 65536
     with socket.socket() as s:
-        s.bind(("localhost", port))
+        s.bind(("127.0.0.1", port))
 
 
-def test_launch_files_by_path():
+def test_launch_files_are_in_the_share_folder():
     for name in ("system.launch", "world.launch"):
         assert launch_file(name).is_file()
+        assert launch_file(name).parent == share_dir() / "launch"
+
+
+def test_ros_env_defaults_to_loopback():
+    """Nothing set: the nodes listen on 127.0.0.1 and look for a master there."""
+    env = ros_env(base={"PATH": "/usr/bin"})
+    assert env == {
+        "PATH": "/usr/bin",
+        "ROS_IP": "127.0.0.1",
+        "ROS_MASTER_URI": "http://127.0.0.1:11311",
+    }
+    assert ros_env(12345, base={})["ROS_MASTER_URI"] == "http://127.0.0.1:12345"
+    # An empty value is no choice (a `export ROS_IP=` left over in a shell).
+    assert ros_env(base={"ROS_IP": ""})["ROS_IP"] == "127.0.0.1"
+
+
+def test_ros_env_preloads_the_loopback_bind_library_only_for_loopback(tmp_path):
+    """rosout and the other roscpp processes of a launch get the library, found in the workspace's
+    library folder, when the address is the loopback interface, and not otherwise."""
+    library = tmp_path / LOOPBACK_BIND_LIBRARY
+    library.write_bytes(b"")
+    base = {"LD_LIBRARY_PATH": f"/nonexistent:{tmp_path}", "LD_PRELOAD": "libother.so"}
+    env = ros_env(4000, base=base)
+    assert env["LD_PRELOAD"] == f"{library} libother.so"
+    assert ros_env(4000, base=env)["LD_PRELOAD"] == env["LD_PRELOAD"]  # added once
+    assert ros_env(base=dict(base, ROS_IP="10.0.0.5"))["LD_PRELOAD"] == "libother.so"
+    assert "LD_PRELOAD" not in ros_env(base={"LD_LIBRARY_PATH": "/nonexistent"})
+
+
+def _bound_address(env, host):
+    code = f"import socket; s = socket.socket(); s.bind(({host!r}, 0)); print(s.getsockname()[0])"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+def test_the_loopback_bind_library_keeps_any_address_binds_on_loopback():
+    """The workspace's library (LD_LIBRARY_PATH of the sourced devel space) rewrites a bind to
+    0.0.0.0 into 127.0.0.1 while ROS_IP is loopback, and leaves every other bind alone."""
+    env = ros_env(base={k: v for k, v in os.environ.items() if k not in ("ROS_IP", "ROS_HOSTNAME")})
+    assert LOOPBACK_BIND_LIBRARY in env.get("LD_PRELOAD", ""), "library not built or not found"
+    assert _bound_address(env, "0.0.0.0") == "127.0.0.1"
+    assert _bound_address(dict(env, ROS_IP="10.0.0.5"), "0.0.0.0") == "0.0.0.0"
+    assert _bound_address(dict(env, ROS_HOSTNAME="localhost"), "0.0.0.0") == "127.0.0.1"
+    without = dict(env, LD_PRELOAD="")
+    assert _bound_address(without, "0.0.0.0") == "0.0.0.0"  # the library is what does it
+
+
+def test_ros_env_keeps_what_the_user_set():
+    """A user who runs across machines sets ROS_IP (or ROS_HOSTNAME) and ROS_MASTER_URI."""
+    user = {"ROS_IP": "10.0.0.5", "ROS_MASTER_URI": "http://10.0.0.2:11311"}
+    assert ros_env(base=user) == user
+    # A private master started here is on the user's address.
+    assert ros_env(4000, base=user)["ROS_MASTER_URI"] == "http://10.0.0.5:4000"
+    # ROS_HOSTNAME wins over ROS_IP in rospy and roscpp: no ROS_IP is added beside it.
+    env = ros_env(4000, base={"ROS_HOSTNAME": "cell-pc"})
+    assert "ROS_IP" not in env
+    assert env["ROS_MASTER_URI"] == "http://cell-pc:4000"
 
 
 def test_stop_launch_stops_the_whole_process_group():

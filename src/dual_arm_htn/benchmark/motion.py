@@ -31,8 +31,9 @@ from typing import Optional
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[3]
-URDF = ROOT / "urdf" / "dual_arm_setup.urdf"
+from dual_arm_htn.config import share_dir
+
+URDF = share_dir() / "urdf" / "dual_arm_setup.urdf"
 TIMEOUT = 0.005  # s per IK, as TRAC-IK's benchmark
 EPSILON = 1e-5
 

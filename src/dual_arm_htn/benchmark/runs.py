@@ -4,13 +4,12 @@ its metrics line; shared by ``make bench-plan``, ``make bench-table`` and the de
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import time
 from pathlib import Path
 from typing import Callable, Optional
 
-from dual_arm_htn.ros.launching import free_port, launch_file, stop_launch
+from dual_arm_htn.ros.launching import free_port, ros_env, stop_launch
 
 
 class RunFailed(RuntimeError):
@@ -25,7 +24,8 @@ def run_system(
     timeout: float = 600.0,
     on_line: Optional[Callable[[str], None]] = None,
 ) -> dict:
-    """``roslaunch dual_arm_htn system.launch`` for one run; returns its metrics dict.
+    """``roslaunch dual_arm_htn system.launch`` for one run, on a private master; returns its
+    metrics dict. The package is the one of the sourced workspace (devel or install space).
 
     :param out: the run's folder (metrics.json, plan.txt, pictures, roslaunch.log).
     :param timeout: wall seconds before the run is stopped.
@@ -39,14 +39,15 @@ def run_system(
         metrics_file.unlink()
     log = out / "roslaunch.log"
     port = free_port()
-    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
-    launch = launch_file("system.launch")
+    # A private master on the loopback interface (unless the user set ROS_IP or ROS_HOSTNAME).
+    env = ros_env(port)
     cmd = [
         "roslaunch",
         "-p",
         str(port),
         "--screen",
-        str(launch),
+        "dual_arm_htn",
+        "system.launch",
         f"scenario:={scenario}",
         f"strategy:={strategy}",
         f"seed:={seed}",

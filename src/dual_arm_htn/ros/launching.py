@@ -1,5 +1,10 @@
 """Helpers for running ``roslaunch`` as a child process on a private ROS master (no rospy here: the
-callers set ROS_MASTER_URI before they import or initialise it)."""
+callers set ROS_MASTER_URI before they import or initialise it).
+
+Every node of a launch started here talks on the loopback interface only, unless the user chose an
+address: ROS 1 has no authentication, so a node listening on every interface would offer its topics
+and services to the whole network.
+"""
 
 from __future__ import annotations
 
@@ -8,24 +13,77 @@ import signal
 import socket
 import subprocess
 from pathlib import Path
+from typing import Dict, Mapping, Optional
 
-PKG_ROOT = Path(__file__).resolve().parents[3]
+from dual_arm_htn.config import share_dir
+
+#: The address the system listens on unless ``ROS_IP`` or ``ROS_HOSTNAME`` says otherwise.
+LOOPBACK = "127.0.0.1"
+
+#: The port of a ROS master that nobody chose (roscore's).
+DEFAULT_MASTER_PORT = 11311
+
+#: Preloaded into roscpp processes (src/loopback_bind): their XML-RPC server would otherwise listen
+#: on every interface whatever ROS_IP says. The launch files preload it into the roscpp nodes they
+#: start; :func:`ros_env` into a launch's own processes (rosout among them).
+LOOPBACK_BIND_LIBRARY = "libdual_arm_htn_loopback_bind.so"
 
 
 def free_port() -> int:
-    """A TCP port free on localhost now (for a private ROS master)."""
+    """A TCP port free on the loopback interface now (for a private ROS master)."""
     with socket.socket() as s:
-        s.bind(("localhost", 0))
+        s.bind((LOOPBACK, 0))
         return s.getsockname()[1]
 
 
-def launch_file(name: str) -> Path:
-    """The package's ``launch/<name>`` by path.
+def ros_env(port: Optional[int] = None, base: Optional[Mapping[str, str]] = None) -> Dict[str, str]:
+    """The environment of a ROS process: ``base`` (default: this process's) with the loopback
+    defaults filled in.
 
-    ``roslaunch dual_arm_htn <name>`` would search the package folder, which contains the catkin
-    workspace's link back to it, and find every file twice.
+    ``ROS_IP`` becomes 127.0.0.1 unless ``ROS_IP`` or ``ROS_HOSTNAME`` is set (ROS_HOSTNAME wins
+    over ROS_IP in rospy and roscpp, so one set by the user is left alone). ``ROS_MASTER_URI``
+    becomes ``http://<host>:<port>`` for a private master on ``port`` (the host: the user's
+    ROS_HOSTNAME or ROS_IP, else 127.0.0.1); without ``port`` a ``ROS_MASTER_URI`` the user set
+    stays, else it is roscore's port on 127.0.0.1.
+
+    When that address is the loopback interface, the loopback-bind library (found on
+    ``LD_LIBRARY_PATH``, i.e. in the sourced workspace) is added to ``LD_PRELOAD``, so that the
+    roscpp processes roslaunch starts itself (rosout) stay on it too.
+
+    :param port: the port of a private master this process will start (``roslaunch -p``).
+    :param base: the environment to start from.
     """
-    return PKG_ROOT / "launch" / name
+    env = dict(os.environ if base is None else base)
+    if not env.get("ROS_IP") and not env.get("ROS_HOSTNAME"):
+        env["ROS_IP"] = LOOPBACK
+    host = env.get("ROS_HOSTNAME") or env["ROS_IP"]
+    if port is not None:
+        env["ROS_MASTER_URI"] = f"http://{host}:{port}"
+    elif not env.get("ROS_MASTER_URI"):
+        env["ROS_MASTER_URI"] = f"http://{LOOPBACK}:{DEFAULT_MASTER_PORT}"
+    library = _loopback_bind_library(env)
+    preload = env.get("LD_PRELOAD", "").split()
+    if _is_loopback(host) and library and library not in preload:
+        env["LD_PRELOAD"] = " ".join([library] + preload)
+    return env
+
+
+def _is_loopback(host: str) -> bool:
+    """Whether a ROS_IP / ROS_HOSTNAME value names the loopback interface."""
+    return host.startswith("127.") or host in ("localhost", "::1")
+
+
+def _loopback_bind_library(env: Mapping[str, str]) -> Optional[str]:
+    """The loopback-bind library's path in the environment's ``LD_LIBRARY_PATH``, or None."""
+    for folder in env.get("LD_LIBRARY_PATH", "").split(os.pathsep):
+        if folder and (Path(folder) / LOOPBACK_BIND_LIBRARY).is_file():
+            return str(Path(folder) / LOOPBACK_BIND_LIBRARY)
+    return None
+
+
+def launch_file(name: str) -> Path:
+    """The package's ``launch/<name>`` by path (in the share folder of the sourced workspace)."""
+    return share_dir() / "launch" / name
 
 
 def stop_launch(proc: subprocess.Popen, grace: float = 20.0) -> None:

@@ -18,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryGoal
 from dual_arm_htn.ros.calls import CallError, Service, wait_until
-from dual_arm_htn.ros.launching import free_port, launch_file, stop_launch
+from dual_arm_htn.ros.launching import free_port, launch_file, ros_env, stop_launch
 from dual_arm_htn.ros.sim_conversions import image_to_array
 from dual_arm_htn.srv import Dwell, Gripper, ResetSim, WorldState
 
@@ -29,8 +29,7 @@ def world_launch(log: Path, scenario: str = "s1_five_pieces", seed: int = 0) -> 
     and sets ROS_MASTER_URI in this process's environment (before
     ``rospy.init_node``). Stops it (SIGINT, then SIGKILL) on exit."""
     port = free_port()
-    uri = f"http://localhost:{port}"
-    env = dict(os.environ, ROS_MASTER_URI=uri)
+    env = ros_env(port)  # a private master, on the loopback interface unless the user chose
     log = Path(log)
     log.parent.mkdir(parents=True, exist_ok=True)
     cmd = [
@@ -46,7 +45,7 @@ def world_launch(log: Path, scenario: str = "s1_five_pieces", seed: int = 0) -> 
         proc = subprocess.Popen(
             cmd, stdout=f, stderr=subprocess.STDOUT, start_new_session=True, env=env
         )
-    os.environ["ROS_MASTER_URI"] = uri
+    os.environ.update({k: env[k] for k in ("ROS_MASTER_URI", "ROS_IP") if k in env})
     try:
         yield proc.pid
     finally:

@@ -23,7 +23,7 @@ import numpy as np
 import pybullet as pb
 from pybullet_utils import bullet_client
 
-from dual_arm_htn.config import ARMS, Puzzle, load_puzzle, load_world
+from dual_arm_htn.config import ARMS, Puzzle, load_puzzle, load_world, share_dir
 from dual_arm_htn.sim import reference, trajectory
 from dual_arm_htn.sim import scenarios as scen
 from dual_arm_htn.sim.camera import OPTICAL_FRAME, Kinect
@@ -33,7 +33,7 @@ from dual_arm_htn.sim.pieces import Piece, Pieces
 from dual_arm_htn.sim.robot import Robot, quiet
 from dual_arm_htn.transforms import matrix_to_quat
 
-URDF_PATH = Path(__file__).resolve().parents[3] / "urdf" / "dual_arm_setup.urdf"
+URDF_PATH = share_dir() / "urdf" / "dual_arm_setup.urdf"
 
 
 class World:
