@@ -1,8 +1,8 @@
-// libdual_arm_htn_loopback_bind.so: preloaded (LD_PRELOAD) into the system's roscpp processes so that
-// they listen on the loopback interface when ROS_IP (or ROS_HOSTNAME) is a loopback address.
+// libdual_arm_htn_loopback_bind.so: preloaded (LD_PRELOAD) into the system's roscpp processes so
+// that they listen on the loopback interface when ROS_IP (or ROS_HOSTNAME) is a loopback address.
 //
-// rospy and roscpp's TCPROS server already bind to 127.0.0.1 then, but roscpp's XML-RPC server binds
-// to every interface whatever ROS_IP says (xmlrpcpp binds INADDR_ANY), and ROS 1 has no
+// rospy and roscpp's TCPROS server already bind to 127.0.0.1 then, but roscpp's XML-RPC server
+// binds to every interface whatever ROS_IP says (xmlrpcpp binds INADDR_ANY), and ROS 1 has no
 // authentication: every node's parameters, topics and services would be offered to the network.
 // This library replaces the "any" address of a bind() with the loopback address of its family, and
 // only while ROS_HOSTNAME, else ROS_IP, names the loopback interface; any other bind() is passed on

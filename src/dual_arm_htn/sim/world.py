@@ -16,7 +16,6 @@ not): call it from one thread.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
