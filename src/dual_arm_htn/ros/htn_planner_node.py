@@ -100,6 +100,7 @@ class HtnPlannerNode:
         )
         self.shapes = load_puzzle().shape_names
         self._joints: Dict[str, Optional[List[float]]] = {a: None for a in ARMS}
+        self._all_joints = threading.Event()  # set once every arm's joint states came in
         self._last_obs = None
         self._lock = threading.Lock()
         for topic in JOINT_TOPICS:
@@ -107,6 +108,8 @@ class HtnPlannerNode:
 
     def _on_joints(self, msg) -> None:
         self._joints.update(arm_joints(msg.name, msg.position))
+        if all(q is not None for q in self._joints.values()):
+            self._all_joints.set()
 
     def handle(self, req):
         """``htn/plan``: answers success=false with the reason on bad input or no plan."""
@@ -116,6 +119,9 @@ class HtnPlannerNode:
         except registry.UnknownStrategy as e:
             resp.success, resp.error = False, str(e)
             return resp
+        # A request right after start-up may come before the first joint states (the driver
+        # publishes them at its idle rate): wait for them up to the call timeout before refusing.
+        self._all_joints.wait(self.timeout)
         missing = [a for a in ARMS if self._joints[a] is None]
         if missing:
             resp.success, resp.error = False, f"no joint_states yet of the {' and '.join(missing)}"
