@@ -95,10 +95,6 @@ class WamKinematics:
         """Flange -> tool frame distance along the flange z (m)."""
         return self._tool[arm]
 
-    def shoulder(self, arm: str) -> np.ndarray:
-        """World position of the arm's shoulder (the joint 1 / joint 2 intersection, m)."""
-        return self._shoulder[arm]
-
     # ---- forward ---------------------------------------------------------------------------------
     def frames(self, arm: str, q: Sequence[float]) -> list[np.ndarray]:
         """World transforms of link_1 .. link_7 and of the tool frame (8 matrices)."""

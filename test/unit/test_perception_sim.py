@@ -4,6 +4,9 @@ s1_five_pieces, and a decisive close look at a held piece."""
 import numpy as np
 import pytest
 
+from dual_arm_htn.htn import HtnConfig
+from dual_arm_htn.htn.state import examination_passes
+from dual_arm_htn.perception.belief import Belief
 from dual_arm_htn.perception.camera import Camera
 from dual_arm_htn.perception.perceiver import Perceiver, load_params
 
@@ -54,20 +57,13 @@ def test_close_look_identifies_held_piece(world):
 
 
 def _htn_thresholds():
-    import yaml
-
-    from dual_arm_htn.config import CONFIG_DIR
-
-    with open(CONFIG_DIR / "htn.yaml") as f:
-        ex = yaml.safe_load(f)["examine"]
-    return float(ex["min_sim"]), float(ex["max_ent"])
+    cfg = HtnConfig.load()
+    return cfg.min_sim, cfg.max_ent
 
 
 def _kit_belief(belief, kit, replace=None):
     """The belief restricted to the scenario's kit of shapes (what the executive plans with), with
     optionally one row replaced by a close look's similarity."""
-    from dual_arm_htn.perception.belief import Belief
-
     cols = [c for c in belief.cols if c in kit]
     S = np.array(belief.S)[:, [belief.cols.index(c) for c in cols]]
     if replace is not None:
@@ -82,8 +78,6 @@ def test_examine_test_from_ceiling_and_close_look(world, seed):
     """Paper §V-B with config/htn.yaml's thresholds on s1_five_pieces: from the ceiling the triangle
     and the lone red and blue pieces pass, octagram and hexagon do not (ambiguous); the close look
     of every piece passes for its own shape and fails for the other shapes of its colour."""
-    from dual_arm_htn.htn.domain import examination_passes
-
     min_sim, max_ent = _htn_thresholds()
     world.reset("s1_five_pieces", seed)
     perceiver = Perceiver(load_params(), world.puzzle, world.world_cfg)

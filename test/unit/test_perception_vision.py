@@ -2,6 +2,7 @@
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -207,8 +208,6 @@ def test_blurred_template_matches_blurred_blob(puzzle):
     """A 20-pixel triangle seen through a 3.8 px blur and a high mask threshold (green on the table)
     loses its corners: the sharp footprint fits it poorly, the template put through the same blur
     and threshold (cut by the sharp face, as the depth does) fits it well."""
-    import cv2
-
     tri = puzzle.shapes["triangle"]
     A = np.array([[0.0, -1.0], [-1.0, 0.0]]) * 388.0  # the ceiling's scale at the top faces
     centre = np.array([30.3, 29.8])

@@ -56,6 +56,7 @@ def run_core(ws: Path, ik_samples: int, plan_queries: int) -> dict:
 def run_tracik(samples: int, seed: int = 2024) -> Optional[dict]:
     """TRAC-IK on the picker chain with TRAC-IK's protocol; None if pytracik is not installed."""
     try:
+        # Optional dependency: PyPI's pytracik, the benchmark's reference only (make bench-motion).
         from trac_ik import TracIK
     except ImportError:
         return None

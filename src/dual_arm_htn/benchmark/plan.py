@@ -52,6 +52,7 @@ def main() -> int:
     result["failed_runs"] = len([r for r in runs if "error" in r])
     (out / "plan.json").write_text(json.dumps({"summary": result, "runs": runs}, indent=1))
     try:
+        # Optional dependency: the chart needs matplotlib; the figures do not.
         from dual_arm_htn.benchmark.charts import bars
 
         bars(

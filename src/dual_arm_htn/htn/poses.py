@@ -1,4 +1,4 @@
-"""Symbolic pose ids -> tool poses or joints (the conventions of the project's common rules).
+"""Symbolic pose ids -> tool poses or joints: where each arm goes for each step of the domain.
 
 Pose ids (tuples):
 

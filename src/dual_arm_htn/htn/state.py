@@ -18,13 +18,15 @@ from typing import Any, Dict, Iterable, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from dual_arm_htn.config import ARMS, N_JOINTS
+from dual_arm_htn.config import ARMS, N_JOINTS, load_puzzle, load_world
 from dual_arm_htn.perception.belief import Belief
 
 #: A symbolic pose id, e.g. ("home",), ("pre-grasp", "3"), ("show-cavity", "hexagon").
 PoseId = Tuple[Any, ...]
 HOME: PoseId = ("home",)
 UNKNOWN: PoseId = ("unknown",)
+#: The picker holding a piece up to the camera for a close look.
+CLOSE_LOOK: PoseId = ("close-look",)
 #: Joints closer than this to home (rad, every joint) count as "at home".
 HOME_TOLERANCE = 0.02
 
@@ -211,8 +213,6 @@ class State:
                     raise ValueError(f"{arm} joints: need {N_JOINTS} finite values, got {q}")
             js[arm] = q
         if home is None:
-            from dual_arm_htn.config import load_world
-
             home = {a: load_world()["arms"][a]["home"] for a in ARMS}
         at_ = {}
         for arm in ARMS:
@@ -281,17 +281,28 @@ def _belief(S: Any) -> Belief:
 
 
 def _colour_guess(belief: Belief, blob: str) -> str:
-    from dual_arm_htn.config import load_puzzle
-
     puzzle = load_puzzle()
     return puzzle.shapes[str(belief.best(blob))].colour
 
 
-def with_object(state: State, obj: Obj) -> State:
-    """A copy of ``state`` with one object replaced (helper for operators)."""
-    s = state.copy()
-    s.objects[obj.id] = obj
-    return s
+def examination_passes(
+    state_or_belief, blob: str, shape: str, min_sim: float, max_ent: float
+) -> Tuple[bool, str]:
+    """The examine test of §V-B: S[blob, shape] > min_sim, normalised entropy of P[blob,:] < max_ent
+    and argmax P[blob,:] = shape. Returns (passes, why not)."""
+    belief = getattr(state_or_belief, "belief", state_or_belief)
+    if blob not in belief.rows or shape not in belief.cols:
+        return False, f"blob {blob} or shape {shape} not in the belief"
+    s = belief.s(blob, shape)
+    h = belief.entropy(blob)
+    best = belief.best(blob)
+    if best != shape:
+        return False, f"argmax P[{blob}] = {best}, not {shape}"
+    if not s > min_sim:
+        return False, f"S[{blob},{shape}] = {s:.2f} <= min_sim {min_sim}"
+    if not h < max_ent:
+        return False, f"H(P[{blob}]) = {h:.2f} >= max_ent {max_ent}"
+    return True, ""
 
 
 def moved(obj: Obj, **changes: Any) -> Obj:
@@ -299,4 +310,14 @@ def moved(obj: Obj, **changes: Any) -> Obj:
     return replace(obj, **changes)
 
 
-__all__ = ["State", "Obj", "PoseId", "HOME", "UNKNOWN", "pose_text", "with_object", "moved"]
+__all__ = [
+    "State",
+    "Obj",
+    "PoseId",
+    "HOME",
+    "UNKNOWN",
+    "CLOSE_LOOK",
+    "pose_text",
+    "examination_passes",
+    "moved",
+]

@@ -27,12 +27,12 @@ import yaml
 
 from dual_arm_htn.config import CONFIG_DIR, ConfigError, load_puzzle, load_world
 from dual_arm_htn.htn import engine, registry
-from dual_arm_htn.htn.domain import CLOSE_LOOK, HtnDomain, examination_passes
+from dual_arm_htn.htn.domain import HtnDomain
 from dual_arm_htn.htn.geometry import Geometry
 from dual_arm_htn.htn.memo import CachedGeometry
 from dual_arm_htn.htn.plan import Plan, Step
 from dual_arm_htn.htn.poses import Poses
-from dual_arm_htn.htn.state import HOME, State
+from dual_arm_htn.htn.state import CLOSE_LOOK, HOME, State, examination_passes
 
 
 @dataclass(frozen=True)

@@ -3,23 +3,27 @@
 Persistent service connections (re-opened when the server restarts, see
 :class:`dual_arm_htn.ros.calls.Service`), a wall-clock timeout on every call. A call that cannot reach
 the server answers ``success=False`` with an error starting with ``"transport"`` (never memoised by
-:class:`~dual_arm_htn.htn.geometry.CachedGeometry`).
+:class:`~dual_arm_htn.htn.memo.CachedGeometry`).
 """
 
 from __future__ import annotations
 
 from typing import Optional
 
+import rospy
+from geometry_msgs.msg import Point, Quaternion
+from geometry_msgs.msg import Pose as PoseMsg
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
 from dual_arm_htn.htn.geometry import CheckResult, Geometry, IkResult, MotionResult, Pose
 from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
+from dual_arm_htn.msg import SceneObject
 from dual_arm_htn.ros.calls import CallError, Service
+from dual_arm_htn.srv import CheckState, ComputeIK, PlanCartesian, PlanMotion, UpdateScene
 
 
 def pose_msg(p: Pose):
     """geometry_msgs/Pose of a :class:`Pose`."""
-    from geometry_msgs.msg import Point, Quaternion
-    from geometry_msgs.msg import Pose as PoseMsg
-
     return PoseMsg(Point(*p.position), Quaternion(*p.orientation))
 
 
@@ -38,9 +42,6 @@ def trajectory_from_msg(msg) -> Trajectory:
 
 def trajectory_to_msg(traj: Trajectory):
     """trajectory_msgs/JointTrajectory of a plain :class:`Trajectory`."""
-    import rospy
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
     msg = JointTrajectory()
     msg.joint_names = list(traj.joint_names)
     for p in traj.points:
@@ -68,8 +69,6 @@ class RosGeometry(Geometry):
     def __init__(
         self, ns: str = "motion", timeout: float = 10.0, time_limit: float = 0.0, wait: float = 30.0
     ):
-        from dual_arm_htn.srv import CheckState, ComputeIK, PlanCartesian, PlanMotion, UpdateScene
-
         self.time_limit = time_limit
         self._ik = Service(f"{ns}/compute_ik", ComputeIK, timeout, persistent=True)
         self._plan = Service(f"{ns}/plan", PlanMotion, timeout, persistent=True)
@@ -150,8 +149,6 @@ class RosGeometry(Geometry):
         held_pose_in_tool: Optional[Pose] = None,
     ):
         """See :meth:`Geometry.update_scene`; -1 when the server refused or was unreachable."""
-        from dual_arm_htn.msg import SceneObject
-
         objs = [
             SceneObject(id=p.id, shape=p.shape, colour=p.colour, pose=pose_msg(p.pose))
             for p in pieces

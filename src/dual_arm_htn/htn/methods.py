@@ -1,0 +1,194 @@
+"""The methods of paper Fig. 3 (m1..m20) and the two this set-up adds (m21, m22), as the HTN domain
+tries them: each returns its subtasks for a task, or a string saying why it does not apply. Methods
+never change the state.
+"""
+
+from __future__ import annotations
+
+from dual_arm_htn.htn.state import CLOSE_LOOK, HOME, PoseId, State, examination_passes, pose_text
+
+
+class Methods:
+    """The methods, bound by :class:`~dual_arm_htn.htn.domain.HtnDomain` (which sets ``cfg``,
+    ``poses`` and ``options``)."""
+
+    # ---- methods (Fig. 3) -----------------------------------------------------------------------
+    def m1(self, state: State, blob: str):
+        """piece_handled(b) -> grasped(b), inserted(b, argmax P[b,:])."""
+        if blob not in state.belief.rows:
+            return f"blob {blob} has no belief row"
+        if blob not in state.objects:
+            return f"blob {blob} unknown"
+        return [("grasped", blob), ("inserted", blob, state.best_shape(blob))]
+
+    def m2(self, state: State, blob: str):
+        """grasped(b): empty when holding b."""
+        return [] if state.holding == blob else f"not holding {blob}"
+
+    def m3(self, state: State, blob: str):
+        """grasped(b) -> isolated, tool_ready, robot_at(pre-grasp), pick."""
+        return [
+            ("isolated", blob),
+            ("tool_ready",),
+            ("robot_at", "picker", ("pre-grasp", blob)),
+            ("pick", blob),
+        ]
+
+    def m4(self, state: State, blob: str):
+        """isolated(b): empty when the piece is far enough from the others for the fingers."""
+        iso = state.objects[blob].isolation
+        if iso >= self.cfg.isolation_min:
+            return []
+        return f"isolation {iso:.3f} m < {self.cfg.isolation_min} m"
+
+    def m5(self, state: State, blob: str):
+        """isolated(b) -> robot_at(push-stage 0), push(b) (only for a piece that is not isolated)."""
+        if state.objects[blob].isolation >= self.cfg.isolation_min:
+            return "already isolated"
+        return [("robot_at", "picker", ("push-stage", blob, 0)), ("push", blob)]
+
+    def m6(self, state: State, arm: str, pid: PoseId):
+        """robot_at: empty when already there."""
+        return [] if state.at.get(arm) == pid else f"{arm} at {pose_text(state.at.get(arm, ()))}"
+
+    def _other_in_the_way(self, state: State, arm: str, pid: PoseId) -> str:
+        """Strategies that check no geometry (home_between) move an arm to a pose only while the other
+        is home -- except the picker's insertion pose, which needs the catcher presenting the cavity.
+        """
+        if not self.options.home_between or pid == HOME or pid[0] == "pre-ungrasp":
+            return ""
+        other = state.other(arm)
+        return (
+            ""
+            if state.at.get(other) == HOME
+            else f"strategy moves an arm only while the {other} is home"
+        )
+
+    def m7(self, state: State, arm: str, pid: PoseId):
+        """robot_at -> move_j_one(pose)."""
+        if self.options.home_between and state.at.get(arm) != HOME and pid != HOME:
+            return "strategy moves an arm to a pose only from home"
+        return self._other_in_the_way(state, arm, pid) or [("move_j_one", arm, pid)]
+
+    def m8(self, state: State, arm: str, pid: PoseId):
+        """robot_at -> move_j_one(home), move_j_one(pose)."""
+        if state.at.get(arm) == HOME or pid == HOME:
+            return "already at home / going home"
+        return self._other_in_the_way(state, arm, pid) or [
+            ("move_j_one", arm, HOME),
+            ("move_j_one", arm, pid),
+        ]
+
+    def m21(self, state: State, arm: str, pid: PoseId):
+        """robot_at -> move_j_both: the arm to the pose while the other goes home (extra: the other
+        arm is in the way, e.g. the catcher still presenting a cavity over the table)."""
+        other = state.other(arm)
+        if not self.options.dual_arm:
+            return "strategy moves one arm at a time"
+        if state.at.get(other) == HOME or state.at.get(arm) == pid:
+            return f"{other} already home"
+        p1, p2 = (pid, HOME) if arm == "picker" else (HOME, pid)
+        return [("move_j_both", p1, p2)]
+
+    def m22(self, state: State, arm: str, pid: PoseId):
+        """robot_at -> robots_at(home, home), robot_at(arm, pose) (extra: both arms home first, by
+        m16..m20, then the arm alone)."""
+        other = state.other(arm)
+        if pid == HOME:
+            # Sending both home to send one home would decompose into itself (robots_at -> m19 ->
+            # robot_at(arm, home) -> m22 ...).
+            return "going home"
+        if state.at.get(other) == HOME:
+            return f"{other} already home"
+        return [("robots_at", HOME, HOME), ("robot_at", arm, pid)]
+
+    def m9(self, state: State):
+        """tool_ready: empty when the gripper is open and empty."""
+        if state.holding is None and state.tool_status == "open":
+            return []
+        return f"gripper {state.tool_status}, holding {state.holding}"
+
+    def m10(self, state: State):
+        """tool_ready -> open_tool (empty gripper closed)."""
+        if state.holding is not None:
+            return f"holding {state.holding}"
+        return [("open_tool",)]
+
+    def m11(self, state: State):
+        """tool_ready -> find_location, robot_at(found), release(held)."""
+        if state.holding is None:
+            return "nothing to put down"
+        x, y = self.poses.find_location(state)
+        xm, ym = int(round(x * 1000)), int(round(y * 1000))
+        return [
+            ("find_location", xm, ym),
+            ("robot_at", "picker", ("above-location", xm, ym)),
+            ("release", state.holding),
+        ]
+
+    def m12(self, state: State, blob: str, shape: str):
+        """inserted(b, s) -> ready_to_insert(b, s), insert(b, s)."""
+        if shape not in state.available_shapes:
+            return f"{shape} not available"
+        return [("ready_to_insert", blob, shape), ("insert", blob, shape)]
+
+    def m13(self, state: State, blob: str, shape: str):
+        """ready_to_insert -> verified, robots_at(pre-ungrasp insert-pose, show-cavity)."""
+        return [
+            ("verified", blob, shape),
+            ("robots_at", ("pre-ungrasp", "insert-pose", shape), ("show-cavity", shape)),
+        ]
+
+    def m14(self, state: State, blob: str, shape: str):
+        """verified: empty when the ceiling view is certain enough (§IV) or already examined."""
+        if state.verified.get(blob) == shape:
+            return []
+        if self.options.examine == "never":
+            return []
+        if self.options.examine == "always":
+            return "strategy always examines"
+        if blob in state.must_examine:
+            return "its last insertion did not fit: the ceiling's pose of it is wrong"
+        ok, why = examination_passes(state, blob, shape, self.cfg.min_sim, self.cfg.max_ent)
+        return [] if ok else why
+
+    def m15(self, state: State, blob: str, shape: str):
+        """verified -> robot_at(close-look), examine."""
+        return [("robot_at", "picker", CLOSE_LOOK), ("examine", blob, shape)]
+
+    def m16(self, state: State, p1: PoseId, p2: PoseId):
+        """robots_at: empty when both arms are there."""
+        if state.at.get("picker") == p1 and state.at.get("catcher") == p2:
+            return []
+        return "arms not there"
+
+    def m17(self, state: State, p1: PoseId, p2: PoseId):
+        """robots_at -> move_j_both(p1, p2)."""
+        if not self.options.dual_arm:
+            return "strategy moves one arm at a time"
+        if state.at.get("picker") == p1 or state.at.get("catcher") == p2:
+            return "one arm already there"
+        return [("move_j_both", p1, p2)]
+
+    def m18(self, state: State, p1: PoseId, p2: PoseId):
+        """robots_at -> move_j_both(home, home), move_j_both(p1, p2)."""
+        if not self.options.dual_arm:
+            return "strategy moves one arm at a time"
+        if state.at.get("picker") in (p1, HOME) or state.at.get("catcher") in (p2, HOME):
+            return "an arm is already home or there"
+        return [("move_j_both", HOME, HOME), ("move_j_both", p1, p2)]
+
+    def m19(self, state: State, p1: PoseId, p2: PoseId):
+        """robots_at -> catcher first, then the picker (one arm at a time); strategies that go home
+        frequently send the picker home before the catcher moves (they check no collisions)."""
+        if self.options.home_between and state.at.get("picker") not in (HOME, p1):
+            return [
+                ("robot_at", "picker", HOME),
+                ("robot_at", "catcher", p2),
+                ("robot_at", "picker", p1),
+            ]
+        return [("robot_at", "catcher", p2), ("robot_at", "picker", p1)]
+
+    def m20(self, state: State, p1: PoseId, p2: PoseId):
+        """robots_at -> picker first, then the catcher."""
+        return [("robot_at", "picker", p1), ("robot_at", "catcher", p2)]
