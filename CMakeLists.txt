@@ -7,9 +7,10 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+# What the C++ and the message generation use (package.xml declares the same, plus what the Python
+# nodes import at run time).
 find_package(catkin REQUIRED COMPONENTS
-  roscpp rospy message_generation std_msgs geometry_msgs sensor_msgs trajectory_msgs
-  actionlib_msgs actionlib kdl_parser urdf)
+  roscpp message_generation std_msgs geometry_msgs trajectory_msgs actionlib_msgs kdl_parser)
 find_package(orocos_kdl REQUIRED)
 find_package(ompl REQUIRED)
 find_package(Eigen3 REQUIRED)
@@ -27,12 +28,11 @@ add_service_files(FILES
   CheckState.srv ComputeIK.srv Dwell.srv Examine.srv Gripper.srv HtnPlan.srv Observe.srv
   PlanCartesian.srv PlanMotion.srv ResetSim.srv UpdateScene.srv WorldState.srv)
 add_action_files(FILES ExecuteTrajectory.action)
-generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs trajectory_msgs actionlib_msgs)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs trajectory_msgs actionlib_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  CATKIN_DEPENDS roscpp rospy message_runtime std_msgs geometry_msgs sensor_msgs trajectory_msgs
-                 actionlib_msgs)
+  CATKIN_DEPENDS roscpp message_runtime std_msgs geometry_msgs trajectory_msgs actionlib_msgs)
 
 ################################################################################
 ## Build ##

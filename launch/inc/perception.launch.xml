@@ -10,6 +10,8 @@
        doc="camera pose from TF (world -> the colour image's frame_id); false: config/world.yaml"/>
   <arg name="camera" default="kinect"
        doc="namespace of the camera's topics rgb/image_raw, depth/image_raw, rgb/camera_info (the simulated Kinect's is kinect; a Kinect driver's usually camera)"/>
+  <arg name="depth" default="depth"
+       doc="the depth image is CAMERA/DEPTH/image_raw: depth (the simulation's, aligned with the colour image) or depth_registered (a Kinect driver's depth registered to the colour image)"/>
   <arg name="output" default="log" doc="screen or log"/>
 
   <node pkg="dual_arm_htn" type="perception_node" name="perception" output="$(arg output)"
@@ -18,7 +20,7 @@
     <param name="image_timeout" value="$(arg image_timeout)"/>
     <param name="use_tf" value="$(arg use_tf)"/>
     <remap from="kinect/rgb/image_raw" to="$(arg camera)/rgb/image_raw"/>
-    <remap from="kinect/depth/image_raw" to="$(arg camera)/depth/image_raw"/>
+    <remap from="kinect/depth/image_raw" to="$(arg camera)/$(arg depth)/image_raw"/>
     <remap from="kinect/rgb/camera_info" to="$(arg camera)/rgb/camera_info"/>
   </node>
 </launch>

@@ -16,7 +16,6 @@ import sys
 from pathlib import Path
 
 import pytest
-from setuptools import find_packages
 
 ROOT = Path(__file__).resolve().parents[2]
 PKG = "dual_arm_htn"
@@ -98,7 +97,8 @@ def test_the_environment_names_nothing_of_the_source_or_devel_space(install):
 
 def test_every_python_subpackage_and_program_is_installed(install):
     space, env, tmp = install
-    packages = find_packages(str(ROOT / "src"))
+    src = ROOT / "src"
+    packages = sorted(".".join(p.parent.relative_to(src).parts) for p in src.rglob("__init__.py"))
     assert len(packages) >= 7  # dual_arm_htn and its subpackages: a search that found them
     code = (
         "import importlib, sys\n"

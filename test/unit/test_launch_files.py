@@ -121,6 +121,45 @@ def test_system_launch_without_executive():
     assert {n.name for n in config.nodes} == SYSTEM_NODES - {"executive"}
 
 
+def test_system_launch_on_a_real_cell():
+    """sim:=false starts no simulator (nothing provides sim/ services), runs on the wall clock and
+    points perception at the camera driver's namespace and depth image."""
+    argv = ["sim:=false", "camera:=camera", "depth:=depth_registered"]
+    config = _load(ROOT / "launch/system.launch", argv=argv)
+    assert {n.name for n in config.nodes} == SYSTEM_NODES - {"wam_driver"}
+    assert config.params["/use_sim_time"].value is False
+    assert "<robot" in config.params["/robot_description"].value
+    (perception,) = [n for n in config.nodes if n.name == "perception"]
+    assert dict(perception.remap_args) == {
+        "kinect/rgb/image_raw": "camera/rgb/image_raw",
+        "kinect/rgb/camera_info": "camera/rgb/camera_info",
+        "kinect/depth/image_raw": "camera/depth_registered/image_raw",
+    }
+    # In simulation the camera is the driver's own kinect namespace.
+    sim = _load(ROOT / "launch/system.launch")
+    (perception,) = [n for n in sim.nodes if n.name == "perception"]
+    assert all(to == src for src, to in perception.remap_args), perception.remap_args
+
+
+@pytest.mark.parametrize(
+    "kit, value",
+    [("[circle, hexagon]", ["circle", "hexagon"]), ("circle,hexagon", "circle,hexagon")],
+)
+def test_system_launch_sets_the_kit_a_user_gives(kit, value):
+    """kit:= becomes the kit parameter of the launch namespace, as YAML: a list stays a list, a
+    comma-separated string a string (ros/kit.py reads both)."""
+    config = _load(ROOT / "launch/system.launch", argv=["sim:=false", f"kit:={kit}"])
+    assert config.params["/kit"].value == value
+
+
+def test_system_launch_writes_its_run_where_the_user_may(monkeypatch):
+    """The default output folder is under ROS_HOME, not in the package (an install space's share
+    folder is usually read-only)."""
+    monkeypatch.setenv("ROS_HOME", "/tmp/dual_arm_htn_lint_home")
+    config = _load(ROOT / "launch/system.launch")
+    assert config.params["/executive/out"].value == "/tmp/dual_arm_htn_lint_home/dual_arm_htn/run"
+
+
 def test_an_unset_arg_is_an_error():
     """The loader really checks: an include file loaded without its required args fails."""
     path = ROOT / "launch/inc/executive.launch.xml"
