@@ -1,6 +1,6 @@
 """Time profiles of straight moves under velocity and acceleration limits (pure Python and numpy): the
-one home of the rest-to-rest trapezoid on the Python side (the C++ motion planner's
-``trajectory.cpp`` times its paths the same way).
+one home of the rest-to-rest trapezoid on the Python side (on a straight joint line the C++ motion
+planner's ``trajectory.cpp`` gives the same profile; it also slows down at a path's corners).
 
 - :func:`trapezoid_time`: the duration alone;
 - :func:`trapezoidal_profile`: samples ``(t, s, v)`` of the path parameter (the simulation's
