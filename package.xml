@@ -36,6 +36,7 @@
   <!-- The Python nodes and tools, and the nodes system.launch starts -->
   <exec_depend>rospy</exec_depend>
   <exec_depend>actionlib</exec_depend>
+  <exec_depend>control_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
@@ -50,7 +51,6 @@
 
   <!-- make test: pytest (no master), gtest, rostest, roslaunch-check -->
   <test_depend>rostest</test_depend>
-  <test_depend>control_msgs</test_depend>
   <test_depend>rosgraph</test_depend>
   <test_depend>gtest</test_depend>
   <test_depend>python3-pytest</test_depend>

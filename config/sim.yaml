@@ -12,13 +12,17 @@ control:
   position_gain: 0.6
   velocity_gain: 1.0
   max_force: 1000.0                 # N m; far above the WAM's so that tracking is tight
+  # Default tolerances of a trajectory (a FollowJointTrajectory goal's 0 means these).
   arrival_tolerance: 0.01           # rad, every commanded joint at the trajectory's end
   settle_time: 0.5                  # s of extra time allowed to arrive after the last point
+  path_tolerance: 0.0               # rad from the reference while moving; 0: not checked
   start_tolerance: 0.05             # rad the first point may differ from the current state
-  cancel_check_every: 12            # ticks between polls of a trajectory's cancel request
+  cancel_check_every: 12            # ticks between polls of new goals and cancel requests
 gripper:
   time: 0.5                         # s the gripper takes to open or to close
   grasp_radius: 0.02                # piece centre within this of picker_tool to be grasped
+  open_gap: 0.08                    # m between the open fingers (the URDF's: inner faces +-4 cm)
+  max_effort: 40.0                  # N the fingers press with when a command sets no limit
 insertion:
   position_tolerance: 0.015         # piece base centre to cavity centre
   axis_tolerance_deg: 15.0          # piece axis to cavity normal

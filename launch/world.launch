@@ -7,7 +7,7 @@
   <arg name="output" default="screen" doc="screen or log"/>
 
   <param name="/use_sim_time" value="true"/>
-  <param name="robot_description" textfile="$(find dual_arm_htn)/urdf/dual_arm_setup.urdf"/>
+  <include file="$(find dual_arm_htn)/launch/inc/description.launch.xml"/>
   <include file="$(find dual_arm_htn)/launch/inc/wam_driver.launch.xml">
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="seed" value="$(arg seed)"/>

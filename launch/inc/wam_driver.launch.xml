@@ -1,6 +1,7 @@
 <?xml version="1.0"?>
-<!-- The simulated WAM driver (PyBullet, DIRECT): both arms, the gripper, the ceiling Kinect, /clock.
-     Included by the top-level launch files and the rostests. -->
+<!-- The simulated WAM driver (PyBullet, DIRECT): both arms' trajectory controllers, the gripper's,
+     the ceiling Kinect, joint_states, /clock. The robot is the robot_description parameter
+     (launch/inc/description.launch.xml). Included by the top-level launch files and the rostests. -->
 <launch>
   <arg name="scenario" default="s1_five_pieces"
        doc="scenario at start-up: a name in config/scenarios/, a file, or random"/>

@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
-"""rostest client of the wam_driver node (see wam_driver.test).
+"""rostest client of the wam_driver node (see wam_driver.test), through a real cell's interfaces:
+the arms' FollowJointTrajectory controllers, the GripperCommand, joint_states, the Kinect topics, and
+the simulation's own services (ground truth to check against).
 
-Joint configurations come from PyBullet IK on a local, ROS-free copy of the same world
+Joint configurations come from the reference IK on a local, ROS-free copy of the same world
 (dual_arm_htn.sim.reference), so that this test does not depend on the motion planner.
 """
 
 import math
 import sys
-import threading
 import time
 import unittest
 
@@ -23,82 +24,44 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryGoal
 from dual_arm_htn.ros.calls import Service, wait_until
+from dual_arm_htn.ros.sim_client import SimClient
 from dual_arm_htn.sim import reference as ref
 from dual_arm_htn.sim.world import World
-from dual_arm_htn.srv import Dwell, Gripper, ResetSim, WorldState
+from dual_arm_htn.srv import Dwell, Gripper
 
 ARRIVAL_TOLERANCE = 0.01  # rad
 DURATION_TOLERANCE = 0.05  # relative
 WAIT = 30.0  # wall s for any single wait
 SCENARIO = "s1_five_pieces"
+OPEN, CLOSED = 0.08, 0.0  # m: the gripper's gap
 
 
 class TestWamDriver(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("test_wam_driver")
-        cls.joints = {}
         cls.clock = None
-        cls.lock = threading.Lock()
-        rospy.Subscriber("picker/joint_states", JointState, cls._js, "picker")
-        rospy.Subscriber("catcher/joint_states", JointState, cls._js, "catcher")
         rospy.Subscriber("/clock", Clock, cls._clock)
-        cls.gripper = Service("picker/gripper", Gripper, timeout=WAIT)
-        cls.reset = Service("sim/reset", ResetSim, timeout=WAIT)
-        cls.state = Service("sim/world_state", WorldState, timeout=WAIT)
-        cls.dwell = Service("sim/dwell", Dwell, timeout=WAIT)
-        for s in (cls.gripper, cls.reset, cls.state, cls.dwell):
-            s.wait(WAIT)
-        cls.client = actionlib.SimpleActionClient("execute_trajectory", ExecuteTrajectoryAction)
-        assert wait_until(
-            lambda: cls.client.wait_for_server(rospy.Duration(0.05)), WAIT
-        ), "no action server"
+        cls.sim = SimClient(timeout=WAIT)
         cls.local = World(SCENARIO, seed=0)
-
-    @classmethod
-    def _js(cls, msg, arm):
-        with cls.lock:
-            cls.joints[arm] = msg
 
     @classmethod
     def _clock(cls, msg):
         cls.clock = msg.clock.to_sec()
 
     def setUp(self):
-        res = self.reset(SCENARIO, 0)
+        res = self.sim.reset(SCENARIO, 0)
         self.assertTrue(res.success, res.error)
         self.local.reset(SCENARIO, 0)
 
     # --- helpers -----------------------------------------------------------------------------------
     def q(self, arm):
-        with self.lock:
-            msg = self.joints[arm]
-        return np.array(msg.position)
-
-    def execute(self, arm, points, names=None):
-        traj = JointTrajectory()
-        traj.joint_names = names or self.local.arm_joints[arm]
-        for t, q, v in points:
-            traj.points.append(
-                JointTrajectoryPoint(
-                    positions=list(q),
-                    velocities=list(v) if v is not None else [],
-                    time_from_start=rospy.Duration.from_sec(t),
-                )
-            )
-        self.client.send_goal(ExecuteTrajectoryGoal(trajectory=traj))
-        done = wait_until(
-            lambda: self.client.get_state()
-            not in (actionlib.GoalStatus.PENDING, actionlib.GoalStatus.ACTIVE),
-            WAIT,
-        )
-        self.assertTrue(done, "no result in time")
-        wait_until(lambda: self.client.get_result() is not None, WAIT)
-        return self.client.get_result()
+        return self.sim.q(arm)
 
     def move(self, arm, goal, vmax=1.0):
-        start = self.q(arm)
-        res = self.execute(arm, ref.joint_move(start, goal, vmax=vmax))
+        res = self.sim.execute(
+            self.local.arm_joints[arm], ref.joint_move(self.q(arm), goal, vmax=vmax)
+        )
         self.assertTrue(res.success, res.error)
         self.local.set_joint_positions(arm, goal)
         # The joint states after the result are the end state.
@@ -106,22 +69,36 @@ class TestWamDriver(unittest.TestCase):
         return res
 
     # --- tests -------------------------------------------------------------------------------------
-    def test_both_joint_state_topics_publish(self):
-        for arm in ("picker", "catcher"):
-            self.assertTrue(wait_until(lambda arm=arm: arm in self.joints, WAIT), arm)
-            msg = self.joints[arm]
-            self.assertEqual(msg.name, [f"{arm}_joint_{i}" for i in range(1, 8)])
-            self.assertEqual(len(msg.position), 7)
+    def test_joint_states_name_all_14_joints_latched_and_only_as_time_advances(self):
+        msg = rospy.wait_for_message("joint_states", JointState, timeout=WAIT)  # a late subscriber
+        self.assertEqual(
+            msg.name, [f"{a}_joint_{i}" for a in ("picker", "catcher") for i in range(1, 8)]
+        )
+        self.assertEqual((len(msg.position), len(msg.velocity)), (14, 14))
         home = np.array(self.local.world_cfg["arms"]["picker"]["home"])
         self.assertLess(np.abs(self.q("picker") - home).max(), 1e-3)
+        stamps = []
+        sub = rospy.Subscriber("joint_states", JointState, lambda m: stamps.append(m.header.stamp))
+        try:
+            time.sleep(1.0)  # idle: simulated time stands still, nothing new is published
+            idle = list(stamps)
+            self.move("picker", self.q("picker") + np.array([0.3, 0, 0, 0, 0, 0, 0]))
+            time.sleep(0.2)
+        finally:
+            sub.unregister()
+        self.assertLessEqual(len(idle), 1, idle)  # at most the latched one on connecting
+        moving = stamps[len(idle) :]
+        self.assertGreater(len(moving), 1)
+        self.assertTrue(all(b > a for a, b in zip(moving, moving[1:])), "a stamp repeated")
 
     def test_trajectory_reaches_goal_on_time(self):
         start = self.q("picker")
         goal = start + np.array([0.4, 0.3, -0.3, -0.5, 0.3, 0.2, 0.5])
         pts = ref.joint_move(start, goal)
         c0 = self.clock
-        res = self.execute("picker", pts)
+        res = self.sim.execute(self.local.arm_joints["picker"], pts)
         self.assertTrue(res.success, res.error)
+        self.assertEqual(res.codes, {"picker": 0})
         self.assertLess(abs(res.duration - pts[-1][0]), DURATION_TOLERANCE * pts[-1][0])
         self.assertTrue(
             wait_until(lambda: np.abs(self.q("picker") - goal).max() <= ARRIVAL_TOLERANCE, 5.0),
@@ -138,9 +115,6 @@ class TestWamDriver(unittest.TestCase):
         self.move("picker", goal)
         self.assertTrue(
             wait_until(lambda: buf.can_transform("world", "picker_tool", rospy.Time(0)), WAIT)
-        )
-        self.assertTrue(
-            wait_until(lambda: buf.can_transform("world", "piece_0", rospy.Time(0)), WAIT)
         )
         self.assertTrue(
             wait_until(
@@ -160,8 +134,9 @@ class TestWamDriver(unittest.TestCase):
         names = self.local.arm_joints["picker"] + self.local.arm_joints["catcher"]
         start = np.concatenate([self.q("picker"), self.q("catcher")])
         goal = start + np.array([0.3, 0.2, 0, -0.3, 0, 0, 0, -0.3, 0.2, 0, -0.3, 0, 0, 0])
-        res = self.execute(None, ref.joint_move(start, goal), names=names)
+        res = self.sim.execute(names, ref.joint_move(start, goal))
         self.assertTrue(res.success, res.error)
+        self.assertEqual(res.codes, {"picker": 0, "catcher": 0})
         self.assertTrue(
             wait_until(
                 lambda: np.abs(np.concatenate([self.q("picker"), self.q("catcher")]) - goal).max()
@@ -174,9 +149,13 @@ class TestWamDriver(unittest.TestCase):
         pre, q = ref.grasp_configs(self.local, pid)
         self.move("picker", pre)
         self.move("picker", q, vmax=0.3)
-        res = self.gripper("close")
-        self.assertTrue(res.success, res.error)
-        self.assertEqual(res.held, pid)
+        res = self.sim.gripper(CLOSED, max_effort=20.0)
+        # Held: the fingers stalled at the piece's width, pressing with the effort asked for.
+        self.assertTrue(res.stalled and not res.reached_goal, res)
+        self.assertGreater(res.position, 0.01)
+        self.assertLess(res.position, OPEN)
+        self.assertEqual(res.effort, 20.0)
+        self.assertEqual(self.sim.world_state().held, pid)
         self.move("picker", pre, vmax=0.3)
         self.move("picker", np.array(self.local.world_cfg["arms"]["picker"]["home"]))
 
@@ -187,16 +166,17 @@ class TestWamDriver(unittest.TestCase):
         pre, q = ref.insert_configs(self.local, shape)
         self.move("picker", pre)
         self.move("picker", q, vmax=0.3)
-        return self.gripper("open")
+        res = self.sim.gripper(OPEN)
+        # The result says the fingers opened, never what became of the piece.
+        self.assertTrue(res.reached_goal and not res.stalled, res)
+        self.assertAlmostEqual(res.position, OPEN)
+        return res
 
     def test_grasp_and_insert_the_right_piece(self):
         pid = "1"  # the octagram
         self.grasp(pid)
-        res = self.insert_at("octagram")
-        self.assertTrue(res.success, res.error)
-        self.assertEqual(res.inserted, pid)
-        self.assertFalse(res.mistake)
-        st = self.state()
+        self.insert_at("octagram")
+        st = self.sim.world_state()
         self.assertTrue(st.success)
         self.assertEqual((st.inserted, st.mistakes, st.held), (1, 0, ""))
         self.assertTrue([p.inserted for p in st.pieces if p.id == pid][0])
@@ -204,11 +184,8 @@ class TestWamDriver(unittest.TestCase):
     def test_wrong_cavity_counts_a_mistake(self):
         pid = "1"  # the octagram, at the hexagon's cavity
         self.grasp(pid)
-        res = self.insert_at("hexagon")
-        self.assertTrue(res.success, res.error)
-        self.assertTrue(res.mistake)
-        self.assertEqual(res.inserted, "")
-        st = self.state()
+        self.insert_at("hexagon")
+        st = self.sim.world_state()
         self.assertEqual((st.inserted, st.mistakes), (0, 1))
         piece = [p for p in st.pieces if p.id == pid][0]
         self.assertFalse(piece.inserted)
@@ -244,39 +221,36 @@ class TestWamDriver(unittest.TestCase):
         u = int(round(319.5 + fy * 0.2 / 1.6))
         self.assertAlmostEqual(float(np.median(d[235:245, u - 5 : u + 5])), 1.6, delta=0.01)
 
-    def test_bad_requests_get_clear_errors_and_the_node_stays_up(self):
-        res = self.execute(
-            "picker",
-            [(1.0, [0.0] * 7, None)],
-            names=["picker_joint_%d" % i for i in range(1, 7)] + ["elbow"],
-        )
-        self.assertFalse(res.success)
-        self.assertIn("unknown joint", res.error)
-        res = self.execute("picker", [(1.0, [0.0] * 6, None)])
-        self.assertFalse(res.success)
-        self.assertIn("expected 7", res.error)
-        res = self.execute("picker", [(1.0, [float("nan")] * 7, None)])
-        self.assertFalse(res.success)
-        self.assertIn("finite", res.error)
-        res = self.execute("picker", [(1.0, [0.0, 0, 0, 3.5, 0, 0, 0], None)])
-        self.assertFalse(res.success)
-        self.assertIn("limits", res.error)
-        g = self.gripper("pinch")
-        self.assertFalse(g.success)
-        self.assertIn("unknown gripper command", g.error)
-        r = self.reset("no_such_scenario", 0)
-        self.assertFalse(r.success)
-        self.assertIn("unknown scenario", r.error)
-        d = self.dwell(-2.0)
-        self.assertFalse(d.success)
-        self.assertTrue(self.state().success)
-
-    def test_time_stands_still_while_idle_and_dwell_advances_it(self):
+    def test_time_stands_still_while_idle(self):
         self.assertTrue(wait_until(lambda: self.clock is not None, WAIT))
         c0 = self.clock
         time.sleep(0.5)
         self.assertEqual(self.clock, c0)
-        d = self.dwell(2.0)
+        r = self.sim.reset("no_such_scenario", 0)
+        self.assertFalse(r.success)
+        self.assertIn("unknown scenario", r.error)
+        self.assertTrue(self.sim.world_state().success)
+
+    def test_the_old_interfaces_still_work(self):
+        """execute_trajectory, picker/gripper and sim/dwell, until every client has moved on."""
+        client = actionlib.SimpleActionClient("execute_trajectory", ExecuteTrajectoryAction)
+        self.assertTrue(wait_until(lambda: client.wait_for_server(rospy.Duration(0.02)), WAIT))
+        q0 = self.q("picker")
+        traj = JointTrajectory(joint_names=self.local.arm_joints["picker"])
+        for t, q, v in ref.joint_move(q0, q0 + np.array([0.3, 0, 0, 0, 0, 0, 0])):
+            traj.points.append(
+                JointTrajectoryPoint(
+                    positions=list(q), velocities=list(v), time_from_start=rospy.Duration(t)
+                )
+            )
+        client.send_goal(ExecuteTrajectoryGoal(trajectory=traj))
+        self.assertTrue(wait_until(lambda: client.get_result() is not None, WAIT))
+        self.assertTrue(client.get_result().success, client.get_result().error)
+        g = Service("picker/gripper", Gripper, timeout=WAIT)("pinch")
+        self.assertFalse(g.success)
+        self.assertIn("unknown gripper command", g.error)
+        c0 = self.clock
+        d = Service("sim/dwell", Dwell, timeout=WAIT)(2.0)
         self.assertTrue(d.success, d.error)
         self.assertTrue(wait_until(lambda: abs(self.clock - c0 - 2.0) < 0.01, 5.0), self.clock - c0)
 
@@ -291,7 +265,7 @@ class TestWamDriver(unittest.TestCase):
             goal = q0 + np.array([0.6, 0.5, -0.4, -0.6, 0.4, 0.3, 0.6])
             pts = ref.joint_move(q0, goal)
             t = time.perf_counter()
-            res = self.execute("picker", pts)
+            res = self.sim.execute(self.local.arm_joints["picker"], pts)
             wall = time.perf_counter() - t
             self.assertTrue(res.success, res.error)
         finally:

@@ -11,6 +11,7 @@ from dual_arm_htn.perception.camera import Camera
 from dual_arm_htn.perception.perceiver import Perceiver, load_params
 
 World = pytest.importorskip("dual_arm_htn.sim.world").World
+hold_at_close_look = pytest.importorskip("dual_arm_htn.sim.reference").hold_at_close_look
 
 POSITION_TOLERANCE = 0.005  # 5 mm: a grasp tolerates it (the fingers open 9 cm apart)
 
@@ -48,7 +49,7 @@ def test_close_look_identifies_held_piece(world):
     truth = world.world_state()["pieces"]
     for p in truth[:3]:
         b = min(obs.blobs, key=lambda b: np.linalg.norm(b.position[:2] - p["position"][:2]))
-        world.hold_at_close_look(p["id"], use_arm=False)
+        hold_at_close_look(world, p["id"], use_arm=False)
         rgb, depth, _, _ = world.render_camera()
         perceiver.last = obs
         res = perceiver.examine(rgb, depth, cam, b.id)
@@ -93,7 +94,7 @@ def test_examine_test_from_ceiling_and_close_look(world, seed):
             assert ok, (p["shape"], why)
         else:
             assert not ok and belief.entropy(row) >= max_ent, (p["shape"], belief.entropy(row))
-        world.hold_at_close_look(p["id"], use_arm=False)
+        hold_at_close_look(world, p["id"], use_arm=False)
         rgb, depth, _, _ = world.render_camera()
         perceiver.last = obs
         res = perceiver.examine(rgb, depth, cam, b.id)

@@ -356,7 +356,7 @@ def test_close_look_shows_the_piece_large(fresh):
         return ((im[:, :, 1] > 120) & (im[:, :, 0] < 90) & (im[:, :, 2] < 110)).sum()
 
     table_area = green(rgb0)
-    assert w.hold_at_close_look("1")  # the octagram, green
+    assert ref.hold_at_close_look(w, "1")  # the octagram, green
     rgb, _, _, _ = w.render_camera(noise=False)
     # Three green pieces on the table before; now one is 0.45 m from the camera instead of 1.57 m:
     # its image is about (1.57 / 0.45)^2 = 12 times larger than it was.
@@ -383,7 +383,7 @@ def test_reset_restores_everything(fresh):
 
 def test_close_look_without_the_arm_floats_until_moved(fresh):
     w = fresh
-    assert not w.hold_at_close_look("3", use_arm=False)
+    assert not ref.hold_at_close_look(w, "3", use_arm=False)
     w.dwell(0.3)
     base, quat = w.piece_pose("3")
     assert abs(base[2] - (w.world_cfg["close_look"]["position"][2] + w.puzzle.height / 2)) < 1e-3

@@ -23,6 +23,7 @@ import numpy as np
 
 from dual_arm_htn.perception.camera import Camera
 from dual_arm_htn.perception.perceiver import Perceiver, PerceptionError, load_params
+from dual_arm_htn.sim.reference import hold_at_close_look
 from dual_arm_htn.sim.scenarios import generate
 from dual_arm_htn.sim.world import World
 
@@ -67,7 +68,7 @@ def run(layouts: int = 20, first_seed: int = 0, close_looks: bool = True) -> dic
         table_obs = obs
         for piece in truth:
             b = _nearest(table_obs.blobs, piece["position"])
-            world.hold_at_close_look(piece["id"], use_arm=False)
+            hold_at_close_look(world, piece["id"], use_arm=False)
             rgb2, depth2, _, _ = world.render_camera()
             perceiver.last = table_obs  # each close look starts from the table view's belief
             close_n += 1

@@ -3,14 +3,15 @@
 Brings up ``launch/world.launch`` (master, wam_driver) and, as a ROS client, measures
 
 - ``realtime_factor``: simulated seconds per wall second while the driver executes a dual-arm
-  trajectory sent through the ``execute_trajectory`` action (median of 3, from goal sent to result
-  received, so the node's /clock, joint-state and TF publishing are included);
-  ``realtime_factor_cpu`` is the same per CPU second of the driver process (independent of what
-  else runs on the machine);
-- ``render_ms``: wall milliseconds to render and publish one RGB-D frame (+ camera info), measured as
-  the round trip of a zero-second ``sim/dwell`` (which renders and publishes once before answering),
-  median of 10; ``service_ms`` is the round trip of ``sim/world_state`` (no render) for comparison,
-  ``render_only_ms`` the in-process TinyRenderer call alone;
+  trajectory sent as one FollowJointTrajectory goal per arm with a shared stamp (median of 3, from
+  the goals sent to both results received, so the node's /clock, joint-state and feedback
+  publishing are included; the ``start_delay`` the goals wait for their stamp, at the wall rate, is
+  left out of both times); ``realtime_factor_cpu`` is the same per CPU second of the driver
+  process (independent of what else runs on the machine);
+- ``render_ms``: wall milliseconds from a one-step trajectory goal sent to the camera info of the
+  new RGB-D frame received (the driver renders and publishes a frame whenever the robot comes to
+  rest), median of 10; ``service_ms`` is the round trip of ``sim/world_state`` (no render) for
+  comparison, ``render_only_ms`` the in-process TinyRenderer call alone;
 - ``inprocess_tick_us``: CPU microseconds per 240 Hz tick of the same motion in this process without
   ROS (the least of 3): what the physics and the world's loop cost.
 
@@ -29,7 +30,9 @@ from pathlib import Path
 
 import numpy as np
 import rospy
+from sensor_msgs.msg import CameraInfo
 
+from dual_arm_htn.ros.calls import wait_until
 from dual_arm_htn.ros.sim_client import SimClient, process_cpu_seconds, world_launch
 from dual_arm_htn.sim import reference as ref
 from dual_arm_htn.sim.world import World
@@ -83,23 +86,32 @@ def main(argv=None) -> int:
             cpu = process_cpu_seconds(launch_pid, "wam_driver")
             t = time.perf_counter()
             res = client.execute(names, pts)
-            wall = time.perf_counter() - t
+            wall = time.perf_counter() - t - client.start_delay
             cpu = process_cpu_seconds(launch_pid, "wam_driver") - cpu
             if not res.success:
                 raise SystemExit(f"bench-sim: trajectory failed: {res.error}")
-            rtf.append(res.duration / wall)
-            rtf_cpu.append(res.duration / max(cpu, 1e-3))
-            traj_s.append(res.duration)
+            moving = res.duration - client.start_delay
+            rtf.append(moving / wall)
+            rtf_cpu.append(moving / max(cpu, 1e-3))
+            traj_s.append(moving)
         render, service = [], []
+        frames = []
+        sub = rospy.Subscriber(
+            "kinect/rgb/camera_info", CameraInfo, lambda m: frames.append(m.header.stamp)
+        )
+        wait_until(lambda: frames, 10.0)
         for _ in range(10):
+            seen = len(frames)
+            q = np.concatenate([client.q("picker"), client.q("catcher")])
             t = time.perf_counter()
-            d = client.dwell(0.0)
+            client.send(names, [(0.0, q, None)], stamp=0.0)  # hold for one step
+            if not wait_until(lambda n=seen: len(frames) > n, 10.0):
+                raise SystemExit("bench-sim: no new Kinect frame after a one-step goal")
             render.append((time.perf_counter() - t) * 1000)
-            if not d.success:
-                raise SystemExit(f"bench-sim: dwell failed: {d.error}")
             t = time.perf_counter()
             client.world_state()
             service.append((time.perf_counter() - t) * 1000)
+        sub.unregister()
         rospy.signal_shutdown("done")
     result = {
         "realtime_factor": round(statistics.median(rtf), 2),

@@ -1,15 +1,23 @@
-"""The ``wam_driver`` node: the PyBullet world (:mod:`dual_arm_htn.sim.world`) behind ROS.
+"""The ``wam_driver`` node: the PyBullet world (:mod:`dual_arm_htn.sim.world`) behind the
+interfaces of a real dual-arm cell.
 
-It pretends to be the two WAMs' joint-level drivers, the picker's gripper and the ceiling Kinect, and
-it owns simulated time: ``/clock`` advances only while the robot does something (a trajectory, the
-gripper, a dwell). All simulation work runs in the node's main thread (PyBullet is not thread-safe):
-action and service callbacks hand a job to it and wait, with a wall-clock timeout.
+It pretends to be the two WAMs' joint trajectory controllers, the picker's gripper controller and
+the ceiling Kinect (:mod:`dual_arm_htn.ros.sim_controllers`), and it owns simulated time:
+``/clock`` advances while the robot does something, and at the wall rate while a trajectory waits
+for its start. All simulation work runs in the node's main thread (PyBullet is not thread-safe):
+action and service callbacks hand it work through a queue.
 
-Interface (relative names): ``/clock``; ``picker/joint_states``, ``catcher/joint_states``; TF (the
-arms' links from PyBullet, the fixed frames on ``/tf_static``, ``piece_<id>``); action
-``execute_trajectory``; services ``picker/gripper``, ``sim/reset``, ``sim/world_state``, ``sim/dwell``;
-latched ``kinect/rgb/image_raw`` (rgb8), ``kinect/depth/image_raw`` (32FC1, m),
-``kinect/rgb/camera_info``, rendered after every reset, trajectory, gripper command and dwell.
+Interface (relative names): ``/clock`` (latched); ``joint_states`` (all 14 joints, picker first,
+latched, published only when simulated time has advanced); actions
+``picker/arm_controller/follow_joint_trajectory``, ``catcher/arm_controller/follow_joint_trajectory``
+(control_msgs/FollowJointTrajectory), ``picker/gripper_controller/gripper_cmd``
+(control_msgs/GripperCommand); latched ``kinect/rgb/image_raw`` (rgb8), ``kinect/depth/image_raw``
+(32FC1, m), ``kinect/rgb/camera_info``, rendered after every reset and whenever the robot comes to
+rest; simulation-only services ``sim/reset`` and ``sim/world_state`` (ground truth, for tests and
+metrics). The robot is the ``robot_description`` parameter. Until every client has moved to the
+interfaces above the driver also keeps ``execute_trajectory`` (dual_arm_htn/ExecuteTrajectory),
+``picker/gripper``, ``sim/dwell``, ``picker/joint_states``, ``catcher/joint_states`` and the arms'
+TF.
 
 ``/clock`` is 1 s plus the simulated seconds since start-up, so it never runs backwards across resets
 (``sim/world_state`` reports the seconds since the last reset).
@@ -44,6 +52,8 @@ from dual_arm_htn.msg import (
     PieceState,
 )
 from dual_arm_htn.ros import sim_conversions as conv
+from dual_arm_htn.ros.sim_controllers import controllers
+from dual_arm_htn.sim.gripper import GripperResult
 from dual_arm_htn.sim.params import SimError, load_sim_params
 from dual_arm_htn.sim.scenarios import ScenarioError
 from dual_arm_htn.sim.world import World
@@ -57,11 +67,13 @@ from dual_arm_htn.srv import (
     WorldState,
     WorldStateResponse,
 )
-from dual_arm_htn.transforms import matrix_to_quat, transform
+from dual_arm_htn.transforms import matrix_to_quat
 
 CAMERA_FRAME = "kinect_rgb_optical_frame"
 #: /clock at start-up (s): some ROS code treats time 0 as "not initialised".
 CLOCK_START = 1.0
+#: Wall seconds between the action servers' status messages.
+STATUS_PERIOD = 0.2
 
 
 class _DirectPublisher:
@@ -74,10 +86,10 @@ class _DirectPublisher:
     timeout, after which rospy drops that connection and the subscriber may connect again.
     """
 
-    def __init__(self, topic: str, msg_type, send_timeout: float):
+    def __init__(self, topic: str, msg_type, send_timeout: float, latch: bool = False):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SyntaxWarning)
-            self._pub = rospy.Publisher(topic, msg_type, queue_size=None)
+            self._pub = rospy.Publisher(topic, msg_type, queue_size=None, latch=latch)
         self._timeout = send_timeout
         self._guarded: "weakref.WeakSet" = weakref.WeakSet()
 
@@ -105,7 +117,8 @@ def _stop_hearing_own_clock() -> bool:
 
 
 class DriverParams:
-    """The node's parameters, read once and checked (``config/sim.yaml`` loaded into ``~``)."""
+    """The node's parameters, read once and checked (``config/sim.yaml`` loaded into ``~``, the
+    robot from ``robot_description``)."""
 
     def __init__(self):
         defaults = load_sim_params()
@@ -121,6 +134,12 @@ class DriverParams:
         d = self.sim["driver"]
         self.scenario = str(rospy.get_param("~scenario", d["scenario"]))
         self.seed = int(rospy.get_param("~seed", d["seed"]))
+        self.urdf = rospy.get_param("robot_description", None)
+        if not isinstance(self.urdf, str) or "<robot" not in self.urdf:
+            raise SimError(
+                f"parameter {rospy.resolve_name('robot_description')} must hold the set-up's URDF"
+                " (launch/inc/description.launch.xml loads it)"
+            )
         self.clock_period = float(d["clock_period"])
         self.state_period = float(d["state_period"])
         self.idle_rate = float(d["idle_rate"])
@@ -139,31 +158,35 @@ class DriverParams:
 
 
 class _Job:
-    """A piece of simulation work handed to the main thread."""
+    """A service's piece of simulation work handed to the main thread; the caller waits for it."""
 
-    def __init__(self, fn: Callable[[], object]):
+    def __init__(self, fn: Callable[[], object], render: bool):
         self.fn = fn
+        self.render = render
         self.done = threading.Event()
         self.result = None
         self.error: Optional[str] = None
 
 
 class WamDriver:
-    """The driver: owns the :class:`World` and the ROS interface."""
+    """The driver: owns the :class:`World`, simulated time and the ROS interface."""
 
     def __init__(self, params: DriverParams):
         self.params = params
         sim_overrides = {k: v for k, v in params.sim.items() if k != "driver"}
-        self.world = World(params.scenario, params.seed, **sim_overrides)
+        self.world = World(params.scenario, params.seed, urdf=params.urdf, **sim_overrides)
         self.clock_offset = CLOCK_START
         self._own_clock = _stop_hearing_own_clock()
-        self.jobs: "queue.Queue[_Job]" = queue.Queue()
+        self.inbox: "queue.Queue[Callable[[], None]]" = queue.Queue()
         # The small messages published while the robot moves go out synchronously, from this
         # thread: a queued publisher wakes a writer thread per message and subscriber, and every
         # wake-up takes the interpreter lock from the simulation (a sixth of its speed).
         t = params.send_timeout
-        self.clock_pub = _DirectPublisher("/clock", Clock, t)
-        self.js_pub = {a: _DirectPublisher(f"{a}/joint_states", JointState, t) for a in ARMS}
+        self.clock_pub = _DirectPublisher("/clock", Clock, t, latch=True)
+        self.js_pub = _DirectPublisher("joint_states", JointState, t, latch=True)
+        self.arm_js_pub = {
+            a: _DirectPublisher(f"{a}/joint_states", JointState, t, latch=True) for a in ARMS
+        }
         self.tf_pub = _DirectPublisher("/tf", TFMessage, t)
         self.rgb_pub = rospy.Publisher("kinect/rgb/image_raw", Image, queue_size=1, latch=True)
         self.depth_pub = rospy.Publisher("kinect/depth/image_raw", Image, queue_size=1, latch=True)
@@ -173,9 +196,12 @@ class WamDriver:
         self.tf_static = tf2_ros.StaticTransformBroadcaster()
         self._joints = self.world.joint_links()
         self._origins = self._joint_origins()
-        self._last_clock = 0.0
-        self._last_state = 0.0
+        self._last = {"clock": 0.0, "state": 0.0, "status": 0.0}
+        self._clock_sent: Optional[rospy.Time] = None
+        self._state_sent: Optional[rospy.Time] = None
+        self._pace: Optional[tuple] = None  # (wall, sim) anchor while only waiting motions exist
         self._publish_static()
+        self.controllers = controllers(self.world, self.inbox.put, lambda: self.clock_offset)
         self.action = actionlib.SimpleActionServer(
             "execute_trajectory",
             ExecuteTrajectoryAction,
@@ -189,6 +215,11 @@ class WamDriver:
             rospy.Service("sim/dwell", Dwell, self._on_dwell),
         ]
         self.action.start()
+        # The old action's status timer runs on simulated time too (see sim_controllers._server).
+        self.action.action_server.status_timer.shutdown()
+        self._servers = [c.server for c in self.controllers.values()] + [self.action.action_server]
+        self._steps = 0
+        self._poll = int(self.world.params["control"]["cancel_check_every"])
 
     # --- time and state ---------------------------------------------------------------------------
     def now(self) -> rospy.Time:
@@ -197,22 +228,39 @@ class WamDriver:
 
     def _publish_clock(self) -> None:
         now = self.now()
+        if now == self._clock_sent:
+            return
+        self._clock_sent = now
         self.clock_pub.publish(Clock(clock=now))
         if self._own_clock:
             rospy.rostime._set_rostime(now)  # what rospy's /clock callback would do
 
     def _publish_state(self) -> None:
+        """Joint states (and, until robot_state_publisher takes over, the arms' TF) when simulated
+        time has advanced since the last: the same stamp again would make every TF listener warn."""
         stamp = self.now()
-        moving = []
+        if stamp == self._state_sent:
+            return
+        self._state_sent = stamp
+        q = {a: self.world.joint_positions(a) for a in ARMS}
+        qd = {a: self.world.joint_velocities(a) for a in ARMS}
+        names = [n for a in ARMS for n in self.world.arm_joints[a]]
+        self.js_pub.publish(
+            conv.joint_state(
+                names,
+                np.concatenate([q[a] for a in ARMS]),
+                np.concatenate([qd[a] for a in ARMS]),
+                stamp,
+            )
+        )
         for a in ARMS:
-            q, qd = self.world.joint_positions(a), self.world.joint_velocities(a)
-            self.js_pub[a].publish(conv.joint_state(self.world.arm_joints[a], q, qd, stamp))
-            moving += list(zip(self.world.arm_joints[a], q))
+            self.arm_js_pub[a].publish(
+                conv.joint_state(self.world.arm_joints[a], q[a], qd[a], stamp)
+            )
         # A revolute joint's child frame is its fixed origin turned by q about z: compose the cached
-        # origin with q instead of asking PyBullet for every link (this runs at a wall rate while
-        # the robot moves and would otherwise cost a noticeable share of the simulation's speed).
+        # origin with q instead of asking PyBullet for every link.
         msgs = []
-        for name, q in moving:
+        for name, angle in zip(names, np.concatenate([q[a] for a in ARMS])):
             parent, child, xyz, quat = self._origins[name]
             t = TransformStamped()
             t.header.stamp = stamp
@@ -220,14 +268,8 @@ class WamDriver:
             t.child_frame_id = child
             t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = xyz
             r = t.transform.rotation
-            r.x, r.y, r.z, r.w = _quat_mul_z(quat, q)
+            r.x, r.y, r.z, r.w = _quat_mul_z(quat, angle)
             msgs.append(t)
-        for pid, piece in self.world.pieces.items():
-            if not piece.inserted:
-                pos, quat = self.world.piece_pose(pid)
-                msgs.append(
-                    conv.transform_msg(transform(pos, quat), "world", f"piece_{pid}", stamp)
-                )
         self.tf_pub.publish(TFMessage(transforms=msgs))
 
     def _joint_origins(self):
@@ -251,7 +293,7 @@ class WamDriver:
                 parent,
                 child,
                 tuple(float(v) for v in rel[:3, 3]),
-                tuple(float(v) for v in quat),
+                tuple(map(float, quat)),
             )
         return out
 
@@ -273,38 +315,115 @@ class WamDriver:
         self.depth_pub.publish(conv.depth_image(depth, stamp, CAMERA_FRAME))
         self.rgb_pub.publish(conv.rgb_image(rgb, stamp, CAMERA_FRAME))
 
-    def _on_tick(self, _sim_time: float) -> None:
-        """Called by the world after every physics step: publish at bounded wall rates."""
+    def _publish_status(self) -> None:
+        for server in self._servers:
+            server.publish_status()
+
+    def _on_tick(self, _sim_time: float = 0.0) -> None:
+        """After a physics step: clock, joint states, feedback and status at bounded wall rates."""
         wall = time.monotonic()
-        if wall - self._last_clock >= self.params.clock_period:
-            self._last_clock = wall
+        last = self._last
+        if wall - last["clock"] >= self.params.clock_period:
+            last["clock"] = wall
             self._publish_clock()
-        if wall - self._last_state >= self.params.state_period:
-            self._last_state = wall
+        if wall - last["state"] >= self.params.state_period:
+            last["state"] = wall
             self._publish_state()
+            stamp = self.now()
+            for arm in ARMS:
+                self.controllers[arm].feedback(stamp)
             if self.action.is_active():
                 self.action.publish_feedback(
                     ExecuteTrajectoryFeedback(time_from_start=self._exec_t())
                 )
+        if wall - last["status"] >= STATUS_PERIOD:
+            last["status"] = wall
+            self._publish_status()
 
     def _exec_t(self) -> float:
         return self.world.sim_time - getattr(self, "_exec_start", self.world.sim_time)
 
+    def _at_rest(self, render: bool = True) -> None:
+        """The robot has come to rest (or a service changed the world): the final clock and
+        state, a new Kinect frame."""
+        self._publish_clock()
+        self._publish_state()
+        if render:
+            self._publish_images()
+
     # --- the main loop ----------------------------------------------------------------------------
     def spin(self) -> None:
-        """Run simulation jobs as they come; publish clock and state at ``idle_rate`` in between."""
-        self._publish_images()
+        """Run the world while something goes on, the queued work as it comes; between, wait."""
+        self._at_rest()  # the first clock, joint states and frame (latched)
         period = 1.0 / self.params.idle_rate
         while not rospy.is_shutdown():
-            try:
-                job = self.jobs.get(timeout=period)
-            except queue.Empty:
-                self._publish_clock()
-                self._publish_state()
-                # actionlib publishes the goal status on a sim-time rate, which stands still while
-                # the robot is idle: without this, clients would never see the server.
-                self.action.action_server.publish_status()
+            if self.world.busy():
+                self._step()
                 continue
+            try:
+                work = self.inbox.get(timeout=period)
+            except queue.Empty:
+                self._publish_status()
+                continue
+            self._do(work)
+
+    def _do(self, work: Callable[[], None]) -> None:
+        try:
+            work()
+        except Exception:  # the node must stay up: a goal or job that breaks is logged
+            rospy.logerr("wam_driver: %s", traceback.format_exc())
+
+    def _step(self) -> None:
+        """One physics step of the goals under way, the queued work polled between steps."""
+        world = self.world
+        self._steps += 1
+        if not world.moving():
+            # Only motions that wait for their start: simulated time flows at the wall rate.
+            wall = time.monotonic()
+            if self._pace is None:
+                self._pace = (wall, world.sim_time)
+            due = self._pace[0] + (world.sim_time + world.dt - self._pace[1])
+            if due > wall:
+                try:
+                    self._do(self.inbox.get(timeout=due - wall))
+                    return  # look again: the work may have started, moved or cancelled a goal
+                except queue.Empty:
+                    pass
+        else:
+            self._pace = None
+            if self._steps % self._poll == 0:
+                self._drain()
+                if not world.busy():
+                    return self._at_rest()
+        ended = world.tick()
+        self._on_tick()
+        if ended:
+            self._publish_clock()  # the results' stamps and the clients' time agree
+            for end in ended:
+                if isinstance(end, GripperResult):
+                    self.controllers["gripper"].ended(end)
+                else:
+                    self.controllers[end.arm].ended(end)
+        if not world.busy():
+            self._pace = None
+            self._at_rest()
+
+    def _drain(self) -> None:
+        while True:
+            try:
+                work = self.inbox.get_nowait()
+            except queue.Empty:
+                return
+            self._do(work)
+
+    def _run(self, fn: Callable[[], object], render: bool = True) -> _Job:
+        """Hand ``fn`` to the main thread and wait (wall-clock timeout).
+
+        :param render: publish a new Kinect frame afterwards (the robot or the scene changed).
+        """
+        job = _Job(fn, render)
+
+        def work():
             try:
                 job.result = job.fn()
             except (SimError, ScenarioError) as e:
@@ -314,28 +433,19 @@ class WamDriver:
                 job.error = f"internal simulation error: {type(e).__name__}: {e}"
             finally:
                 try:
-                    self._publish_clock()
-                    self._publish_state()
-                    if job.render:
-                        self._publish_images()
+                    if not self.world.busy():
+                        self._at_rest(job.render)
                 finally:
                     job.done.set()
 
-    def _run(self, fn: Callable[[], object], render: bool = True) -> _Job:
-        """Hand ``fn`` to the main thread and wait (wall-clock timeout).
-
-        :param render: publish a new Kinect frame afterwards (the robot or the scene changed).
-        """
-        job = _Job(fn)
-        job.render = render
-        self.jobs.put(job)
+        self.inbox.put(work)
         if not job.done.wait(self.params.service_timeout):
             job.error = (
                 f"the simulation did not answer within {self.params.service_timeout:.0f} s (busy)"
             )
         return job
 
-    # --- callbacks (ROS threads) ------------------------------------------------------------------
+    # --- service and old-action callbacks (ROS threads) -------------------------------------------
     def _on_execute(self, goal) -> None:
         traj = goal.trajectory
         points = [
@@ -349,27 +459,12 @@ class WamDriver:
 
         def work():
             self._exec_start = self.world.sim_time
-            wall, cpu, cpu_all = time.perf_counter(), time.thread_time(), time.process_time()
-            out = self.world.execute(
+            return self.world.execute(
                 list(traj.joint_names),
                 points,
                 on_tick=self._on_tick,
                 should_stop=self.action.is_preempt_requested,
             )
-            wall = time.perf_counter() - wall
-            cpu, cpu_all = time.thread_time() - cpu, time.process_time() - cpu_all
-            rospy.loginfo(
-                "execute_trajectory: %s, %.2f sim s in %.2f wall s (x%.1f; CPU %.2f s in this thread,"
-                " %.2f s in the node)%s",
-                "done" if out[0] else "failed",
-                out[2],
-                wall,
-                out[2] / max(wall, 1e-9),
-                cpu,
-                cpu_all,
-                "" if out[0] else ": " + out[1],
-            )
-            return out
 
         job = self._run(work)
         if job.error is not None:
@@ -402,8 +497,15 @@ class WamDriver:
     def _on_reset(self, req) -> ResetSimResponse:
         def work():
             before = self.world.sim_time
+            for arm in ARMS:
+                out = self.world.cancel(arm, "the simulation was reset")
+                if out is not None:
+                    self.controllers[arm].ended(out)
+            self.controllers["gripper"].abandon("the simulation was reset")
             ids = self.world.reset(req.scenario or self.params.scenario, int(req.seed))
-            self.clock_offset += before
+            # The reset moved the robot: its new state needs a new stamp (a listener ignores a
+            # transform whose stamp it has seen), so the reset takes one physics step of time.
+            self.clock_offset += before + self.world.dt
             return ids
 
         job = self._run(work)

@@ -1,6 +1,7 @@
-"""The first ``make demo``: bring the simulated world up, drive both arms through a short motion with
-the ``execute_trajectory`` action, and write two pictures: ``scene.png`` (an oblique view of the whole
-set-up) and ``kinect.png`` (the ceiling camera's image as the driver publishes it)."""
+"""``make demo-world``: bring the simulated world up, drive both arms through one synchronised motion
+(a FollowJointTrajectory goal per arm with a shared stamp), and write two pictures: ``scene.png`` (an
+oblique view of the whole set-up) and ``kinect.png`` (the ceiling camera's image as the driver
+publishes it)."""
 
 from __future__ import annotations
 

@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Callable, Dict, Optional, Tuple
+from typing import Dict, Optional, Tuple
 
 import cv2
 import numpy as np
 
-from dual_arm_htn.sim.robot import quiet
+from dual_arm_htn.config import ARMS
+from dual_arm_htn.sim.pieces import Pieces
+from dual_arm_htn.sim.robot import Robot, quiet
 from dual_arm_htn.sim.scenery import Scenery
 
 #: The optical frame of the ceiling camera (a URDF link).
@@ -26,24 +28,16 @@ class Kinect:
     :param world_cfg: ``config/world.yaml`` (section ``camera``).
     :param noise: ``config/sim.yaml``'s ``camera_noise``.
     :param urdf_path: the set-up's URDF (for the render-only copy).
-    :param meshes: the pieces' visual meshes by shape.
-    :param state: a callable giving the world's state to draw: (joints by name, pieces as
-        :meth:`~dual_arm_htn.sim.pieces.Pieces.render_state`).
+    :param robot: the robot (the camera's frame, the arms to draw).
+    :param pieces: the pieces to draw.
     """
 
-    def __init__(
-        self,
-        world_cfg: dict,
-        noise: dict,
-        urdf_path: Path,
-        meshes: Dict[str, tuple],
-        state: Callable[[], tuple],
-    ):
+    def __init__(self, world_cfg: dict, noise: dict, urdf_path: Path, robot: Robot, pieces: Pieces):
         self.cfg = world_cfg["camera"]
         self.noise = noise
         self._urdf = urdf_path
-        self._meshes = meshes
-        self._state = state
+        self._robot = robot
+        self._pieces = pieces
         self._scenery: Optional[Scenery] = None
         self.reseed(0)
 
@@ -52,22 +46,20 @@ class Kinect:
         self.rng = np.random.default_rng(int(seed))
         self._noise_buf: Dict[str, np.ndarray] = {}
 
-    def model(self, t_world_optical: np.ndarray) -> Tuple[np.ndarray, np.ndarray, int, int]:
+    def model(self) -> Tuple[np.ndarray, np.ndarray, int, int]:
         """(K 3x3, T_world_optical 4x4, width, height)."""
         w, h = int(self.cfg["width"]), int(self.cfg["height"])
         f = (h / 2) / math.tan(math.radians(float(self.cfg["vertical_fov_deg"])) / 2)
         k = np.array([[f, 0, (w - 1) / 2], [0, f, (h - 1) / 2], [0, 0, 1.0]])
-        return k, t_world_optical, w, h
+        return k, self._robot.link_pose(OPTICAL_FRAME), w, h
 
-    def render(
-        self, t_world_optical: np.ndarray, noise: bool = True
-    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def render(self, noise: bool = True) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Render the camera (TinyRenderer) with the ``camera_noise`` model.
 
         :returns: (rgb HxWx3 uint8, depth HxW float32 metres along the optical axis, K 3x3,
             T_world_optical 4x4).
         """
-        k, t, w, h = self.model(t_world_optical)
+        k, t, w, h = self.model()
         near, far = float(self.cfg["near"]), float(self.cfg["far"])
         rgb, depth = self.render_view(
             t[:3, 3],
@@ -115,8 +107,14 @@ class Kinect:
         up, width, height, fov_deg, near, far, shadow) of the render-only copy, synced first."""
         if self._scenery is None:
             with quiet():
-                self._scenery = Scenery(self._urdf, self._meshes)
-        self._scenery.sync(*self._state())
+                self._scenery = Scenery(self._urdf, self._pieces.meshes)
+        robot = self._robot
+        joints = {
+            n: s[0]
+            for a in ARMS
+            for n, s in zip(robot.arm_joints[a], robot.pb_states(robot.id, robot.motor_args[0][a]))
+        }
+        self._scenery.sync(joints, self._pieces.render_state())
         return self._scenery.render(*view, **options)
 
     def close(self) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 import pybullet as pb
 
 from dual_arm_htn.config import Puzzle
+from dual_arm_htn.sim.params import SimError
 from dual_arm_htn.sim.pieces import Piece, Pieces
 from dual_arm_htn.sim.robot import Robot
 from dual_arm_htn.transforms import (
@@ -86,12 +87,57 @@ class Gripper:
         self.held = ""
         self.mistakes = 0
         self._grasp: Optional[Tuple[int, str]] = None  # (constraint id, piece id)
+        self._time = float(params["gripper"]["time"])
+        # The command under way: (command, start time, end time, what its release did).
+        self._job: Optional[Tuple[str, float, float, Optional[Release]]] = None
+        #: a command is under way
+        self.busy = False
 
     def reset(self) -> None:
-        """Let go of the held piece (before the pieces are removed) and clear the mistake count."""
+        """Let go of the held piece (before the pieces are removed), forget a command under way
+        and clear the mistake count."""
         self.release_constraint()
         self.held = ""
         self.mistakes = 0
+        self._job = None
+        self.busy = False
+
+    # ----------------------------------------------------------------------------------------------
+    # Commands
+    # ----------------------------------------------------------------------------------------------
+    def start(self, command: str, now: float, dt: float) -> None:
+        """Start ``"open"`` (a held piece is let go at once: :meth:`release`) or ``"close"`` (what
+        is at the tool is held when the command ends) at simulated time ``now``; the command ends
+        ``gripper.time`` later, rounded to physics steps of ``dt``.
+
+        :raises SimError: an unknown command, or the last one is still under way.
+        """
+        if command not in ("open", "close"):
+            raise SimError(f"unknown gripper command {command!r}; use 'open' or 'close'")
+        if self._job is not None:
+            raise SimError("the gripper is still carrying out its last command")
+        release = self.release() if command == "open" and self.held else None
+        self._job = (command, now, now + int(round(self._time / dt)) * dt, release)
+        self.busy = True
+
+    def poll(self, now: float, dt: float) -> Optional[GripperResult]:
+        """After a physics step: the result of the command under way once its time is up."""
+        command, t0, end, release = self._job
+        if now < end - dt / 2:
+            return None
+        self._job = None
+        self.busy = False
+        if command == "close":
+            if not self.held:
+                pid = self.piece_at_tool()
+                if pid:
+                    self.attach(pid)
+            return GripperResult(True, "", self.held, "", False, now - t0)
+        if release is None:
+            return GripperResult(True, "", "", "", False, now - t0)
+        return GripperResult(
+            release.success, release.error, "", release.inserted, release.mistake, now - t0
+        )
 
     # ----------------------------------------------------------------------------------------------
     # Grasp
@@ -168,6 +214,32 @@ class Gripper:
             body, list(t[:3, 3]), list(matrix_to_quat(t[:3, :3]))
         )
         self._p.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0])
+
+    # ----------------------------------------------------------------------------------------------
+    # The fingers' gap
+    # ----------------------------------------------------------------------------------------------
+    def finger_gap(self, pid: str) -> float:
+        """The gap (m) at which the fingers close on piece ``pid``: its footprint's extent along
+        the tool x, the axis along which the fingers close."""
+        piece = self.pieces.items[pid]
+        _, quat = self.pieces.pose(pid)
+        r = quat_to_matrix(quat)
+        poly = np.asarray(self.puzzle.shapes[piece.shape].polygon, dtype=float)
+        x = self.robot.tool_pose("picker")[:3, 0]
+        along = poly @ (r[:, :2].T @ x)
+        return float(along.max() - along.min())
+
+    def between_fingers(self) -> Optional[str]:
+        """The piece held, or else the one at the tool (a close would hold it), or None."""
+        return self.held or self.piece_at_tool() or None
+
+    def command_for_gap(self, gap: float) -> str:
+        """What commanding the fingers to ``gap`` (m) does: ``"close"`` when it is narrower than
+        the piece between the fingers (it is held) or, with none, than the open gap; ``"open"``
+        otherwise (a held piece is let go)."""
+        pid = self.between_fingers()
+        width = self.finger_gap(pid) if pid else float(self.params["gripper"]["open_gap"])
+        return "close" if gap < width else "open"
 
     # ----------------------------------------------------------------------------------------------
     # Release and insertion

@@ -11,7 +11,7 @@ piece. Physically it is the same piece asleep.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import pybullet as pb
@@ -145,6 +145,39 @@ class Pieces:
         self._p.resetBaseVelocity(piece.body, [0, 0, 0], [0, 0, 0])
         # A sleeping body stays where it is put, even in the air: wake it (it sleeps again at rest).
         self._p.changeDynamics(piece.body, -1, activationState=pb.ACTIVATION_STATE_WAKE_UP)
+
+    def check_pose(self, piece_id: str, position, quaternion) -> None:
+        """:raises SimError: unknown or inserted piece, a pose that is not 3 and 4 finite values."""
+        if self.get(piece_id).inserted:
+            raise SimError(f"piece {piece_id} is inserted")
+        pos, q = np.asarray(position, float), np.asarray(quaternion, float)
+        if pos.shape != (3,) or q.shape != (4,) or not np.all(np.isfinite(np.r_[pos, q])):
+            raise SimError("position needs 3 and quaternion 4 finite values")
+
+    def set_pose(self, piece_id: str, position, quaternion) -> None:
+        """Teleport a piece (checked by :meth:`check_pose`), dynamic again if it was static."""
+        self.check_pose(piece_id, position, quaternion)
+        piece, q = self.items[piece_id], np.asarray(quaternion, float)
+        self.make_dynamic(piece)
+        self.place(piece, np.asarray(position, float), q / np.linalg.norm(q))
+
+    def state(self, held: str) -> List[dict]:
+        """Every piece as ground truth: id, shape, colour, position, quaternion, inserted, held."""
+        out = []
+        for pid, piece in self.items.items():
+            pos, quat = self.pose(pid)
+            out.append(
+                {
+                    "id": pid,
+                    "shape": piece.shape,
+                    "colour": piece.colour,
+                    "position": pos.tolist(),
+                    "quaternion": quat.tolist(),
+                    "inserted": piece.inserted,
+                    "held": held == pid,
+                }
+            )
+        return out
 
     def make_static(self, piece: Piece) -> None:
         """Mass 0: the piece floats where it is until :meth:`make_dynamic`."""

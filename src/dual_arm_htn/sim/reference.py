@@ -9,16 +9,15 @@ planner. The planner proper (OMPL, KDL, collision-free paths) is ``motion_planne
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from dual_arm_htn.kinematics import WamKinematics
 from dual_arm_htn.profiles import trapezoidal_profile
+from dual_arm_htn.sim.params import SimError
+from dual_arm_htn.sim.world import World
 from dual_arm_htn.transforms import matrix_to_quat, quat_to_matrix, rot_z, transform
-
-if TYPE_CHECKING:  # the world uses ik() for its close-look set-up; only its type is named here
-    from dual_arm_htn.sim.world import World
 
 #: Pre-grasp / post-grasp / pre-insert height above the grasp or insert pose (m), as the planner's
 #: ``approach`` (config/htn.yaml).
@@ -161,3 +160,47 @@ def joint_move(
     pts = [(t, q0 + d * (s / dist), d * (v / dist)) for t, s, v in samples]
     pts[-1] = (total, q1, np.zeros_like(q0))
     return pts
+
+
+def hold_at_close_look(world: World, piece_id: str, use_arm: bool = True) -> bool:
+    """Put a piece at the close-look pose as if the picker held it there after a top grasp:
+    tool z up at ``close_look.position``, the piece's base face up towards the camera.
+
+    With ``use_arm`` the picker is moved there (reference IK, teleport) and grasps the piece; if
+    IK fails, or without ``use_arm``, only the piece is teleported and made static (mass 0)
+    until the next reset or :meth:`World.set_piece_pose`.
+
+    :returns: True when the arm holds it.
+    """
+    piece = world.piece_set.get(piece_id)
+    if piece.inserted:
+        raise SimError(f"piece {piece_id} is inserted")
+    pos = np.asarray(world.world_cfg["close_look"]["position"], float)
+    if world.held:
+        world.hand.drop()
+    h = world.puzzle.height
+    # Tool z up; its yaw is free, so try a few. The piece is the grasp's mirror: z down, x along
+    # the tool x, centre at the TCP.
+    for yaw in (0.0, math.pi / 2, -math.pi / 2, math.pi) if use_arm else ():
+        c, s = math.cos(yaw), math.sin(yaw)
+        tool_r = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        q = ik(
+            world,
+            "picker",
+            pos,
+            matrix_to_quat(tool_r),
+            seed=[0.0, -0.4, 0.0, 1.8, 0.0, -0.6, 0.0],
+        )
+        if q is None:
+            continue
+        piece_r = tool_r @ np.diag([1.0, -1.0, -1.0])
+        world.robot.teleport("picker", q)
+        pick = piece.pick_pose or world.piece_pose(piece_id)
+        world.piece_set.place(piece, pos - piece_r[:, 2] * h / 2, matrix_to_quat(piece_r))
+        world.hand.attach(piece_id)
+        piece.pick_pose = pick
+        return True
+    piece_r = np.diag([1.0, -1.0, -1.0])
+    world.piece_set.place(piece, pos - piece_r[:, 2] * h / 2, matrix_to_quat(piece_r))
+    world.piece_set.make_static(piece)
+    return False

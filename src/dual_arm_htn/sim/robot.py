@@ -11,8 +11,9 @@ import contextlib
 import functools
 import os
 import sys
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, FrozenSet, List, Optional, Sequence, Tuple
 
 import numpy as np
 import pybullet as pb
@@ -24,6 +25,14 @@ from dual_arm_htn.transforms import matrix_to_quat, transform
 
 #: Robot parts overlapping by more than this (m) are in collision (contact slop is not).
 PENETRATION = 1e-4
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A collision of the robot: what touches what, and the arms whose parts take part in it."""
+
+    text: str
+    arms: FrozenSet[str]
 
 
 class Robot:
@@ -107,6 +116,12 @@ class Robot:
             self.offset[name] = t
             self.members.setdefault(parts[carrier], {})[name] = t
         self._part_name = {idx: name for name, idx in parts.items()}
+        # The arm a part belongs to (none for the fixed set-up).
+        self._part_arm = {
+            j: next((a for a in ARMS if any(n.startswith(a + "_") for n in m)), None)
+            for j, m in self.members.items()
+        }
+        self._part_arm[-1] = None
         self.moving_parts = sorted(j for j in self.members if j >= 0)
         self.arm_joints = {
             arm: [f"{arm}_joint_{i}" for i in range(1, N_JOINTS + 1)] for arm in ARMS
@@ -229,6 +244,20 @@ class Robot:
             velocityGains=kd,
         )
 
+    def motor_call(self, arms: Sequence[str]) -> Callable:
+        """The position-control motor call of these arms' joints, bound once (a step of a motion
+        then only passes ``targetPositions`` and ``targetVelocities``, in the arms' joint order)."""
+        idx, forces, kp, kd = self.motor_args
+        return functools.partial(
+            self.pb_motor,
+            self.id,
+            [j for a in arms for j in idx[a]],
+            pb.POSITION_CONTROL,
+            forces=forces * len(arms),
+            positionGains=kp * len(arms),
+            velocityGains=kd * len(arms),
+        )
+
     def hold_still(self, arms: Sequence[str] = ARMS) -> None:
         """Command the arms to hold their last targets."""
         for arm in arms:
@@ -278,23 +307,24 @@ class Robot:
     # ----------------------------------------------------------------------------------------------
     # Collisions
     # ----------------------------------------------------------------------------------------------
-    def collision(self, tick: int = 0) -> Optional[str]:
-        """The first collision of the robot, as text, or None: the physics' contacts between the
-        arms and with the fixed set-up every step, the explicit pairs every ``self_check_every``."""
+    def collision(self, tick: int = 0) -> Optional[Contact]:
+        """The first collision of the robot, or None: the physics' contacts between the arms and
+        with the fixed set-up every step, the explicit pairs every ``self_check_every``."""
         for c in self.pb_contacts():  # one call: the robot's contacts with anything
             if c[8] < -PENETRATION and (c[2] == self.id or c[2] == self.support):
-                return self._contact_text(c[3], c[4] if c[2] == self.id else -1, c[8], c[5], c[6])
+                return self._contact(c[3], c[4] if c[2] == self.id else -1, c[8], c[5], c[6])
         if tick % self._self_check_every == 0:
             hits = self._check_pairs(self._self_pairs)
             if hits:
                 a, b, c = hits[0]
-                return self._contact_text(a, b, c[8], c[5], c[6])
+                return self._contact(a, b, c[8], c[5], c[6])
         return None
 
     def in_collision(self) -> Optional[str]:
-        """The collision of the current configuration, without stepping (None = free)."""
+        """The collision of the current configuration as text, without stepping (None = free)."""
         self._p.performCollisionDetection()
-        return self.collision(0)
+        hit = self.collision(0)
+        return hit.text if hit else None
 
     def _check_pairs(self, pairs) -> List[Tuple[int, int, tuple]]:
         """(part a, part b, deepest PyBullet closest point) of the pairs of robot parts that
@@ -320,11 +350,12 @@ class Robot:
         local = (np.linalg.inv(t) @ np.append(np.asarray(point, float), 1.0))[:3]
         return self.urdf.part_at(self._part_name[part], members, local)
 
-    def _contact_text(self, a: int, b: int, depth: float, on_a, on_b) -> str:
-        return (
+    def _contact(self, a: int, b: int, depth: float, on_a, on_b) -> Contact:
+        text = (
             f"collision between {self._part_at(a, on_a)} and {self._part_at(b, on_b)}"
             f" (depth {-depth * 1000:.1f} mm)"
         )
+        return Contact(text, frozenset(x for x in (self._part_arm[a], self._part_arm[b]) if x))
 
 
 def boxes_overlap(a, b) -> bool:

@@ -1,22 +1,19 @@
 """Following joint trajectories: checking a trajectory against the robot, its reference (a cubic
-Hermite spline through the points, sampled at the physics rate) and the loop that drives the
-position-control motors along it in simulated time."""
+Hermite spline through the points, sampled at the physics rate), the tolerances it keeps to and one
+arm's motion along it (:class:`Motion`: waiting for its start, running, settling), which the world
+steps together with the other arm's."""
 
 from __future__ import annotations
 
-import functools
 import math
-from typing import TYPE_CHECKING, Callable, List, Optional, Sequence, Tuple
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
-import pybullet as pb
 
 from dual_arm_htn.config import ARMS, N_JOINTS
 from dual_arm_htn.sim.params import SimError
 from dual_arm_htn.sim.robot import Robot
-
-if TYPE_CHECKING:  # the world drives this module; only its type is named here
-    from dual_arm_htn.sim.world import World
 
 #: ``(time_from_start, positions, velocities or None)``
 Point = Tuple[float, Sequence[float], Optional[Sequence[float]]]
@@ -139,83 +136,247 @@ def sample_reference(times: np.ndarray, qs, vs, dt: float) -> Tuple[np.ndarray, 
     return ref_q, ref_qd
 
 
-def follow(
-    world: "World",
-    joint_names: Sequence[str],
-    points: Sequence[Point],
-    on_tick: Optional[Callable[[float], None]] = None,
-    should_stop: Optional[Callable[[], bool]] = None,
-) -> Tuple[bool, str, float]:
-    """:meth:`World.execute <dual_arm_htn.sim.world.World.execute>`: follow a trajectory in
-    simulated time with position control at the physics rate."""
-    robot, dt = world.robot, world.dt
-    c = world.params["control"]
-    t_start = world.sim_time
-    try:
-        names, times, qs, vs = check_trajectory(
-            robot, joint_names, points, float(c["start_tolerance"]), dt
+# How a motion ended.
+SUCCEEDED = "succeeded"
+#: A collision or a path tolerance broken: the arm stopped where it was.
+PATH_TOLERANCE = "path_tolerance"
+#: Not at the goal within the goal tolerances by the end plus the goal time tolerance.
+GOAL_TOLERANCE = "goal_tolerance"
+#: Cancelled, or preempted by the arm's next motion: the arm stopped where it was.
+CANCELLED = "cancelled"
+
+# Where a motion is.
+WAITING, RUNNING, SETTLING, DONE = "waiting", "running", "settling", "done"
+
+
+class JointNamesError(SimError):
+    """A trajectory names joints that are not those of the arm it is for."""
+
+
+@dataclass
+class Tolerances:
+    """What a motion keeps to, per joint of its arm in joint order (inf: not checked).
+
+    :param path_position: how far (rad) each joint may be from the reference while it runs.
+    :param path_velocity: how far (rad/s) each joint's velocity may be from the reference's.
+    :param goal_position: how far (rad) each joint may be from the last point to have arrived.
+    :param goal_velocity: how fast (rad/s) each joint may still move to have arrived.
+    :param goal_time: how long (s) after the last point's time the arm may take to arrive.
+    """
+
+    path_position: np.ndarray
+    path_velocity: np.ndarray
+    goal_position: np.ndarray
+    goal_velocity: np.ndarray
+    goal_time: float
+
+    @classmethod
+    def defaults(cls, control: dict) -> "Tolerances":
+        """The defaults of ``config/sim.yaml``'s ``control`` section: ``path_tolerance`` (0: not
+        checked), ``arrival_tolerance``, no velocity checks, ``settle_time``."""
+        path = float(control["path_tolerance"])
+        return cls(
+            np.full(N_JOINTS, path if path > 0 else np.inf),
+            np.full(N_JOINTS, np.inf),
+            np.full(N_JOINTS, float(control["arrival_tolerance"])),
+            np.full(N_JOINTS, np.inf),
+            float(control["settle_time"]),
         )
-    except SimError as e:
-        return False, str(e), 0.0
-    arms = arms_of(names)
-    idx = [robot.joint_index[n] for n in names]
-    # Per-arm ordering of the commanded columns.
-    cols = {a: [names.index(n) for n in robot.arm_joints[a]] for a in arms}
-    ref_q, ref_qd = sample_reference(times, qs, vs, dt)
-    n_ticks = len(ref_q)
-    # Every commanded arm in one motor call a tick (columns in the motors' order).
-    motor_idx, forces, kp, kd = robot.motor_args
-    order = [c for a in arms for c in cols[a]]
-    joints = [j for a in arms for j in motor_idx[a]]
-    ql, qdl = ref_q[:, order].tolist(), ref_qd[:, order].tolist()
-    motor = functools.partial(
-        robot.pb_motor,
-        robot.id,
-        joints,
-        pb.POSITION_CONTROL,
-        forces=forces * len(arms),
-        positionGains=kp * len(arms),
-        velocityGains=kd * len(arms),
-    )
-    poll = int(c["cancel_check_every"])
-    step = world.step
-    for k in range(1, n_ticks + 1):
-        motor(targetPositions=ql[k - 1], targetVelocities=qdl[k - 1])
-        hit = step(k)
-        if on_tick:
-            on_tick(world.sim_time)
-        if hit:
-            robot.stop_here(arms)
-            return (
-                False,
-                f"{hit} at t={world.sim_time - t_start:.2f} s of the trajectory",
-                world.sim_time - t_start,
-            )
-        if should_stop and k % poll == 0 and should_stop():
-            robot.stop_here(arms)
-            return False, "cancelled", world.sim_time - t_start
-    goal = qs[-1]
-    for a in arms:
-        robot.hold[a] = goal[cols[a]]
-        robot.command(a, goal[cols[a]], np.zeros(N_JOINTS))
-    tol = float(c["arrival_tolerance"])
-    extra = int(round(float(c["settle_time"]) / dt))
-    for k in range(extra + 1):
-        cur = np.array([s[0] for s in robot.pb_states(robot.id, idx)])
-        err = np.abs(cur - goal)
-        if err.max() <= tol:
-            return True, "", world.sim_time - t_start
-        if k == extra:
-            break
-        hit = step(n_ticks + k + 1)
-        if on_tick:
-            on_tick(world.sim_time)
-        if hit:
-            robot.stop_here(arms)
-            return False, f"{hit} while settling", world.sim_time - t_start
-    worst = int(np.argmax(err))
-    return (
-        False,
-        f"did not arrive: {names[worst]} is {err[worst]:.4f} rad from its goal after settling",
-        world.sim_time - t_start,
-    )
+
+    def overridden(
+        self,
+        joints: Sequence[str],
+        path: Dict[str, Tuple[float, float]],
+        goal: Dict[str, Tuple[float, float]],
+        goal_time: float,
+    ) -> "Tolerances":
+        """These tolerances with a request's (control_msgs' conventions): ``path`` and ``goal`` map
+        a joint name to (position, velocity); a value > 0 replaces the default, 0 keeps it, < 0
+        removes the check; ``goal_time`` > 0 replaces the default, 0 keeps it.
+
+        :param joints: the arm's joint names (the order of the arrays).
+        :raises SimError: a name that is not one of ``joints``, a value that is NaN or infinite.
+        """
+        out = Tolerances(*(np.array(a, dtype=float) for a in self.as_tuple()[:4]), self.goal_time)
+        arrays = {
+            "path": (out.path_position, out.path_velocity),
+            "goal": (out.goal_position, out.goal_velocity),
+        }
+        for kind, spec in (("path", path), ("goal", goal)):
+            for name, values in spec.items():
+                if name not in joints:
+                    raise SimError(f"{kind} tolerance for {name!r}, not a joint of {list(joints)}")
+                i = list(joints).index(name)
+                for array, v in zip(arrays[kind], values):
+                    if not math.isfinite(v):
+                        raise SimError(f"{kind} tolerance of {name} must be finite, got {v}")
+                    if v > 0:
+                        array[i] = v
+                    elif v < 0:
+                        array[i] = np.inf
+        if not (math.isfinite(goal_time) and goal_time >= 0):
+            raise SimError(f"goal_time_tolerance must be finite and >= 0, got {goal_time}")
+        if goal_time > 0:
+            out.goal_time = float(goal_time)
+        return out
+
+    def as_tuple(self):
+        """The five fields in order."""
+        return (
+            self.path_position,
+            self.path_velocity,
+            self.goal_position,
+            self.goal_velocity,
+            self.goal_time,
+        )
+
+
+@dataclass
+class Outcome:
+    """How an arm's motion ended.
+
+    :param arm: the arm.
+    :param status: :data:`SUCCEEDED`, :data:`PATH_TOLERANCE`, :data:`GOAL_TOLERANCE` or
+        :data:`CANCELLED`.
+    :param error: which check failed ("" on success).
+    :param duration: simulated seconds from the motion's start to its end.
+    """
+
+    arm: str
+    status: str
+    error: str
+    duration: float
+
+
+class Motion:
+    """One arm following one checked trajectory: waiting for its start time, running along its
+    reference, then settling at its last point. The world steps it (:meth:`World.tick
+    <dual_arm_htn.sim.world.World.tick>`).
+
+    :param arm: the arm.
+    :param times: the points' times from the start (s), the first 0.
+    :param qs: the points' positions (rad), in the arm's joint order; the first is replaced by the
+        arm's state when the motion begins.
+    :param vs: the points' velocities (rad/s), in the same order.
+    :param start: simulated time of the start (s).
+    :param tolerances: what it keeps to.
+    :param dt: the physics time step (s).
+    :param joints: the arm's joint names (for the messages).
+    """
+
+    def __init__(self, arm, times, qs, vs, start, tolerances: Tolerances, dt, joints):
+        self.arm = arm
+        self.start = float(start)
+        self.tol = tolerances
+        self.joints = list(joints)
+        self.goal = np.asarray(qs[-1], dtype=float)
+        self.duration = float(times[-1])
+        self.phase = WAITING
+        self._times, self._qs, self._vs, self._dt = times, list(qs), list(vs), dt
+        #: a path tolerance is checked (every step: the joint states are read)
+        self.check_path = bool(
+            np.isfinite(tolerances.path_position).any()
+            or np.isfinite(tolerances.path_velocity).any()
+        )
+        self._extra = int(round(tolerances.goal_time / dt))
+        self.k = 0  # reference ticks commanded
+        self._settled = 0  # ticks spent settling
+
+    def begin(self, now: float, current: np.ndarray) -> None:
+        """Start from ``current`` at simulated time ``now``: the reference is sampled, and the ticks
+        between the start time and ``now`` (a start in the past) are skipped, as a controller that
+        receives a trajectory late starts it where it should be by then."""
+        self._qs[0] = np.asarray(current, dtype=float)
+        self.ref_q, self.ref_qd = sample_reference(self._times, self._qs, self._vs, self._dt)
+        self.ql, self.qdl = self.ref_q.tolist(), self.ref_qd.tolist()
+        self.n = len(self.ql)
+        self.k = min(self.n, max(0, int(round((now - self.start) / self._dt))))
+        self.phase = RUNNING if self.k < self.n else SETTLING
+
+    def desired(self) -> Tuple[np.ndarray, np.ndarray]:
+        """The reference (positions, velocities) commanded last, or the goal at rest."""
+        if self.phase is RUNNING and self.k > 0:
+            return self.ref_q[self.k - 1], self.ref_qd[self.k - 1]
+        if self.phase is SETTLING:
+            return self.goal, np.zeros(N_JOINTS)
+        return self._qs[0], np.zeros(N_JOINTS)
+
+    def stepped(self, robot: Robot, now: float) -> Optional[Outcome]:
+        """After a physics step of the running or settling motion (a running one's step counted
+        in ``k`` already): its outcome, or None."""
+        if self.phase is RUNNING:
+            if self.check_path:
+                broken = self._path_error(robot, self.k - 1, now)
+                if broken:
+                    return self.stop(robot, PATH_TOLERANCE, broken, now)
+            if self.k < self.n:
+                return None
+            self.phase = SETTLING
+            robot.hold[self.arm] = self.goal
+            robot.command(self.arm, self.goal, np.zeros(N_JOINTS))
+        else:
+            self._settled += 1
+        return self._arrival(robot, now)
+
+    def _states(self, robot: Robot) -> Tuple[np.ndarray, np.ndarray]:
+        states = robot.pb_states(robot.id, robot.motor_args[0][self.arm])
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def _path_error(self, robot: Robot, k: int, now: float) -> str:
+        q, qd = self._states(robot)
+        for what, err, tol, unit in (
+            ("", np.abs(q - self.ref_q[k]), self.tol.path_position, "rad"),
+            (" velocity", np.abs(qd - self.ref_qd[k]), self.tol.path_velocity, "rad/s"),
+        ):
+            over = err - tol
+            if (over > 0).any():
+                i = int(np.argmax(over))
+                return (
+                    f"path tolerance: {self.joints[i]}{what} is {err[i]:.4f} {unit} from the "
+                    f"reference (> {tol[i]:g}) at t={now - self.start:.2f} s of the trajectory"
+                )
+        return ""
+
+    def _arrival(self, robot: Robot, now: float) -> Optional[Outcome]:
+        q, qd = self._states(robot)
+        err, speed = np.abs(q - self.goal), np.abs(qd)
+        if (err <= self.tol.goal_position).all() and (speed <= self.tol.goal_velocity).all():
+            return Outcome(self.arm, SUCCEEDED, "", now - self.start)
+        if self._settled < self._extra:
+            return None
+        over = err - self.tol.goal_position
+        if (over > 0).any():
+            i = int(np.argmax(over))
+            why = f"{self.joints[i]} is {err[i]:.4f} rad from its goal"
+        else:
+            i = int(np.argmax(speed - self.tol.goal_velocity))
+            why = f"{self.joints[i]} still moves at {speed[i]:.4f} rad/s"
+        return Outcome(
+            self.arm, GOAL_TOLERANCE, f"did not arrive: {why} after settling", now - self.start
+        )
+
+    def stop(self, robot: Robot, status: str, error: str, now: float) -> Outcome:
+        """End the motion here: the arm holds where it is."""
+        robot.stop_here([self.arm])
+        self.phase = DONE
+        return Outcome(self.arm, status, error, max(0.0, now - self.start))
+
+
+class StampError(SimError):
+    """A trajectory stamped further in the past than its own duration."""
+
+
+def start_time(stamp: float, now: float, duration: float) -> float:
+    """When a trajectory stamped ``stamp`` (simulated s; 0: none) starts, received at ``now``:
+    at once without a stamp, else at the stamp (one in the past starts where it should be by now).
+
+    :raises StampError: the stamp lies more than ``duration`` in the past.
+    """
+    if stamp == 0.0:
+        return now
+    if stamp < now - duration:
+        raise StampError(
+            f"the trajectory was to start at {stamp:.3f} s, {now - stamp:.3f} s ago: longer "
+            f"ago than its duration ({duration:.3f} s)"
+        )
+    return stamp

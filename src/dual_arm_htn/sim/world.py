@@ -15,22 +15,26 @@ not): call it from one thread.
 
 from __future__ import annotations
 
+import contextlib
 import math
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
+import os
+import tempfile
+from pathlib import Path
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import pybullet as pb
 from pybullet_utils import bullet_client
 
 from dual_arm_htn.config import ARMS, Puzzle, load_puzzle, load_world, share_dir
-from dual_arm_htn.sim import reference, trajectory
 from dual_arm_htn.sim import scenarios as scen
-from dual_arm_htn.sim.camera import OPTICAL_FRAME, Kinect
+from dual_arm_htn.sim import trajectory
+from dual_arm_htn.sim.camera import Kinect
 from dual_arm_htn.sim.gripper import Gripper, GripperResult
 from dual_arm_htn.sim.params import SimError, load_sim_params
 from dual_arm_htn.sim.pieces import Piece, Pieces
 from dual_arm_htn.sim.robot import Robot, quiet
-from dual_arm_htn.transforms import matrix_to_quat
+from dual_arm_htn.sim.trajectory import RUNNING, SETTLING, WAITING
 
 URDF_PATH = share_dir() / "urdf" / "dual_arm_setup.urdf"
 
@@ -40,12 +44,27 @@ class World:
 
     :param scenario: a scenario name of ``config/scenarios``, a file path or ``"random"``.
     :param seed: seed of the random generator (for ``"random"``) and of the camera noise.
+    :param urdf: the set-up's URDF as text (the ``robot_description`` parameter); default: the
+        committed ``urdf/dual_arm_setup.urdf``.
     :param params: overrides of ``config/sim.yaml`` by section, e.g.
         ``camera_noise={"pixel_sigma": 0.0}``.
     """
 
-    def __init__(self, scenario: str = "s1_five_pieces", seed: int = 0, **params):
+    def __init__(
+        self,
+        scenario: str = "s1_five_pieces",
+        seed: int = 0,
+        urdf: Optional[str] = None,
+        **params,
+    ):
         self.params = load_sim_params(params)
+        # PyBullet loads a URDF from a file only: a given text goes to one of this world's own.
+        self._urdf_file = None
+        if urdf is not None:
+            self._urdf_file = tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False)
+            self._urdf_file.write(urdf)
+            self._urdf_file.close()
+        urdf_path = Path(self._urdf_file.name) if self._urdf_file else URDF_PATH
         self.puzzle: Puzzle = load_puzzle()
         self.world_cfg = load_world()
         with quiet():  # PyBullet prints its build banner on fd 1
@@ -58,11 +77,11 @@ class World:
         self._ticks = 0
         self._freeze_every = int(ph["freeze_check_every"])
         home = {a: self.world_cfg["arms"][a]["home"] for a in ARMS}
-        self.robot = Robot(p, URDF_PATH, self.params, home)
-        self._pieces = Pieces(p, self.robot, self.puzzle, self.params)
-        self.hand = Gripper(p, self.robot, self._pieces, self.puzzle, self.world_cfg, self.params)
+        self.robot = Robot(p, urdf_path, self.params, home)
+        self.piece_set = Pieces(p, self.robot, self.puzzle, self.params)
+        self.hand = Gripper(p, self.robot, self.piece_set, self.puzzle, self.world_cfg, self.params)
         self.camera = Kinect(
-            self.world_cfg, self.params["camera_noise"], URDF_PATH, self._pieces.meshes, self._view
+            self.world_cfg, self.params["camera_noise"], urdf_path, self.robot, self.piece_set
         )
         # The robot's description, by the names the tests and the driver use.
         self.urdf = self.robot.urdf
@@ -70,6 +89,13 @@ class World:
         self.joint_index = self.robot.joint_index
         self.limits = self.robot.limits
         self.link = self.robot.link
+        self._control = self.params["control"]
+        #: arm -> its :class:`~dual_arm_htn.sim.trajectory.Motion` (waiting or running).
+        self.motions: Dict[str, trajectory.Motion] = {}
+        # The motor call of each arm's joints and of both (key None), bound once.
+        self._motor = {a: self.robot.motor_call([a]) for a in ARMS}
+        self._motor[None] = self.robot.motor_call(ARMS)
+        self._half_dt = self.dt / 2
         self.sim_time = 0.0
         self.scenario_name = ""
         self.reset(scenario, seed)
@@ -77,7 +103,7 @@ class World:
     @property
     def pieces(self) -> Dict[str, Piece]:
         """id -> :class:`~dual_arm_htn.sim.pieces.Piece` of the current layout."""
-        return self._pieces.items
+        return self.piece_set.items
 
     @property
     def held(self) -> str:
@@ -103,15 +129,17 @@ class World:
             if isinstance(scenario, scen.Scenario)
             else scen.load(str(scenario), int(seed), self.puzzle)
         )
+        for arm in list(self.motions):
+            self.cancel(arm, "the simulation was reset")
         self.hand.reset()
-        self._pieces.clear()
+        self.piece_set.clear()
         self.sim_time = 0.0
         self.seed = int(seed)
         self.camera.reseed(self.seed)
         self.scenario_name = sc.name
         for arm in ARMS:
             self.robot.teleport(arm, np.asarray(self.world_cfg["arms"][arm]["home"], float))
-        self._pieces.spawn(sc.pieces, float(self.world_cfg["table"]["top_z"]))
+        self.piece_set.spawn(sc.pieces, float(self.world_cfg["table"]["top_z"]))
         return list(self.pieces)
 
     def joint_positions(self, arm: str) -> np.ndarray:
@@ -131,7 +159,7 @@ class World:
         q = self.robot.validate_positions(self.arm_joints[arm], q)
         self.robot.teleport(arm, q)
         self.hand.sync_held()
-        self._pieces.tend(self.held)  # the arm may have jumped next to a frozen piece
+        self.piece_set.tend(self.held)  # the arm may have jumped next to a frozen piece
 
     def link_pose(self, link: str) -> np.ndarray:
         """4x4 world pose of a URDF link frame (``world`` is the identity)."""
@@ -159,7 +187,7 @@ class World:
 
     def piece_pose(self, piece_id: str) -> Tuple[np.ndarray, np.ndarray]:
         """(position, quaternion) of a piece's frame: centre of its base face, z along the extrusion."""
-        return self._pieces.pose(piece_id)
+        return self.piece_set.pose(piece_id)
 
     def set_piece_pose(
         self, piece_id: str, position: Sequence[float], quaternion: Sequence[float]
@@ -168,40 +196,16 @@ class World:
 
         :raises SimError: unknown or inserted piece, non-finite pose.
         """
-        piece = self._pieces.get(piece_id)
-        if piece.inserted:
-            raise SimError(f"piece {piece_id} is inserted")
-        pos, q = np.asarray(position, float), np.asarray(quaternion, float)
-        if (
-            pos.shape != (3,)
-            or q.shape != (4,)
-            or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(q)))
-        ):
-            raise SimError("position needs 3 and quaternion 4 finite values")
+        self.piece_set.check_pose(piece_id, position, quaternion)
         if self.held == piece_id:
             self.hand.drop()
-        self._pieces.make_dynamic(piece)  # made static by hold_at_close_look without the arm
-        self._pieces.place(piece, pos, q / np.linalg.norm(q))
+        self.piece_set.set_pose(piece_id, position, quaternion)
 
     def world_state(self) -> dict:
         """Ground truth (tests and metrics only): pieces (id, shape, colour, position, quaternion,
         inserted, held), held id, inserted count, mistakes, sim time, scenario name."""
-        out = []
-        for pid, piece in self.pieces.items():
-            pos, quat = self.piece_pose(pid)
-            out.append(
-                {
-                    "id": pid,
-                    "shape": piece.shape,
-                    "colour": piece.colour,
-                    "position": pos.tolist(),
-                    "quaternion": quat.tolist(),
-                    "inserted": piece.inserted,
-                    "held": self.held == pid,
-                }
-            )
         return {
-            "pieces": out,
+            "pieces": self.piece_set.state(self.held),
             "held": self.held,
             "inserted": sum(p.inserted for p in self.pieces.values()),
             "mistakes": self.mistakes,
@@ -210,7 +214,7 @@ class World:
         }
 
     # ----------------------------------------------------------------------------------------------
-    # Stepping
+    # Stepping: the arms' motions and the gripper, step by step
     # ----------------------------------------------------------------------------------------------
     def _advance(self) -> None:
         """One physics step of simulated time; every ``freeze_check_every`` steps the pieces
@@ -219,33 +223,172 @@ class World:
         self.sim_time += self.dt
         self._ticks += 1
         if self._ticks % self._freeze_every == 0:
-            self._pieces.tend(self.hand.held)
+            self.piece_set.tend(self.hand.held)
 
-    def step(self, tick: int) -> Optional[str]:
-        """One physics step; a collision of the robot as text, or None (``tick`` counts the steps
-        of the current motion: the explicit self-collision pairs are checked every few)."""
-        self._advance()
-        return self.robot.collision(tick)
+    def busy(self) -> bool:
+        """Something is going on: an arm's motion (waiting for its start or running) or a gripper
+        command."""
+        return bool(self.motions) or self.hand.busy
 
-    def _run(self, seconds: float, on_tick: Optional[Callable[[float], None]]) -> None:
-        """Let ``seconds`` of simulated time pass with the arms holding their targets."""
-        n = int(round(seconds / self.dt))
-        self.robot.hold_still()
-        for _k in range(n):
+    def moving(self) -> bool:
+        """An arm moves (its motion started) or the gripper works: time passes as fast as the
+        physics goes, not at the wall rate of a motion that waits for its start."""
+        return self.hand.busy or any(m.phase is not WAITING for m in self.motions.values())
+
+    def next_start(self) -> Optional[float]:
+        """The earliest start time of the motions that wait (simulated s), or None."""
+        starts = [m.start for m in self.motions.values() if m.phase is WAITING]
+        return min(starts) if starts else None
+
+    def start_motion(
+        self,
+        arm: str,
+        joint_names: Sequence[str],
+        points: Sequence[trajectory.Point],
+        start: Optional[float] = None,
+        tolerances: Optional[trajectory.Tolerances] = None,
+    ) -> Optional[trajectory.Outcome]:
+        """Let one arm follow a trajectory from simulated time ``start`` (default: now), holding
+        still until then; a motion the arm had is preempted (it stops where it is).
+
+        :param joint_names: the arm's 7 joints, any order.
+        :param points: as :meth:`execute`'s.
+        :param tolerances: default :meth:`Tolerances.defaults
+            <dual_arm_htn.sim.trajectory.Tolerances.defaults>`.
+        :returns: the preempted motion's outcome, or None.
+        :raises JointNamesError: not the arm's 7 joints. :raises SimError: any other problem.
+        """
+        self.robot.check_arm(arm)
+        joints = self.arm_joints[arm]
+        if sorted(joint_names) != sorted(joints):
+            raise trajectory.JointNamesError(
+                f"a trajectory of the {arm} names its 7 joints {joints} (any order), got "
+                f"{list(joint_names)}"
+            )
+        checked = trajectory.check_trajectory(
+            self.robot, joint_names, points, float(self._control["start_tolerance"]), self.dt
+        )
+        old = self.cancel(arm, "preempted by a new trajectory")
+        self._add_motion(arm, checked, self.sim_time if start is None else float(start), tolerances)
+        return old
+
+    def _add_motion(self, arm: str, checked, start: float, tolerances=None) -> None:
+        """The arm's part of a checked trajectory (:func:`~dual_arm_htn.sim.trajectory.
+        check_trajectory`) as its motion from ``start``."""
+        names, times, qs, vs = checked
+        joints = self.arm_joints[arm]
+        cols = [names.index(n) for n in joints]
+        tol = tolerances or trajectory.Tolerances.defaults(self._control)
+        self.motions[arm] = trajectory.Motion(
+            arm, times, [q[cols] for q in qs], [v[cols] for v in vs], start, tol, self.dt, joints
+        )
+
+    def cancel(self, arm: str, why: str = "cancelled") -> Optional[trajectory.Outcome]:
+        """Stop an arm's motion where the arm is; its outcome (:data:`CANCELLED`), or None."""
+        m = self.motions.pop(arm, None)
+        if m is None:
+            return None
+        return m.stop(self.robot, trajectory.CANCELLED, why, self.sim_time)
+
+    def start_gripper(self, command: str) -> None:
+        """Start opening or closing the picker's gripper (see :meth:`gripper`); it ends
+        ``gripper.time`` later, in :meth:`tick`. A release applies the insertion rule at once.
+
+        :raises SimError: an unknown command, or the gripper is still busy.
+        """
+        self.hand.start(command, self.sim_time, self.dt)
+
+    def tick(self) -> List[Union[trajectory.Outcome, GripperResult]]:
+        """One physics step of everything going on: a waiting motion begins when its start time
+        comes (two motions with the same start in the same step), the running ones drive their
+        arm's motors (one motor call for both), a collision stops the motions of the arms in it.
+
+        :returns: what ended in this step: the motions' outcomes, the gripper's result.
+        """
+        motions, ended = self.motions, []
+        if not motions:
             self._advance()
-            if on_tick:
-                on_tick(self.sim_time)
+        else:
+            self._step_motions(motions, ended)
+        if self.hand.busy:
+            result = self.hand.poll(self.sim_time, self.dt)
+            if result is not None:
+                ended.append(result)
+        return ended
+
+    def _step_motions(self, motions: Dict[str, trajectory.Motion], ended: list) -> None:
+        # The hot loop of a motion (a few microseconds a step matter here): phases are compared by
+        # identity, the running motions' targets go out in one motor call.
+        robot, now = self.robot, self.sim_time
+        running, moving = [], False
+        for m in motions.values():
+            if m.phase is WAITING:
+                if now < m.start - self._half_dt:
+                    continue
+                m.begin(now, robot.joint_positions(m.arm))
+                if m.phase is SETTLING:  # begun after its end: it holds its goal
+                    robot.hold[m.arm] = m.goal
+                    robot.command(m.arm, m.goal, np.zeros(len(m.goal)))
+            moving = True
+            if m.phase is RUNNING:
+                running.append(m)
+        if len(running) == 1:
+            m = running[0]
+            self._motor[m.arm](targetPositions=m.ql[m.k], targetVelocities=m.qdl[m.k])
+        elif running:
+            a, b = running if running[0].arm == ARMS[0] else running[::-1]
+            self._motor[None](
+                targetPositions=a.ql[a.k] + b.ql[b.k], targetVelocities=a.qdl[a.k] + b.qdl[b.k]
+            )
+        self._advance()
+        if not moving:
+            return
+        now = self.sim_time
+        hit = robot.collision(self._ticks)
+        if hit:
+            started = [a for a, m in motions.items() if m.phase is not WAITING]
+            for arm in [a for a in hit.arms if a in started] or started:
+                m = motions.pop(arm)
+                where = (
+                    f"at t={now - m.start:.2f} s of the trajectory"
+                    if m.phase is RUNNING
+                    else "while settling"
+                )
+                ended.append(m.stop(robot, trajectory.PATH_TOLERANCE, f"{hit.text} {where}", now))
+        for arm, m in list(motions.items()):
+            if m.phase is RUNNING:
+                m.k += 1
+                if m.k < m.n and not m.check_path:
+                    continue
+            elif m.phase is WAITING:
+                continue
+            out = m.stepped(robot, now)
+            if out is not None:
+                del motions[arm]
+                ended.append(out)
+
+    # ----------------------------------------------------------------------------------------------
+    # Blocking calls (the tests, the benchmarks and the world demo): each runs until it is done
+    # ----------------------------------------------------------------------------------------------
+    def _busy_error(self) -> str:
+        return "the robot is busy (a trajectory or a gripper command is under way)"
 
     def dwell(self, seconds: float, on_tick: Optional[Callable[[float], None]] = None) -> float:
         """Let simulated time pass with the robot holding still.
 
-        :raises SimError: seconds not in [0, 60].
+        :raises SimError: seconds not in [0, 60], or the robot is busy.
         :returns: the simulated seconds that passed.
         """
         if not (math.isfinite(seconds) and 0.0 <= seconds <= 60.0):
             raise SimError(f"dwell seconds must be in [0, 60], got {seconds}")
+        if self.busy():
+            raise SimError(self._busy_error())
         t0 = self.sim_time
-        self._run(seconds, on_tick)
+        self.robot.hold_still()
+        for _ in range(int(round(seconds / self.dt))):
+            self._advance()
+            if on_tick:
+                on_tick(self.sim_time)
         return self.sim_time - t0
 
     def execute(
@@ -255,7 +398,9 @@ class World:
         on_tick: Optional[Callable[[float], None]] = None,
         should_stop: Optional[Callable[[], bool]] = None,
     ) -> Tuple[bool, str, float]:
-        """Follow a joint trajectory in simulated time with position control at the physics rate.
+        """Follow a joint trajectory now, in simulated time, with position control at the physics
+        rate (each arm's part as a :class:`~dual_arm_htn.sim.trajectory.Motion` with the default
+        tolerances); a failure of one arm stops the other.
 
         :param joint_names: the 7 joints of one arm or the 14 of both, any order.
         :param points: ``(time_from_start, positions, velocities or None)`` with strictly increasing
@@ -268,100 +413,65 @@ class World:
             where they are).
         :returns: (success, error, duration in simulated seconds).
         """
-        return trajectory.follow(self, joint_names, points, on_tick, should_stop)
+        if self.busy():
+            return False, self._busy_error(), 0.0
+        try:
+            checked = trajectory.check_trajectory(
+                self.robot, joint_names, points, float(self._control["start_tolerance"]), self.dt
+            )
+        except SimError as e:
+            return False, str(e), 0.0
+        t0 = self.sim_time
+        for arm in trajectory.arms_of(checked[0]):
+            self._add_motion(arm, checked, t0)
+        error, k, poll = "", 0, int(self._control["cancel_check_every"])
+        while self.motions:
+            k += 1
+            for out in self.tick():
+                if out.status != trajectory.SUCCEEDED and not error:
+                    error = out.error
+                    for arm in list(self.motions):
+                        self.cancel(arm)
+            if on_tick:
+                on_tick(self.sim_time)
+            if should_stop and self.motions and k % poll == 0 and should_stop():
+                for arm in list(self.motions):
+                    self.cancel(arm)
+                error = error or "cancelled"
+        return not error, error, self.sim_time - t0
 
-    # ----------------------------------------------------------------------------------------------
-    # Gripper
-    # ----------------------------------------------------------------------------------------------
     def gripper(
         self, command: str, on_tick: Optional[Callable[[float], None]] = None
     ) -> GripperResult:
-        """Open or close the picker's gripper (takes ``gripper.time`` simulated seconds).
+        """Open or close the picker's gripper now and wait (``gripper.time`` simulated seconds).
 
         Close: grasps the piece whose centre is within ``grasp_radius`` of picker_tool (a fixed
-        constraint keeping the relative pose). Open: releases the held piece. At the sphere: if its
-        base centre is within ``position_tolerance`` of a cavity's centre and its axis within
-        ``axis_tolerance_deg`` of that cavity's normal, it goes in when the cavity is its own shape
-        and its yaw matches the cavity's x modulo the shape's symmetry (inserted: it leaves the
-        world); the cavity of another shape is a mistake (counted; the piece goes back where it was
-        picked up); its own cavity misaligned, or anywhere else near the sphere, does not fit (back
-        where picked up, success False). Elsewhere over the table it is put down on the table under
-        the TCP, upright with its yaw kept.
+        constraint keeping the relative pose). Open: releases the held piece by the insertion rule
+        (:meth:`Gripper.release <dual_arm_htn.sim.gripper.Gripper.release>`): inserted at its own
+        cavity, aligned; a mistake at another shape's (counted; back where it was picked up); does
+        not fit elsewhere near the sphere (back, success False); over the table put down under the
+        TCP, upright with its yaw kept.
         """
-        t0 = self.sim_time
-        gt = float(self.params["gripper"]["time"])
-        if command == "close":
-            self._run(gt, on_tick)
-            if not self.held:
-                pid = self.hand.piece_at_tool()
-                if pid:
-                    self.hand.attach(pid)
-            return GripperResult(True, "", self.held, "", False, self.sim_time - t0)
-        if command != "open":
-            return GripperResult(
-                False,
-                f"unknown gripper command {command!r}; use 'open' or 'close'",
-                self.held,
-                "",
-                False,
-                0.0,
-            )
-        if not self.held:
-            self._run(gt, on_tick)
-            return GripperResult(True, "", "", "", False, self.sim_time - t0)
-        r = self.hand.release()
-        self._run(gt, on_tick)
-        return GripperResult(r.success, r.error, "", r.inserted, r.mistake, self.sim_time - t0)
-
-    def hold_at_close_look(self, piece_id: str, use_arm: bool = True) -> bool:
-        """Put a piece at the close-look pose as if the picker held it there after a top grasp:
-        tool z up at ``close_look.position``, the piece's base face up towards the camera.
-
-        With ``use_arm`` the picker is moved there (reference IK, teleport) and grasps the piece; if
-        IK fails, or without ``use_arm``, only the piece is teleported and made static (mass 0)
-        until the next reset or :meth:`set_piece_pose`.
-
-        :returns: True when the arm holds it.
-        """
-        piece = self._pieces.get(piece_id)
-        if piece.inserted:
-            raise SimError(f"piece {piece_id} is inserted")
-        pos = np.asarray(self.world_cfg["close_look"]["position"], float)
-        if self.held:
-            self.hand.drop()
-        h = self.puzzle.height
-        # Tool z up; its yaw is free, so try a few. The piece is the grasp's mirror: z down, x along
-        # the tool x, centre at the TCP.
-        for yaw in (0.0, math.pi / 2, -math.pi / 2, math.pi) if use_arm else ():
-            c, s = math.cos(yaw), math.sin(yaw)
-            tool_r = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            q = reference.ik(
-                self,
-                "picker",
-                pos,
-                matrix_to_quat(tool_r),
-                seed=[0.0, -0.4, 0.0, 1.8, 0.0, -0.6, 0.0],
-            )
-            if q is None:
-                continue
-            piece_r = tool_r @ np.diag([1.0, -1.0, -1.0])
-            self.robot.teleport("picker", q)
-            pick = piece.pick_pose or self.piece_pose(piece_id)
-            self._pieces.place(piece, pos - piece_r[:, 2] * h / 2, matrix_to_quat(piece_r))
-            self.hand.attach(piece_id)
-            piece.pick_pose = pick
-            return True
-        piece_r = np.diag([1.0, -1.0, -1.0])
-        self._pieces.place(piece, pos - piece_r[:, 2] * h / 2, matrix_to_quat(piece_r))
-        self._pieces.make_static(piece)
-        return False
+        if self.busy():
+            return GripperResult(False, self._busy_error(), self.held, "", False, 0.0)
+        try:
+            self.start_gripper(command)
+        except SimError as e:
+            return GripperResult(False, str(e), self.held, "", False, 0.0)
+        self.robot.hold_still()
+        while True:
+            ended = self.tick()
+            if on_tick:
+                on_tick(self.sim_time)
+            if ended:
+                return ended[0]
 
     # ----------------------------------------------------------------------------------------------
     # Camera
     # ----------------------------------------------------------------------------------------------
     def camera_model(self) -> Tuple[np.ndarray, np.ndarray, int, int]:
         """(K 3x3, T_world_optical 4x4, width, height) of the ceiling Kinect."""
-        return self.camera.model(self.link_pose(OPTICAL_FRAME))
+        return self.camera.model()
 
     def render_camera(
         self, noise: bool = True
@@ -371,22 +481,12 @@ class World:
         :returns: (rgb HxWx3 uint8, depth HxW float32 metres along the optical axis, K 3x3,
             T_world_optical 4x4).
         """
-        return self.camera.render(self.link_pose(OPTICAL_FRAME), noise)
+        return self.camera.render(noise)
 
     def render_view(self, *view, **options) -> Tuple[np.ndarray, np.ndarray]:
         """A picture of the world now: :func:`~dual_arm_htn.sim.scenery.render_view` (eye, target,
         up, width, height, fov_deg, near, far, shadow) of the render-only copy, synced first."""
         return self.camera.render_view(*view, **options)
-
-    def _view(self):
-        """What the pictures show: every arm joint by name, the pieces not inserted."""
-        states = self.robot.pb_states
-        joints = {
-            n: s[0]
-            for a in ARMS
-            for n, s in zip(self.arm_joints[a], states(self.robot.id, self.robot.motor_args[0][a]))
-        }
-        return joints, self._pieces.render_state()
 
     def close(self) -> None:
         """Disconnect from PyBullet."""
@@ -395,3 +495,7 @@ class World:
             self.client.disconnect()
         except pb.error:
             pass
+        if self._urdf_file is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(self._urdf_file.name)
+            self._urdf_file = None
