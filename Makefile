@@ -27,6 +27,12 @@ LOOPBACK := [ -n "$${ROS_IP}$${ROS_HOSTNAME}" ] || export ROS_IP=127.0.0.1; \
 RUN := source $(WS)/devel/setup.bash && $(LOOPBACK) export PATH=$(VENV)/bin:$$PATH \
        ROS_HOME=$(ROOT)/build/ros_home PYTHONDONTWRITEBYTECODE=1 &&
 
+# catkin bakes the workspaces on CMAKE_PREFIX_PATH at configure time into the setup files it writes
+# (devel and install) and chains them: run it with none of the caller's sourced workspaces (this one
+# included), so that the workspace rests on the system's ROS in /usr alone, whatever the shell had.
+CATKIN_MAKE := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_LIBRARY_PATH \
+       -u PKG_CONFIG_PATH catkin_make -j$(JOBS)
+
 .PHONY: all setup build lint format test test-unit test-gtest test-rostest test-system demo demo-world bench-sim bench-motion \
         bench-perception bench-plan bench-table urdf clean
 
@@ -54,9 +60,9 @@ build: setup
 	@# control_msgs (message definitions only) is a package of its own: catkin does not look for
 	@# packages inside one, so it is linked into the workspace beside dual_arm_htn.
 	@[ -L $(WS)/src/control_msgs ] || ln -s $(ROOT)/control_msgs $(WS)/src/control_msgs
-	cd $(WS) && catkin_make -j$(JOBS) -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON \
+	cd $(WS) && $(CATKIN_MAKE) -DPYTHON_EXECUTABLE=/usr/bin/python3 -DPython3_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON \
 	  -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS) > $(WS)/catkin_make.log 2>&1 || { tail -40 $(WS)/catkin_make.log; exit 1; }
-	cd $(WS) && catkin_make -j$(JOBS) tests >> $(WS)/catkin_make.log 2>&1 || { tail -40 $(WS)/catkin_make.log; exit 1; }
+	cd $(WS) && $(CATKIN_MAKE) tests >> $(WS)/catkin_make.log 2>&1 || { tail -40 $(WS)/catkin_make.log; exit 1; }
 	@echo "built: $(WS)"
 
 # Style: black and ruff over the Python (scripts/ too: extension-less entry points), clang-format over
