@@ -40,8 +40,8 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
-  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>roslaunch</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>python3-rospkg</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -52,6 +52,7 @@
   <!-- make test: pytest (no master), gtest, rostest, roslaunch-check -->
   <test_depend>rostest</test_depend>
   <test_depend>rosgraph</test_depend>
+  <test_depend>roslib</test_depend>
   <test_depend>gtest</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pykdl</test_depend>

@@ -51,5 +51,5 @@ driver:
   scenario: s1_five_pieces          # scenario loaded at start-up
   seed: 0
   service_timeout: 120.0            # wall s a service waits for the simulation thread
-  send_timeout: 0.5                 # wall s a subscriber may keep /clock, joint states or /tf waiting
+  send_timeout: 0.5                 # wall s a subscriber may keep /clock or joint states waiting
                                     # (then it is dropped; it may connect again)

@@ -27,7 +27,14 @@ from dual_arm_htn.ros.launching import free_port, ros_env, stop_launch
 TIMEOUT = 90.0  # wall s for the system's services to appear
 SERVICES = ("/motion/plan", "/perception/observe", "/htn/plan")
 #: The nodes that must be up when the sockets are listed (sim:=true, no executive).
-NODES = {"/rosout", "/wam_driver", "/motion_planner", "/perception", "/htn_planner"}
+NODES = {
+    "/rosout",
+    "/robot_state_publisher",
+    "/wam_driver",
+    "/motion_planner",
+    "/perception",
+    "/htn_planner",
+}
 TCP_LISTEN = "0A"  # the kernel's TCP state number of a listening socket
 UDP_UNCONNECTED = "07"  # a bound, unconnected UDP socket: it receives from anyone
 STATES = {"tcp": TCP_LISTEN, "tcp6": TCP_LISTEN, "udp": UDP_UNCONNECTED, "udp6": UDP_UNCONNECTED}

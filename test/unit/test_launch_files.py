@@ -16,6 +16,7 @@ import pytest
 pytest.importorskip("roslaunch")
 import roslaunch.config  # noqa: E402
 import roslaunch.xmlloader  # noqa: E402
+import roslib.packages  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 PKG = "dual_arm_htn"
@@ -30,7 +31,16 @@ ALL_FILES = LAUNCH_FILES + TEST_FILES
 # loads on its own; anything else gets a neutral string.
 PLACEHOLDER_ARGS = {"strategy": "F", "scenario": "s1_five_pieces", "out": "/tmp/dual_arm_htn_lint"}
 
-SYSTEM_NODES = {"wam_driver", "motion_planner", "perception", "htn_planner", "executive"}
+SYSTEM_NODES = {
+    "robot_state_publisher",
+    "wam_driver",
+    "motion_planner",
+    "perception",
+    "htn_planner",
+    "executive",
+}
+#: Packages other than ours whose nodes the launch files may start.
+OTHER_PACKAGES = {"robot_state_publisher"}
 
 
 def _rel(path):
@@ -94,6 +104,10 @@ def test_loads_with_roslaunch_and_types_exist(path):
     config = _load(path)
     assert not config.config_errors, config.config_errors
     for item in list(config.nodes) + list(config.tests):
+        if item.package in OTHER_PACKAGES:
+            # Another package's node (Debian's): its program is where roslaunch will look.
+            assert roslib.packages.find_node(item.package, item.type), f"{item.package}/{item.type}"
+            continue
         assert item.package == PKG, f"{_rel(path)}: {item.name} is from package {item.package}"
         test_node = item in config.tests
         assert _node_ok(item.type, test_node), (
@@ -119,6 +133,17 @@ def test_system_launch_without_executive():
     """executive:=false leaves the executive out (htn_planner.test relies on it)."""
     config = _load(ROOT / "launch/system.launch", argv=["executive:=false"])
     assert {n.name for n in config.nodes} == SYSTEM_NODES - {"executive"}
+
+
+def test_robot_state_publisher_publishes_the_description_on_loopback():
+    """Debian's robot_state_publisher turns robot_description and joint_states into TF; as a
+    roscpp node it gets the loopback-bind library (its XML-RPC server would listen everywhere)."""
+    for argv in ([], ["sim:=false"]):
+        config = _load(ROOT / "launch/system.launch", argv=argv)
+        (rsp,) = [n for n in config.nodes if n.name == "robot_state_publisher"]
+        assert (rsp.package, rsp.type) == ("robot_state_publisher", "robot_state_publisher")
+        assert dict(rsp.env_args)["LD_PRELOAD"].split()[0] == "libdual_arm_htn_loopback_bind.so"
+        assert not rsp.remap_args  # joint_states and robot_description by their standard names
 
 
 def test_system_launch_on_a_real_cell():

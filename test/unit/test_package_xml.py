@@ -171,7 +171,8 @@ def test_nothing_declared_is_unused():
 def test_test_only_keys_are_test_depends():
     declared = _declared()
     for key in _test_keys():
-        assert declared[key] == {"test_depend"}, f"{key} is used by tests only: {declared[key]}"
+        kinds = declared.get(key, set())
+        assert kinds == {"test_depend"}, f"{key} is used by tests only, declared as {kinds}"
 
 
 @pytest.mark.parametrize("key", ["orocos_kdl", "opencv", "pybullet", "python-numpy", "urdf"])

@@ -7,10 +7,8 @@ from typing import Sequence
 
 import numpy as np
 import rospy
-from geometry_msgs.msg import Pose, TransformStamped
+from geometry_msgs.msg import Pose
 from sensor_msgs.msg import CameraInfo, Image, JointState
-
-from dual_arm_htn.transforms import matrix_to_quat
 
 
 def rgb_image(rgb: np.ndarray, stamp: rospy.Time, frame_id: str) -> Image:
@@ -82,21 +80,6 @@ def joint_state(
     msg.name = list(names)
     msg.position = [float(v) for v in q]
     msg.velocity = [float(v) for v in qd]
-    return msg
-
-
-def transform_msg(t: np.ndarray, parent: str, child: str, stamp: rospy.Time) -> TransformStamped:
-    """A TransformStamped from a 4x4 transform of ``child`` in ``parent``."""
-    msg = TransformStamped()
-    msg.header.stamp = stamp
-    msg.header.frame_id = parent
-    msg.child_frame_id = child
-    msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = (
-        float(v) for v in t[:3, 3]
-    )
-    q = matrix_to_quat(t[:3, :3])
-    r = msg.transform.rotation
-    r.x, r.y, r.z, r.w = (float(v) for v in q)
     return msg
 
 

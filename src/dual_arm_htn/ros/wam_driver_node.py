@@ -16,8 +16,8 @@ latched, published only when simulated time has advanced); actions
 rest; simulation-only services ``sim/reset`` and ``sim/world_state`` (ground truth, for tests and
 metrics). The robot is the ``robot_description`` parameter. Until every client has moved to the
 interfaces above the driver also keeps ``execute_trajectory`` (dual_arm_htn/ExecuteTrajectory),
-``picker/gripper``, ``sim/dwell``, ``picker/joint_states``, ``catcher/joint_states`` and the arms'
-TF.
+``picker/gripper``, ``sim/dwell``, ``picker/joint_states`` and ``catcher/joint_states``. It
+publishes no TF: robot_state_publisher does, from ``robot_description`` and ``joint_states``.
 
 ``/clock`` is 1 s plus the simulated seconds since start-up, so it never runs backwards across resets
 (``sim/world_state`` reports the seconds since the last reset).
@@ -37,12 +37,9 @@ from typing import Callable, Dict, Optional
 import actionlib
 import numpy as np
 import rospy
-import tf2_ros
-from geometry_msgs.msg import TransformStamped
 from rosgraph_msgs.msg import Clock
 from rospy.impl import simtime
 from sensor_msgs.msg import CameraInfo, Image, JointState
-from tf2_msgs.msg import TFMessage
 
 from dual_arm_htn.config import ARMS
 from dual_arm_htn.msg import (
@@ -67,7 +64,6 @@ from dual_arm_htn.srv import (
     WorldState,
     WorldStateResponse,
 )
-from dual_arm_htn.transforms import matrix_to_quat
 
 CAMERA_FRAME = "kinect_rgb_optical_frame"
 #: /clock at start-up (s): some ROS code treats time 0 as "not initialised".
@@ -187,20 +183,15 @@ class WamDriver:
         self.arm_js_pub = {
             a: _DirectPublisher(f"{a}/joint_states", JointState, t, latch=True) for a in ARMS
         }
-        self.tf_pub = _DirectPublisher("/tf", TFMessage, t)
         self.rgb_pub = rospy.Publisher("kinect/rgb/image_raw", Image, queue_size=1, latch=True)
         self.depth_pub = rospy.Publisher("kinect/depth/image_raw", Image, queue_size=1, latch=True)
         self.info_pub = rospy.Publisher(
             "kinect/rgb/camera_info", CameraInfo, queue_size=1, latch=True
         )
-        self.tf_static = tf2_ros.StaticTransformBroadcaster()
-        self._joints = self.world.joint_links()
-        self._origins = self._joint_origins()
         self._last = {"clock": 0.0, "state": 0.0, "status": 0.0}
         self._clock_sent: Optional[rospy.Time] = None
         self._state_sent: Optional[rospy.Time] = None
         self._pace: Optional[tuple] = None  # (wall, sim) anchor while only waiting motions exist
-        self._publish_static()
         self.controllers = controllers(self.world, self.inbox.put, lambda: self.clock_offset)
         self.action = actionlib.SimpleActionServer(
             "execute_trajectory",
@@ -236,8 +227,8 @@ class WamDriver:
             rospy.rostime._set_rostime(now)  # what rospy's /clock callback would do
 
     def _publish_state(self) -> None:
-        """Joint states (and, until robot_state_publisher takes over, the arms' TF) when simulated
-        time has advanced since the last: the same stamp again would make every TF listener warn."""
+        """Joint states when simulated time has advanced since the last: the same stamp again would
+        make robot_state_publisher repeat the arms' TF and every TF listener warn."""
         stamp = self.now()
         if stamp == self._state_sent:
             return
@@ -257,55 +248,6 @@ class WamDriver:
             self.arm_js_pub[a].publish(
                 conv.joint_state(self.world.arm_joints[a], q[a], qd[a], stamp)
             )
-        # A revolute joint's child frame is its fixed origin turned by q about z: compose the cached
-        # origin with q instead of asking PyBullet for every link.
-        msgs = []
-        for name, angle in zip(names, np.concatenate([q[a] for a in ARMS])):
-            parent, child, xyz, quat = self._origins[name]
-            t = TransformStamped()
-            t.header.stamp = stamp
-            t.header.frame_id = parent
-            t.child_frame_id = child
-            t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = xyz
-            r = t.transform.rotation
-            r.x, r.y, r.z, r.w = _quat_mul_z(quat, angle)
-            msgs.append(t)
-        self.tf_pub.publish(TFMessage(transforms=msgs))
-
-    def _joint_origins(self):
-        """joint name -> (parent, child, origin xyz, origin quaternion) of the revolute joints, from
-        PyBullet's link poses at the current configuration with its joint angle taken out."""
-        poses = self.world.link_poses()
-        q = {
-            n: v
-            for a in ARMS
-            for n, v in zip(self.world.arm_joints[a], self.world.joint_positions(a))
-        }
-        out = {}
-        for name, parent, child, moves in self._joints:
-            if not moves:
-                continue
-            rel = np.linalg.inv(poses[parent]) @ poses[child]
-            c, s = math.cos(-q[name]), math.sin(-q[name])
-            rel[:3, :3] = rel[:3, :3] @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            quat = matrix_to_quat(rel[:3, :3])
-            out[name] = (
-                parent,
-                child,
-                tuple(float(v) for v in rel[:3, 3]),
-                tuple(map(float, quat)),
-            )
-        return out
-
-    def _publish_static(self) -> None:
-        poses = self.world.link_poses()
-        stamp = self.now()
-        msgs = [
-            conv.transform_msg(np.linalg.inv(poses[parent]) @ poses[child], parent, child, stamp)
-            for _, parent, child, moves in self._joints
-            if not moves
-        ]
-        self.tf_static.sendTransform(msgs)
 
     def _publish_images(self) -> None:
         rgb, depth, k, _ = self.world.render_camera()
@@ -545,13 +487,6 @@ class WamDriver:
             sim_time=st["sim_time"],
             scenario=st["scenario"],
         )
-
-
-def _quat_mul_z(q, angle: float):
-    """Quaternion (x, y, z, w) ``q`` times a rotation by ``angle`` about z."""
-    x, y, z, w = q
-    s, c = math.sin(angle / 2), math.cos(angle / 2)
-    return (x * c + y * s, y * c - x * s, z * c + w * s, w * c - z * s)
 
 
 def main() -> None:

@@ -169,10 +169,6 @@ class World:
         """4x4 world poses of every URDF link frame (one PyBullet call)."""
         return self.robot.link_poses()
 
-    def joint_links(self) -> List[Tuple[str, str, str, bool]]:
-        """(joint name, parent link, child link, moves) of every URDF joint."""
-        return [(j.name, j.parent, j.child, j.kind != "fixed") for j in self.urdf.joints.values()]
-
     def tool_pose(self, arm: str) -> np.ndarray:
         """4x4 world pose of an arm's tool frame (picker_tool / catcher_tool)."""
         return self.robot.tool_pose(arm)
