@@ -6,7 +6,7 @@
   <arg name="params" default="$(find dual_arm_htn)/config/htn.yaml"
        doc="planner parameter file (examine thresholds, dwell costs, planner parameters)"/>
   <arg name="timeout" default="10.0" doc="wall seconds per service call to motion_planner / perception"/>
-  <arg name="startup_timeout" default="60.0" doc="wall seconds to wait for the motion planner's services"/>
+  <arg name="startup_timeout" default="60.0" doc="wall seconds to wait for perception's and the motion planner's services before offering htn/plan"/>
   <arg name="output" default="log" doc="screen or log"/>
 
   <node pkg="dual_arm_htn" type="htn_planner" name="htn_planner" output="$(arg output)" required="false">

@@ -36,7 +36,7 @@ def test_bad_kit_is_a_clear_error():
         parse_kit(5, SHAPES)
 
 
-def test_joint_states_of_both_arms_on_one_topic_or_one_each():
+def test_joint_states_give_each_arm_whose_seven_joints_they_name():
     both = list(joint_names("both"))
     got = arm_joints(list(reversed(both)), list(reversed(range(14))))
     assert got == {"picker": list(range(7)), "catcher": list(range(7, 14))}

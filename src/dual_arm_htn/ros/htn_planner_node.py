@@ -1,7 +1,7 @@
 """The ``htn_planner`` node: service ``htn/plan`` (dual_arm_htn/HtnPlan).
 
-Builds the state from ``perception/observe`` (blobs, S) and the arms' ``joint_states`` (all 14
-joints on one topic; per-arm ``<arm>/joint_states`` are read too), keeps to the shapes of the
+Builds the state from ``perception/observe`` (blobs, S) and ``joint_states`` (both arms' joints, as
+a driver or joint_state_publisher publishes them), keeps to the shapes of the
 ``kit`` parameter (read on every request: the shapes in play), plans with the requested strategy
 every given piece in turn (:meth:`dual_arm_htn.htn.Planner.plan_sequence`) and answers the steps,
 the total expected cost, the planning time and the decomposition tree. Nothing is executed, so a
@@ -10,7 +10,8 @@ user can plan from the shell::
     rosservice call /htn/plan "{strategy: 'F', pieces: [], observe: true}"
 
 Parameters (private, config/htn.yaml): the planner's thresholds and costs (see that file), plus
-``timeout`` (wall s per service call) and ``startup_timeout`` (wall s to wait for the services);
+``timeout`` (wall s per service call) and ``startup_timeout`` (wall s to wait for perception's and
+the motion planner's services before offering ``htn/plan``);
 ``kit`` in the launch namespace (:mod:`dual_arm_htn.ros.kit`).
 """
 
@@ -35,8 +36,6 @@ from dual_arm_htn.srv import HtnPlan, HtnPlanResponse, Observe
 from dual_arm_htn.wam import joint_names
 
 NODE_KEYS = ("timeout", "startup_timeout")
-#: Joint state topics: every joint on one (the standard), or one per arm.
-JOINT_TOPICS = ("joint_states",) + tuple(f"{a}/joint_states" for a in ARMS)
 
 
 def read_params() -> Dict[str, float]:
@@ -95,6 +94,8 @@ class HtnPlannerNode:
     def __init__(self, params: Dict):
         self.timeout = params["timeout"]
         self.observe = Service("perception/observe", Observe, self.timeout, persistent=True)
+        # htn/plan is offered only once perception and the motion planner answer.
+        self.observe.wait(params["startup_timeout"])
         self.planner = Planner(
             params["cfg"], RosGeometry(timeout=self.timeout, wait=params["startup_timeout"])
         )
@@ -103,8 +104,7 @@ class HtnPlannerNode:
         self._all_joints = threading.Event()  # set once every arm's joint states came in
         self._last_obs = None
         self._lock = threading.Lock()
-        for topic in JOINT_TOPICS:
-            rospy.Subscriber(topic, JointState, self._on_joints, queue_size=1)
+        rospy.Subscriber("joint_states", JointState, self._on_joints, queue_size=1)
 
     def _on_joints(self, msg) -> None:
         self._joints.update(arm_joints(msg.name, msg.position))
