@@ -53,6 +53,7 @@
   <test_depend>rostest</test_depend>
   <test_depend>rosgraph</test_depend>
   <test_depend>roslib</test_depend>
+  <test_depend>tf2_msgs</test_depend>
   <test_depend>gtest</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pykdl</test_depend>

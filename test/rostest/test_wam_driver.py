@@ -20,6 +20,7 @@ import rostest
 import tf2_ros
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
+from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryGoal
@@ -74,7 +75,7 @@ class TestWamDriver(unittest.TestCase):
         self.assertEqual(
             msg.name, [f"{a}_joint_{i}" for a in ("picker", "catcher") for i in range(1, 8)]
         )
-        self.assertEqual((len(msg.position), len(msg.velocity)), (14, 14))
+        self.assertEqual((len(msg.position), len(msg.velocity), len(msg.effort)), (14, 14, 14))
         home = np.array(self.local.world_cfg["arms"]["picker"]["home"])
         self.assertLess(np.abs(self.q("picker") - home).max(), 1e-3)
         stamps = []
@@ -108,6 +109,11 @@ class TestWamDriver(unittest.TestCase):
         self.assertTrue(wait_until(lambda: self.clock - c0 >= res.duration - 0.01, 5.0))
 
     def test_tf_of_the_tool_matches_the_joint_states(self):
+        """robot_state_publisher's TF of the joint states the driver publishes; the driver itself
+        publishes no TF (no link, no piece)."""
+        pubs, _, _ = rosgraph.Master("/test_wam_driver").getSystemState()
+        for topic in ("/tf", "/tf_static"):
+            self.assertEqual(dict(pubs).get(topic), ["/robot_state_publisher"], topic)
         buf = tf2_ros.Buffer()
         tf2_ros.TransformListener(buf)
         start = self.q("picker")
@@ -129,6 +135,30 @@ class TestWamDriver(unittest.TestCase):
             return float(np.linalg.norm(np.array([t.x, t.y, t.z]) - want))
 
         self.assertTrue(wait_until(lambda: error() < 1e-3, 5.0), error())
+
+    def test_no_transform_is_published_twice_with_one_stamp(self):
+        """Idle, moving and across a reset, /tf never repeats a (frame, stamp) pair: a repeat is what
+        makes every tf2 listener print TF_REPEATED_DATA."""
+        seen, repeats = set(), []
+
+        def on_tf(msg):
+            for t in msg.transforms:
+                key = (t.child_frame_id, t.header.stamp.to_nsec())
+                if key in seen:
+                    repeats.append(key)
+                seen.add(key)
+
+        sub = rospy.Subscriber("/tf", TFMessage, on_tf)
+        try:
+            time.sleep(1.0)
+            self.move("picker", self.q("picker") + np.array([0.3, 0, 0, 0, 0, 0, 0]))
+            time.sleep(0.5)
+            self.assertTrue(self.sim.reset(SCENARIO, 0).success)
+            time.sleep(1.0)
+        finally:
+            sub.unregister()
+        self.assertGreater(len(seen), 7)
+        self.assertEqual(repeats, [])
 
     def test_dual_arm_trajectory(self):
         names = self.local.arm_joints["picker"] + self.local.arm_joints["catcher"]

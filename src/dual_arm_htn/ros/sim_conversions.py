@@ -1,5 +1,5 @@
 """Conversions between the simulation's numpy values and ROS messages (images without cv_bridge,
-camera info, joint states, transforms, poses)."""
+camera info, joint states, poses)."""
 
 from __future__ import annotations
 
@@ -72,14 +72,19 @@ def camera_info(
 
 
 def joint_state(
-    names: Sequence[str], q: Sequence[float], qd: Sequence[float], stamp: rospy.Time
+    names: Sequence[str],
+    q: Sequence[float],
+    qd: Sequence[float],
+    stamp: rospy.Time,
+    effort: Sequence[float] = (),
 ) -> JointState:
-    """A JointState with positions and velocities."""
+    """A JointState with positions, velocities and (when given) efforts."""
     msg = JointState()
     msg.header.stamp = stamp
     msg.name = list(names)
     msg.position = [float(v) for v in q]
     msg.velocity = [float(v) for v in qd]
+    msg.effort = [float(v) for v in effort]
     return msg
 
 

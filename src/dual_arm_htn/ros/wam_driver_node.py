@@ -35,7 +35,6 @@ import weakref
 from typing import Callable, Dict, Optional
 
 import actionlib
-import numpy as np
 import rospy
 from rosgraph_msgs.msg import Clock
 from rospy.impl import simtime
@@ -227,27 +226,16 @@ class WamDriver:
             rospy.rostime._set_rostime(now)  # what rospy's /clock callback would do
 
     def _publish_state(self) -> None:
-        """Joint states when simulated time has advanced since the last: the same stamp again would
-        make robot_state_publisher repeat the arms' TF and every TF listener warn."""
+        """Joint states, when simulated time has advanced since the last: the same stamp again
+        would make robot_state_publisher repeat its TF and every TF listener warn."""
         stamp = self.now()
         if stamp == self._state_sent:
             return
         self._state_sent = stamp
-        q = {a: self.world.joint_positions(a) for a in ARMS}
-        qd = {a: self.world.joint_velocities(a) for a in ARMS}
-        names = [n for a in ARMS for n in self.world.arm_joints[a]]
-        self.js_pub.publish(
-            conv.joint_state(
-                names,
-                np.concatenate([q[a] for a in ARMS]),
-                np.concatenate([qd[a] for a in ARMS]),
-                stamp,
-            )
-        )
-        for a in ARMS:
-            self.arm_js_pub[a].publish(
-                conv.joint_state(self.world.arm_joints[a], q[a], qd[a], stamp)
-            )
+        names, q, qd, effort = self.world.joint_state()
+        self.js_pub.publish(conv.joint_state(names, q, qd, stamp, effort))
+        for a, cols in (("picker", slice(0, 7)), ("catcher", slice(7, 14))):
+            self.arm_js_pub[a].publish(conv.joint_state(names[cols], q[cols], qd[cols], stamp))
 
     def _publish_images(self) -> None:
         rgb, depth, k, _ = self.world.render_camera()

@@ -169,6 +169,15 @@ class World:
         """4x4 world poses of every URDF link frame (one PyBullet call)."""
         return self.robot.link_poses()
 
+    def joint_state(self) -> Tuple[List[str], np.ndarray, np.ndarray, np.ndarray]:
+        """Both arms' joints, picker first: (names, positions rad, velocities rad/s, the motors'
+        efforts N m), in one PyBullet call."""
+        idx = self.robot.motor_args[0]
+        names = [n for a in ARMS for n in self.arm_joints[a]]
+        states = self.robot.pb_states(self.robot.id, [j for a in ARMS for j in idx[a]])
+        q, qd, effort = (np.array([s[i] for s in states]) for i in (0, 1, 3))
+        return names, q, qd, effort
+
     def tool_pose(self, arm: str) -> np.ndarray:
         """4x4 world pose of an arm's tool frame (picker_tool / catcher_tool)."""
         return self.robot.tool_pose(arm)
