@@ -86,6 +86,8 @@ install(PROGRAMS
   scripts/generate_urdf
   scripts/htn_planner
   scripts/perception_node
+  scripts/referee
+  scripts/scenario_kit
   scripts/wam_driver
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # The files the nodes find through the package's share folder (dual_arm_htn.config.share_dir and

@@ -35,6 +35,7 @@
 
   <!-- The Python nodes and tools, and the nodes system.launch starts -->
   <exec_depend>rospy</exec_depend>
+  <exec_depend>rosgraph</exec_depend>
   <exec_depend>actionlib</exec_depend>
   <exec_depend>control_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -51,7 +52,6 @@
 
   <!-- make test: pytest (no master), gtest, rostest, roslaunch-check -->
   <test_depend>rostest</test_depend>
-  <test_depend>rosgraph</test_depend>
   <test_depend>roslib</test_depend>
   <test_depend>tf2_msgs</test_depend>
   <test_depend>gtest</test_depend>

@@ -26,6 +26,9 @@
   <param name="/use_sim_time" value="$(arg sim)"/>
   <!-- The kit: one parameter of the launch namespace, read by the executive and htn_planner. -->
   <rosparam if="$(eval kit != '')" param="kit" subst_value="true">$(arg kit)</rosparam>
+  <!-- In simulation the kit is the scenario's shapes unless kit:= says otherwise. -->
+  <param if="$(eval sim and kit == '')" name="kit"
+         command="$(find dual_arm_htn)/scripts/scenario_kit $(arg scenario) $(arg seed)"/>
   <include file="$(find dual_arm_htn)/launch/inc/description.launch.xml">
     <arg name="urdf" value="$(arg urdf)"/>
   </include>
@@ -43,6 +46,14 @@
     <arg name="strategy" value="$(arg strategy)"/>
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="seed" value="$(arg seed)"/>
+    <arg name="out" value="$(arg out)"/>
+    <!-- In simulation the referee ends the launch, once it has the simulator's side of the record. -->
+    <arg name="required" value="$(eval required and not sim)"/>
+  </include>
+  <include if="$(eval sim and executive)" file="$(find dual_arm_htn)/launch/inc/referee.launch.xml">
+    <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="strategy" value="$(arg strategy)"/>
     <arg name="out" value="$(arg out)"/>
     <arg name="required" value="$(arg required)"/>
   </include>

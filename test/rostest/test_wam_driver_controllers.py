@@ -87,6 +87,7 @@ class TestWamDriverControllers(unittest.TestCase):
             WAIT,
         )
         self.assertTrue(ok, "no result in time")
+        self.sim.current()  # the joint states at the end
         return gh.get_goal_status(), gh.get_result()
 
     def refused(self, arm, goal, code, words):

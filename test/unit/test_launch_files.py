@@ -38,6 +38,7 @@ SYSTEM_NODES = {
     "perception",
     "htn_planner",
     "executive",
+    "referee",
 }
 #: Packages other than ours whose nodes the launch files may start.
 OTHER_PACKAGES = {"robot_state_publisher"}
@@ -132,7 +133,7 @@ def test_system_launch_brings_up_the_five_nodes():
 def test_system_launch_without_executive():
     """executive:=false leaves the executive out (htn_planner.test relies on it)."""
     config = _load(ROOT / "launch/system.launch", argv=["executive:=false"])
-    assert {n.name for n in config.nodes} == SYSTEM_NODES - {"executive"}
+    assert {n.name for n in config.nodes} == SYSTEM_NODES - {"executive", "referee"}
 
 
 def test_robot_state_publisher_publishes_the_description_on_loopback():
@@ -151,7 +152,7 @@ def test_system_launch_on_a_real_cell():
     points perception at the camera driver's namespace and depth image."""
     argv = ["sim:=false", "camera:=camera", "depth:=depth_registered"]
     config = _load(ROOT / "launch/system.launch", argv=argv)
-    assert {n.name for n in config.nodes} == SYSTEM_NODES - {"wam_driver"}
+    assert {n.name for n in config.nodes} == SYSTEM_NODES - {"wam_driver", "referee"}
     assert config.params["/use_sim_time"].value is False
     assert "<robot" in config.params["/robot_description"].value
     (perception,) = [n for n in config.nodes if n.name == "perception"]

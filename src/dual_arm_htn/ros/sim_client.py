@@ -158,6 +158,11 @@ class SimClient:
         with self._lock:
             return self.joints[arm].copy()
 
+    def current(self, timeout: float = 2.0) -> bool:
+        """Wait until the last joint states are as new as /clock (the driver publishes both before
+        a result, so after one this is the state at its end)."""
+        return wait_until(lambda: self.stamp >= rospy.Time.now().to_sec() - 1e-6, timeout)
+
     def send(
         self, joint_names_: Sequence[str], points, stamp: Optional[float] = None
     ) -> Tuple[float, List[str]]:
@@ -200,6 +205,7 @@ class SimClient:
             raise CallError("follow_joint_trajectory: no result in time")
         # The driver publishes /clock before a result: now is the end of the motion.
         end = rospy.Time.now().to_sec()
+        self.current()
         results = {a: self.arms[a].get_result() for a in arms}
         errors = [r.error_string for r in results.values() if r.error_code != 0]
         failed = [a for a in arms if self.arms[a].get_state() != GoalStatus.SUCCEEDED]

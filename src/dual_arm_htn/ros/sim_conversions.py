@@ -3,7 +3,7 @@ camera info, joint states, poses)."""
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import List, Sequence, Tuple
 
 import numpy as np
 import rospy
@@ -86,6 +86,24 @@ def joint_state(
     msg.velocity = [float(v) for v in qd]
     msg.effort = [float(v) for v in effort]
     return msg
+
+
+def piece_states(pieces) -> List[Tuple[str, Tuple[float, ...], Tuple[float, ...], bool]]:
+    """dual_arm_htn/PieceState messages as ``(id, position, quaternion, inserted)``."""
+    return [
+        (
+            p.id,
+            (p.pose.position.x, p.pose.position.y, p.pose.position.z),
+            (
+                p.pose.orientation.x,
+                p.pose.orientation.y,
+                p.pose.orientation.z,
+                p.pose.orientation.w,
+            ),
+            p.inserted,
+        )
+        for p in pieces
+    ]
 
 
 def pose_msg(position: Sequence[float], quaternion: Sequence[float]) -> Pose:

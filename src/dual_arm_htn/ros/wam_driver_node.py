@@ -49,6 +49,7 @@ from dual_arm_htn.msg import (
 )
 from dual_arm_htn.ros import sim_conversions as conv
 from dual_arm_htn.ros.sim_controllers import controllers
+from dual_arm_htn.sim import scenarios as scen
 from dual_arm_htn.sim.gripper import GripperResult
 from dual_arm_htn.sim.params import SimError, load_sim_params
 from dual_arm_htn.sim.scenarios import ScenarioError
@@ -328,7 +329,10 @@ class WamDriver:
         ended = world.tick()
         self._on_tick()
         if ended:
-            self._publish_clock()  # the results' stamps and the clients' time agree
+            # The clock and the state at the end go out before the results: a client that reads
+            # them after a result has the end, not a state of the motion.
+            self._publish_clock()
+            self._publish_state()
             for end in ended:
                 if isinstance(end, GripperResult):
                     self.controllers["gripper"].ended(end)
@@ -436,6 +440,8 @@ class WamDriver:
             # The reset moved the robot: its new state needs a new stamp (a listener ignores a
             # transform whose stamp it has seen), so the reset takes one physics step of time.
             self.clock_offset += before + self.world.dt
+            # The simulator plays the user who says which puzzle the robot faces now.
+            rospy.set_param("kit", scen.kit_text(self.world.layout))
             return ids
 
         job = self._run(work)

@@ -16,6 +16,7 @@ import rospy
 
 from dual_arm_htn.ros.calls import CallError, wait_until
 from dual_arm_htn.ros.sim_client import SimClient, world_launch
+from dual_arm_htn.ros.sim_conversions import piece_states
 from dual_arm_htn.sim import reference as ref
 from dual_arm_htn.sim import snapshot
 from dual_arm_htn.sim.world import World
@@ -83,20 +84,7 @@ def main(argv=None) -> int:
             snapshot.mirror(
                 local,
                 {"picker": client.q("picker"), "catcher": client.q("catcher")},
-                [
-                    (
-                        p.id,
-                        [p.pose.position.x, p.pose.position.y, p.pose.position.z],
-                        [
-                            p.pose.orientation.x,
-                            p.pose.orientation.y,
-                            p.pose.orientation.z,
-                            p.pose.orientation.w,
-                        ],
-                        p.inserted,
-                    )
-                    for p in st.pieces
-                ],
+                piece_states(st.pieces),
             )
             snapshot.save_png(out / "scene.png", snapshot.render_scene(local))
         except CallError as e:

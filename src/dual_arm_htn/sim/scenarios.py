@@ -365,3 +365,30 @@ def generate_main(argv: Optional[Sequence[str]] = None) -> int:
     else:
         sys.stdout.write(text)
     return 0
+
+
+def kit(sc: Scenario) -> List[str]:
+    """The shapes of a scenario's pieces, sorted (the ``kit`` parameter: which puzzle the robot
+    faces, not where the pieces are nor which is which)."""
+    return sorted({p.shape for p in sc.pieces})
+
+
+def kit_text(sc: Scenario) -> str:
+    """:func:`kit` as the ``kit`` parameter's value: the names comma-separated."""
+    return ",".join(kit(sc))
+
+
+def kit_main(argv: Optional[Sequence[str]] = None) -> int:
+    """Command line of ``scripts/scenario_kit``: ``SCENARIO SEED``; prints the kit without a newline
+    (a launch file's ``<param command=...>`` takes the output as it is)."""
+    ap = argparse.ArgumentParser(description="Print the shapes of a scenario, comma-separated.")
+    ap.add_argument("scenario", help="a name in config/scenarios/, a file, or random")
+    ap.add_argument("seed", type=int, nargs="?", default=0, help="seed of a random layout")
+    args = ap.parse_args(argv)
+    try:
+        text = kit_text(load(args.scenario, args.seed))
+    except ScenarioError as e:
+        print(f"scenario_kit: {e}", file=sys.stderr)
+        return 2
+    sys.stdout.write(text)
+    return 0

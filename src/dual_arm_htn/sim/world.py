@@ -137,6 +137,8 @@ class World:
         self.seed = int(seed)
         self.camera.reseed(self.seed)
         self.scenario_name = sc.name
+        #: the layout of the last reset
+        self.layout = sc
         for arm in ARMS:
             self.robot.teleport(arm, np.asarray(self.world_cfg["arms"][arm]["home"], float))
         self.piece_set.spawn(sc.pieces, float(self.world_cfg["table"]["top_z"]))

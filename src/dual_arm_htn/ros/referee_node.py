@@ -1,0 +1,199 @@
+"""The ``referee`` node: the simulator's side of a run's record (:mod:`dual_arm_htn.sim.referee`).
+
+At start-up it draws ``scene_before.png`` from the ground truth (``sim/world_state`` and
+``joint_states``); after the executive's last ``htn/progress`` (phase ``finished`` or ``stopped``),
+or when the executive died, it draws ``scene_after.png``, sets ``mistakes`` in ``metrics.json`` to the
+simulator's count (``completed: false, error: "executive died"`` when it died), prints the metrics
+line and exits (0 when every piece went in). In simulation the launch ends with it.
+
+Params: ``~out``, ``~scenario``, ``~strategy``, ``~seed`` (the run's launch args) and
+config/referee.yaml (``~startup_timeout``, ``~run_timeout``, ``~liveness_period``,
+``~metrics_wait``, ``~executive``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+import threading
+import time
+import xmlrpc.client
+from pathlib import Path
+from typing import Dict, Optional
+
+import numpy as np
+import rosgraph
+import rospy
+from sensor_msgs.msg import JointState
+
+from dual_arm_htn.config import ARMS
+from dual_arm_htn.msg import Progress
+from dual_arm_htn.ros.calls import CallError, Service, wait_until
+from dual_arm_htn.ros.sim_conversions import piece_states
+from dual_arm_htn.sim import referee
+from dual_arm_htn.sim.world import World
+from dual_arm_htn.srv import WorldState
+from dual_arm_htn.wam import joint_names
+
+
+class RefereeParams:
+    """The node's parameters, read once and checked."""
+
+    def __init__(self):
+        for name in ("out", "scenario", "strategy"):
+            if not rospy.has_param(f"~{name}"):
+                raise SystemExit(f"referee: missing parameter ~{name}")
+        self.out = Path(str(rospy.get_param("~out")))
+        self.scenario = str(rospy.get_param("~scenario"))
+        self.strategy = str(rospy.get_param("~strategy"))
+        self.seed = int(rospy.get_param("~seed", 0))
+        self.executive = rospy.resolve_name(str(rospy.get_param("~executive", "executive")))
+        for name, default in (
+            ("startup_timeout", 60.0),
+            ("run_timeout", 3600.0),
+            ("liveness_period", 0.5),
+            ("metrics_wait", 5.0),
+        ):
+            v = float(rospy.get_param(f"~{name}", default))
+            if not (math.isfinite(v) and v > 0):
+                raise SystemExit(f"referee: ~{name} must be > 0, got {v}")
+            setattr(self, name, v)
+
+
+class Referee:
+    """Watches the run; draws and writes what only the simulator knows."""
+
+    def __init__(self, params: RefereeParams):
+        self.params = params
+        self._lock = threading.Lock()
+        self._joints: Dict[str, np.ndarray] = {}
+        self._final: Optional[Progress] = None
+        self._seen_executive = False
+        self._t0 = time.monotonic()
+        self.world_state = Service("sim/world_state", WorldState, timeout=params.startup_timeout)
+        self._subs = [
+            rospy.Subscriber("joint_states", JointState, self._on_joints, queue_size=1),
+            rospy.Subscriber("htn/progress", Progress, self._on_progress, queue_size=20),
+        ]
+        self.local = World(params.scenario, params.seed)
+        self._started = time.time()
+
+    def _on_joints(self, msg: JointState) -> None:
+        q = dict(zip(msg.name, msg.position))
+        with self._lock:
+            for arm in ARMS:
+                if all(n in q for n in joint_names(arm)):
+                    self._joints[arm] = np.array([q[n] for n in joint_names(arm)])
+
+    def _on_progress(self, msg: Progress) -> None:
+        if msg.phase in referee.FINAL_PHASES:
+            with self._lock:
+                self._final = msg
+
+    def _state(self):
+        """(joints, pieces, ground truth) now."""
+        st = self.world_state()
+        if not st.success:
+            raise CallError(f"sim/world_state: {st.error}")
+        with self._lock:
+            joints = dict(self._joints)
+        pieces = piece_states(st.pieces)
+        return joints, pieces, st
+
+    def draw(self, name: str) -> None:
+        """One scene picture of the ground truth now."""
+        joints, pieces, _ = self._state()
+        path = referee.draw_scene(self.local, joints, pieces, self.params.out / name)
+        rospy.loginfo("referee: %s", path)
+
+    def executive_alive(self) -> bool:
+        """The executive's node answers (its XML-RPC server: a node killed stays registered); one
+        not registered within ``startup_timeout`` counts as dead."""
+        try:
+            uri = rosgraph.Master(rospy.get_name()).lookupNode(self.params.executive)
+        except (rosgraph.MasterError, OSError):
+            if self._seen_executive:
+                return False
+            return time.monotonic() - self._t0 < self.params.startup_timeout
+        self._seen_executive = True
+        try:
+            with _socket_timeout(2.0):
+                code, _, _ = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
+            return code == 1
+        except (OSError, xmlrpc.client.Error):
+            return False
+
+    def wait_for_the_end(self) -> bool:
+        """Until the executive's last progress or its death (True: it died), a wall deadline."""
+        deadline = time.monotonic() + self.params.run_timeout
+        while not rospy.is_shutdown() and time.monotonic() < deadline:
+            with self._lock:
+                if self._final is not None:
+                    return False
+            if not self.executive_alive():
+                # Its last message may still be on its way: a moment's grace.
+                time.sleep(self.params.liveness_period)
+                with self._lock:
+                    return self._final is None
+            time.sleep(self.params.liveness_period)
+        return True
+
+    def finish(self, died: bool) -> dict:
+        """scene_after.png, the record with the simulator's mistakes, written atomically."""
+        self.draw("scene_after.png")
+        _, _, st = self._state()
+        path = self.params.out / "metrics.json"
+        if not died:
+            wait_until(lambda: referee.read_metrics(path) is not None, self.params.metrics_wait)
+        metrics = referee.read_metrics(path)
+        if died and metrics is not None and path.stat().st_mtime >= self._started:
+            # It wrote its record of this run and then ended before its last message arrived: the
+            # run did end, the record stands.
+            died = False
+        run = {
+            "scenario": self.params.scenario,
+            "strategy": self.params.strategy,
+            "seed": self.params.seed,
+            "inserted": st.inserted,
+            "pieces": len(st.pieces),
+        }
+        record = referee.final_record(metrics, st.mistakes, run, died)
+        referee.write_json_atomic(path, record)
+        return record
+
+
+class _socket_timeout:
+    """A default socket timeout for the duration of a block (xmlrpc.client has no timeout)."""
+
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+
+    def __enter__(self):
+        self.old = socket.getdefaulttimeout()
+        socket.setdefaulttimeout(self.seconds)
+
+    def __exit__(self, *exc):
+        socket.setdefaulttimeout(self.old)
+
+
+def main() -> int:
+    """Entry point of ``scripts/referee``."""
+    rospy.init_node("referee")
+    params = RefereeParams()
+    params.out.mkdir(parents=True, exist_ok=True)
+    ref = Referee(params)
+    try:
+        ref.world_state.wait(params.startup_timeout)
+        if not wait_until(lambda: len(ref._joints) == len(ARMS), params.startup_timeout):
+            raise CallError("no joint_states")
+        ref.draw("scene_before.png")
+        died = ref.wait_for_the_end()
+        record = ref.finish(died)
+    except CallError as e:
+        rospy.logfatal("referee: %s", e)
+        return 2
+    finally:
+        ref.local.close()
+    print(json.dumps(record), flush=True)
+    return 0 if record.get("completed") else 1
