@@ -12,9 +12,9 @@
   <arg name="out" default="$(eval optenv('ROS_HOME', env('HOME') + '/.ros') + '/dual_arm_htn/run')"
        doc="folder for metrics.json, plan.txt and pictures (default: dual_arm_htn/run in ROS_HOME, ~/.ros unless set)"/>
   <arg name="executive" default="true" doc="false: bring the system up without running a strategy"/>
-  <arg name="required" default="true" doc="the launch ends when the executive ends (false in rostests)"/>
+  <arg name="required" default="true" doc="the launch ends when the run is over: when the referee has the simulator's side of the record (sim:=true) or when the executive ends (sim:=false); false in rostests"/>
   <arg name="kit" default=""
-       doc="the shapes in play, as the user tells the robot which puzzle it faces: a YAML list ([circle, hexagon]) or comma-separated names; empty: every shape of the puzzle"/>
+       doc="the shapes in play, as the user tells the robot which puzzle it faces: a YAML list ([circle, hexagon]) or comma-separated names; empty: in simulation the scenario's shapes (scripts/scenario_kit), on a real cell every shape of the puzzle"/>
   <arg name="urdf" default="$(find dual_arm_htn)/urdf/dual_arm_setup.urdf"
        doc="URDF of the whole cell (arms, table, sphere, camera): on a real cell, with the camera's calibrated pose"/>
   <arg name="camera" default="kinect"
