@@ -49,6 +49,8 @@
     <arg name="out" value="$(arg out)"/>
     <!-- In simulation the referee ends the launch, once it has the simulator's side of the record. -->
     <arg name="required" value="$(eval required and not sim)"/>
+    <arg name="camera" value="$(arg camera)"/>
+    <arg name="depth" value="$(arg depth)"/>
   </include>
   <include if="$(eval sim and executive)" file="$(find dual_arm_htn)/launch/inc/referee.launch.xml">
     <arg name="scenario" value="$(arg scenario)"/>

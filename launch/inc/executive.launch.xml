@@ -4,11 +4,16 @@
   <arg name="seed" default="0" doc="seed of the layout, the camera noise and of strategies A/B's random order"/>
   <arg name="out" doc="folder for metrics.json, plan.txt and the pictures"/>
   <arg name="required" default="true" doc="stop the whole launch when the run is over (false in rostests)"/>
+  <arg name="camera" default="kinect"
+       doc="namespace of the camera's topics (its depth image and rgb/camera_info: whether a spot of the table is in view)"/>
+  <arg name="depth" default="depth" doc="the depth image is CAMERA/DEPTH/image_raw (depth or depth_registered)"/>
   <node pkg="dual_arm_htn" type="executive" name="executive" output="screen" required="$(arg required)">
     <rosparam command="load" file="$(find dual_arm_htn)/config/executive.yaml"/>
     <param name="strategy" value="$(arg strategy)"/>
     <param name="scenario" value="$(arg scenario)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="out" value="$(arg out)"/>
+    <remap from="kinect/depth/image_raw" to="$(arg camera)/$(arg depth)/image_raw"/>
+    <remap from="kinect/rgb/camera_info" to="$(arg camera)/rgb/camera_info"/>
   </node>
 </launch>

@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
-"""Whole-system rostest client: waits for the executive's end, then checks the run against the
-simulator's ground truth.
+"""Whole-system rostest client: waits for the executive's end and the referee's record, then checks
+the run against the simulator's ground truth.
 
 Private params: ``timeout`` (wall s), ``expect_solved``, ``max_mistakes``, ``min_mistakes``,
 ``min_replans``, ``replan_because`` (text a re-plan's reason must contain), ``expect_ops`` (operators that must appear in the executed plans, e.g. ["push"]),
-``out`` (the executive's output folder).
+``out`` (the executive's output folder), ``hidden_services`` (sim/ services remapped away from the
+executive, htn_planner and perception: they must cover every one the driver offers).
 """
 
 import json
@@ -12,11 +13,30 @@ import time
 import unittest
 from pathlib import Path
 
+import rosgraph
 import rospy
 import rostest
 
 from dual_arm_htn.msg import Progress
+from dual_arm_htn.sim.referee import KEYS
 from dual_arm_htn.srv import WorldState
+
+#: Wall seconds the referee may take after the executive's end (it draws scene_after.png first).
+RECORD_WAIT_S = 30.0
+
+
+def _final_record(path: Path, timeout: float):
+    """metrics.json once its mistakes is set (the referee's rewrite), or None after ``timeout``."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not rospy.is_shutdown():
+        try:
+            m = json.loads(path.read_text())
+        except (OSError, ValueError):
+            m = None
+        if m is not None and m.get("mistakes") is not None:
+            return m
+        time.sleep(0.1)
+    return None
 
 
 class SystemRun(unittest.TestCase):
@@ -39,6 +59,8 @@ class SystemRun(unittest.TestCase):
             time.sleep(0.1)
 
     def test_run(self):
+        if rospy.has_param("~hidden_services"):
+            self._check_hidden_services()
         self.assertIsNotNone(
             self.end,
             "executive: no end of run within the time limit; events: "
@@ -48,8 +70,6 @@ class SystemRun(unittest.TestCase):
         if rospy.get_param("~expect_solved", True):
             self.assertEqual(end.phase, "finished", end.message)
             self.assertEqual(end.inserted, end.pieces)
-        self.assertLessEqual(end.mistakes, int(rospy.get_param("~max_mistakes", 0)))
-        self.assertGreaterEqual(end.mistakes, int(rospy.get_param("~min_mistakes", 0)))
         if end.replans >= 0:  # -1: an automaton (A, B) has no planner to re-plan
             self.assertGreaterEqual(end.replans, int(rospy.get_param("~min_replans", 0)))
         else:
@@ -58,15 +78,25 @@ class SystemRun(unittest.TestCase):
         rospy.wait_for_service("sim/world_state", timeout=10.0)
         ws = rospy.ServiceProxy("sim/world_state", WorldState)()
         self.assertTrue(ws.success, ws.error)
-        self.assertEqual(ws.inserted, end.inserted)
-        self.assertEqual(ws.mistakes, end.mistakes)
+        self.assertEqual(ws.inserted, end.inserted)  # what the executive saw went in, did
+        self.assertEqual(end.mistakes, -1)  # which the executive cannot tell
+        self.assertLessEqual(ws.mistakes, int(rospy.get_param("~max_mistakes", 0)))
+        self.assertGreaterEqual(ws.mistakes, int(rospy.get_param("~min_mistakes", 0)))
         if end.phase == "finished":
             self.assertTrue(
                 all(p.inserted for p in ws.pieces), [p.id for p in ws.pieces if not p.inserted]
             )
+        # The record: the executive's, with the simulator's mistake count that the referee adds
+        # once the run is over (mistakes stays null until then).
         out = Path(rospy.get_param("~out"))
-        metrics = json.loads((out / "metrics.json").read_text())
+        metrics = _final_record(out / "metrics.json", RECORD_WAIT_S)
+        self.assertIsNotNone(metrics, f"no metrics.json with the referee's mistakes in {out}")
+        self.assertEqual(metrics["mistakes"], ws.mistakes)
+        for key in KEYS:
+            self.assertIn(key, metrics)
         self.assertEqual(metrics["inserted"], end.inserted)
+        self.assertEqual(metrics["completed"], end.phase == "finished")
+        self.assertEqual(metrics["error"] == "", end.phase == "finished", metrics["error"])
         self.assertGreater(metrics["exec_s"], 0.0)
         self.assertGreater(metrics["plan_s"], 0.0)
         plans = (out / "plan.txt").read_text()
@@ -79,6 +109,14 @@ class SystemRun(unittest.TestCase):
             self.assertTrue(
                 any(why in r for r in reasons), f"no re-plan because of {why!r}: {reasons}"
             )
+
+    def _check_hidden_services(self):
+        """The sim/ services remapped away from the run's nodes are every one the driver offers."""
+        hidden = {rospy.resolve_name(s) for s in rospy.get_param("~hidden_services")}
+        _, _, services = rosgraph.Master("/test_system").getSystemState()
+        offered = {name for name, _ in services if name.startswith(rospy.resolve_name("sim") + "/")}
+        self.assertTrue(offered, "the driver offers no sim/ service: nothing was hidden")
+        self.assertLessEqual(offered, hidden, "sim/ services the run's nodes could reach")
 
 
 if __name__ == "__main__":

@@ -1,82 +1,153 @@
-"""The executive's loop with fake robot, perception and planner: counting and belief bookkeeping."""
+"""The executive's loop with fake robot, perception and planner: counting, the belief book, and what
+a look tells about a release (the gripper never says whether a piece went in)."""
 
 from typing import List
 
 import numpy as np
 import pytest
 
+from dual_arm_htn.config import load_world
 from dual_arm_htn.executive.observer import PIECE_EVENTS, RunObserver
+from dual_arm_htn.executive.releases import ReleaseWatch
 from dual_arm_htn.executive.robot import GripperOutcome
 from dual_arm_htn.executive.runner import Executive
+from dual_arm_htn.executive.segments import hold
+from dual_arm_htn.htn.geometry import MotionResult
 from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
 from dual_arm_htn.perception.belief import Belief
-from dual_arm_htn.perception.book import RULED_OUT, BeliefBook, Observation
+from dual_arm_htn.perception.book import DOUBT, BeliefBook, Observation
 
 SHAPES = ["triangle", "octagram", "hexagon"]
+PICKER = tuple(f"picker_joint_{i}" for i in range(1, 8))
+BOTH = PICKER + tuple(f"catcher_joint_{i}" for i in range(1, 8))
 TRAJ = Trajectory(
-    tuple(f"picker_joint_{i}" for i in range(1, 8)),
+    PICKER,
     (TrajectoryPoint((0.0,) * 7, (0.0,) * 7, 0.0), TrajectoryPoint((0.1,) * 7, (0.0,) * 7, 2.0)),
 )
+#: The insertions end elsewhere than the grasps (a view may depend on where the picker is).
+INSERT = Trajectory(
+    PICKER,
+    (TrajectoryPoint((0.1,) * 7, (0.0,) * 7, 0.0), TrajectoryPoint((0.2,) * 7, (0.0,) * 7, 2.0)),
+)
+GRIPPER_S = 0.5
+HOME = {a: tuple(load_world()["arms"][a]["home"]) for a in ("picker", "catcher")}
 
 
 class FakeWorld:
-    """Three green pieces; `truth` maps blob -> shape; the perception mislabels blob 1."""
+    """Three green pieces; `truth` maps blob -> shape; the perception mislabels blobs 1 and 2.
 
-    def __init__(self):
+    The world keeps what no robot could tell (which release was a mistake) for the test to check.
+    ``misalign`` holds blobs whose next release at their own cavity does not fit (once each).
+    """
+
+    def __init__(self, misalign=(), pieces=("0", "1", "2")):
         self.truth = {"0": "triangle", "1": "octagram", "2": "hexagon"}
-        self.on_table = ["0", "1", "2"]
+        self.on_table = list(pieces)
         self.held = ""
         self.target = ""
-        self.picked_from = {}
+        self.cavity = ""
+        self.t = 100.0  # the clock does not start at 0
+        self.q = dict(HOME)
+        self.mistakes = 0
+        self.inserted: List[str] = []
+        self.misalign = set(misalign)
+        self.trajectories: List[Trajectory] = []
+        self.view = None  # what the camera sees past the arms (None: everything)
 
     # Robot
+    def now(self):
+        return self.t
+
     def joints(self):
-        return {"picker": (0.0,) * 7, "catcher": (0.0,) * 7}
+        return dict(self.q)
 
     def execute(self, traj):
-        return True, "", traj.duration
-
-    def dwell(self, seconds):
+        self.trajectories.append(traj)
+        self.t += traj.duration
+        end = traj.end
+        if len(traj.joint_names) == 14:
+            self.q = {"picker": tuple(end[:7]), "catcher": tuple(end[7:])}
+        elif traj.joint_names[0].startswith("picker"):
+            self.q["picker"] = tuple(end)
         return True, ""
 
     def gripper(self, command):
+        self.t += GRIPPER_S
         if command == "close":
             self.held = self.target
             self.on_table.remove(self.target)
-            return GripperOutcome(True, held=self.held, duration=0.5)
+            return GripperOutcome(True, holding=True)
         blob, self.held = self.held, ""
-        if self.truth[blob] == self.cavity:
-            return GripperOutcome(True, inserted=blob, duration=0.5)
-        self.on_table.append(blob)  # falls back to the table
-        return GripperOutcome(True, mistake=True, duration=0.5)
+        if self.truth[blob] != self.cavity:
+            self.mistakes += 1
+            self.on_table.append(blob)  # falls back to the table
+        elif blob in self.misalign:
+            self.misalign.discard(blob)
+            self.on_table.append(blob)
+        else:
+            self.inserted.append(blob)
+        return GripperOutcome(True)
 
     # Perception: blob 1 (octagram) looks like a hexagon from the ceiling, and 2 like an octagram.
     def observe(self):
-        rows = sorted(self.on_table)
+        rows = sorted(
+            b for b in self.on_table if self.view is None or self.view.sees(self.q, _at(b))
+        )
         table = {"0": [0.9, 0.2, 0.2], "1": [0.2, 0.5, 0.7], "2": [0.2, 0.7, 0.5]}
-        S = np.array([table[r] for r in rows])
-        blobs = [{"id": r, "colour": "green", "position": (0.5, 0.2, 0.7)} for r in rows]
+        S = np.array([table[r] for r in rows]).reshape(len(rows), 3)
+        blobs = [{"id": r, "colour": "green", "position": _at(r)} for r in rows]
         return Observation(blobs, rows, list(SHAPES), S)
+
+    def in_view(self, spot):
+        return self.view is None or self.view.sees(self.q, spot)
 
     def examine(self, blob):
         return {s: (0.95 if s == self.truth[blob] else 0.2) for s in SHAPES}
 
 
+def _at(blob):
+    """Where a blob lies on the table (and falls back to)."""
+    return (0.5, 0.1 * int(blob), 0.7)
+
+
+class FakeGeometry:
+    """Plans every motion as a 3 s straight line."""
+
+    def plan(self, arm, start, goal=None, goal_poses=None, other_joints=None):
+        pts = (
+            TrajectoryPoint(tuple(start), (0.0,) * 14, 0.0),
+            TrajectoryPoint(tuple(goal), (0.0,) * 14, 3.0),
+        )
+        return MotionResult(True, duration=3.0, trajectory=Trajectory(BOTH, pts))
+
+    def update_scene(self, pieces):
+        pass
+
+
+class FakeDomain:
+    def sync_scene(self, state):
+        pass
+
+
 class FakePlanner:
     """Plans the first row's argmax; with `examine` it adds the examination segment."""
 
-    geometry = None
-
-    def __init__(self, world: FakeWorld, examine: bool):
+    def __init__(self, world: FakeWorld, examine: bool, geometry=None):
         self.world = world
         self.examine = examine
+        self.geometry = geometry
         self.calls = 0
+        self.states = []
+
+    def domain(self, strategy):
+        return FakeDomain()
 
     def examination_passes(self, belief: Belief, blob, shape):
         return belief.best(blob) == shape and belief.s(blob, shape) > 0.6
 
     def plan_next(self, state, strategy, rng=None):
         self.calls += 1
+        self.states.append(state)
         blob = state.holding or state.pieces()[0]
         shape = state.best_shape(blob)
         self.world.target = blob
@@ -96,7 +167,7 @@ class FakePlanner:
                     ],
                 )
             )
-        if self.examine:
+        if self.examine and (strategy != "C" or blob in state.must_examine):
             steps.append(
                 Step(
                     "examine",
@@ -115,7 +186,7 @@ class FakePlanner:
                 2.5,
                 blob,
                 [
-                    Segment("trajectory", "picker", TRAJ, duration=2.0),
+                    Segment("trajectory", "picker", INSERT, duration=2.0),
                     Segment("gripper", command="open", duration=0.5),
                 ],
             )
@@ -130,54 +201,21 @@ class FakePlanner:
         )
 
 
-def _run(strategy, examine):
-    w = FakeWorld()
-    planner = FakePlanner(w, examine)
-    events: List[str] = []
-    ex = Executive(w, w, planner, realise=None, progress=lambda ph, *_: events.append(ph))
-    return ex.run("fake", strategy, 0), w, events
+class ShadowView:
+    """An arm hides the spot of blob 0 unless both arms are home."""
+
+    SPOT = (0.5, 0.0, 0.7)
+
+    def sees(self, joints, spot):
+        home = all(np.allclose(joints[a], HOME[a]) for a in HOME)
+        return home or not np.allclose(spot, self.SPOT)
 
 
-def test_believing_the_ceiling_makes_mistakes_then_recovers():
-    res, w, events = _run("A", examine=False)
-    m = res.metrics
-    assert res.solved, res.reason
-    assert m.inserted == m.pieces == 3
-    assert m.mistakes >= 1  # blob 1 is tried in the hexagon cavity first
-    assert m.replans is None  # automata have no planner to re-plan
-    assert "replan" in events
+class InsertShadowView(ShadowView):
+    """The picker, where it inserts, hides the spot of blob 0."""
 
-
-def test_examining_replaces_mistakes_by_replans():
-    res, w, _ = _run("D", examine=True)
-    m = res.metrics
-    assert res.solved, res.reason
-    assert m.mistakes == 0
-    assert m.replans >= 1
-    assert len(res.replan_times) == m.replans
-    # exec time is the sum of what the fake robot reported: 3 pieces, each pick 2.5 + dwell 1 +
-    # insert 2.5, plus the repeated examination and insertion segments after a re-plan.
-    assert m.exec_s >= 3 * 6.0
-
-
-def test_belief_book_deletes_inserted_columns_and_rules_out_mistakes():
-    obs = Observation(
-        [{"id": "0"}, {"id": "1"}],
-        ["0", "1"],
-        list(SHAPES),
-        np.array([[0.9, 0.2, 0.3], [0.1, 0.5, 0.7]]),
-    )
-    book = BeliefBook(
-        inserted_shapes=["triangle"],
-        ruled_out={"1": ["hexagon"]},
-        examined={"0": {"triangle": 0.1, "octagram": 0.9, "hexagon": 0.2}},
-    )
-    blobs, S = book.similarity(obs)
-    assert S["cols"] == ["octagram", "hexagon"]
-    data = np.array(S["data"]).reshape(2, 2)
-    assert data[0].tolist() == [0.9, 0.2]  # examined row wins over the ceiling's
-    assert data[1, 1] == pytest.approx(RULED_OUT)
-    assert [b["id"] for b in blobs] == ["0", "1"]
+    def sees(self, joints, spot):
+        return not (np.allclose(joints["picker"], 0.2) and np.allclose(spot, self.SPOT))
 
 
 class Recorder(RunObserver):
@@ -205,30 +243,130 @@ class Recorder(RunObserver):
         self.calls.append(("piece", blob, event))
 
     def finished(self, metrics):
-        self.calls.append(("finished", metrics["inserted"]))
+        self.calls.append(("finished", metrics))
+
+
+def _run(strategy, examine, world=None, **kw):
+    w = world or FakeWorld()
+    planner = FakePlanner(w, examine, kw.pop("geometry", None))
+    events: List[tuple] = []
+    ex = Executive(
+        w,
+        w,
+        planner,
+        realise=None,
+        progress=lambda ph, piece, msg, m: events.append((ph, piece, msg)),
+        **kw,
+    )
+    return ex.run("fake", strategy, 0), w, events
+
+
+def test_believing_the_ceiling_makes_mistakes_then_recovers():
+    res, w, events = _run("A", examine=False)
+    m = res.metrics
+    assert res.solved, res.reason
+    assert m.completed and m.error == ""
+    assert m.inserted == m.pieces == 3 and sorted(w.inserted) == ["0", "1", "2"]
+    assert w.mistakes >= 1  # blob 1 is tried in the hexagon cavity first
+    assert m.mistakes is None  # the executive cannot tell a mistake from a misfit
+    assert m.replans is None  # automata have no planner to re-plan
+    assert any("on the table again" in msg for _, _, msg in events)
+
+
+def test_examining_replaces_mistakes_by_replans():
+    res, w, _ = _run("D", examine=True)
+    m = res.metrics
+    assert res.solved, res.reason
+    assert w.mistakes == 0
+    assert m.replans >= 1
+    assert len(res.replan_times) == m.replans
+
+
+def test_exec_s_is_the_clock_from_the_start_to_the_end_of_the_run():
+    res, w, _ = _run("D", examine=True)
+    assert res.metrics.exec_s == pytest.approx(w.t - 100.0)
+    # 3 pieces, each pick 2 + 0.5, dwell 1, insert 2 + 0.5, plus a repeated examination's
+    # insertion after its re-plan.
+    assert res.metrics.exec_s >= 3 * 6.0
+
+
+def test_the_dwell_is_a_trajectory_that_holds_the_picker_still():
+    _, w, _ = _run("D", examine=True)
+    holds = [t for t in w.trajectories if t.start == t.end and t.duration == 1.0]
+    assert holds and all(t.joint_names == PICKER for t in holds)
+    t = hold((0.1,) * 7, 2.0)
+    assert t.duration == 2.0 and t.start == t.end == (0.1,) * 7
+    assert all(v == 0.0 for p in t.points for v in p.velocities)
+
+
+def test_a_piece_that_did_not_fit_is_seen_again_and_examined():
+    # Blob 0 (the triangle, certain from the ceiling) is misaligned at its first release.
+    res, w, events = _run("C", examine=True, world=FakeWorld(misalign={"0"}, pieces=["0"]))
+    assert res.solved, res.reason
+    assert w.mistakes == 0 and w.inserted == ["0"]
+    assert res.metrics.inserted == 1 and res.metrics.replans == 1
+    assert "examine(0" not in res.plans[0]
+    again = [e for e in events if e[0] == "replan" and "on the table again" in e[2]]
+    assert again and again[0][1] == "0"
+    # Next time it is planned, blob 0 must be examined (and then it fits).
+    later = [s for s in res.plans if "examine(0" in s]
+    assert later, res.plans
+
+
+def test_a_piece_that_fell_back_where_an_arm_hides_it_is_found_from_home():
+    # Blob 0 is misaligned at its first release and falls back where an arm hides it: it is taken
+    # as in until, nothing else left, the arms go home and the camera sees it again.
+    w = FakeWorld(misalign={"0"})
+    w.view = ShadowView()
+    res, w, events = _run("D", examine=True, world=w, geometry=FakeGeometry())
+    assert res.solved, res.reason
+    assert res.metrics.inserted == 3 and sorted(w.inserted) == ["0", "1", "2"]
+    text = [f"{e[1]}: {e[2]}" for e in events]
+    hidden = [i for i, t in enumerate(text) if t.startswith("0: ") and "spot is hidden" in t]
+    back = [i for i, t in enumerate(text) if t.startswith("0: ") and "on the table again" in t]
+    home = [i for i, t in enumerate(text) if "looking from home" in t]
+    assert len(hidden) == 2 and len(back) == 1 and len(home) == 2, text
+    assert hidden[0] < home[0] < back[0] < hidden[1] < home[1]
+    # While it was taken as in, the count said so; found again, it was taken back (the other two
+    # went in meanwhile, so it is the third again).
+    assert "(1/3)" in text[hidden[0]] and "(3/3)" in text[hidden[1]]
+    assert any("0: piece 0 did go in" in t for t in text[home[1] :]), text
+
+
+def test_a_piece_taken_as_in_is_confirmed_once_the_arms_uncover_its_spot():
+    w = FakeWorld()
+    w.view = InsertShadowView()
+    res, w, events = _run("D", examine=True, world=w, geometry=FakeGeometry())
+    assert res.solved, res.reason
+    text = [f"{e[1]}: {e[2]}" for e in events]
+    hidden = next(i for i, t in enumerate(text) if t.startswith("0: ") and "spot is hidden" in t)
+    seen = next(i for i, t in enumerate(text) if t.startswith("0: piece 0 did go in"))
+    # Confirmed between two steps of the next plan, before that plan's piece is released; no look
+    # from home was needed.
+    next_release = next(i for i, t in enumerate(text) if i > hidden and "released" in t)
+    assert hidden < seen < next_release, text
+    assert not any("looking from home" in t for t in text)
 
 
 def test_observers_hear_every_event_in_order():
-    w = FakeWorld()
     rec = Recorder()
-    ex = Executive(w, w, FakePlanner(w, examine=True), realise=None, observers=[rec])
-    res = ex.run("fake", "D", 0)
+    res, w, _ = _run("D", examine=True, observers=[rec])
     assert res.solved, res.reason
     names = [c[0] for c in rec.calls]
     assert names[0] == "observed" and names[-1] == "finished"
-    assert rec.calls[-1] == ("finished", 3)
-    assert names.count("step_started") == names.count("step_finished")
-    # Every step that starts finishes before the next starts.
+    final = rec.calls[-1][1]
+    assert final["inserted"] == 3 and final["completed"] is True and final["mistakes"] is None
     opened = 0
     for c in rec.calls:
         opened += {"step_started": 1, "step_finished": -1}.get(c[0], 0)
-        assert opened in (0, 1)
-    events = {(c[1], c[2]) for c in rec.calls if c[0] == "piece"}
+        assert opened in (0, 1)  # every step that starts finishes before the next starts
+    events = [(c[1], c[2]) for c in rec.calls if c[0] == "piece"]
     for blob in ("0", "1", "2"):
-        assert {(blob, "picked"), (blob, "examined"), (blob, "inserted")} <= events
+        mine = [e for b, e in events if b == blob]
+        assert mine.index("picked") < mine.index("released") < mine.index("inserted")
+        assert "examined" in mine
     # A failed examination ends its step not ok, and the plan with it.
     assert ("step_finished", "examine", False) in rec.calls
-    assert names.index("planned") > names.index("observed")
 
 
 def test_an_unknown_segment_kind_stops_the_run_with_a_reason():
@@ -243,6 +381,65 @@ def test_an_unknown_segment_kind_stops_the_run_with_a_reason():
 
     planner.plan_next = odd_plan
     res = Executive(w, w, planner, realise=None).run("fake", "D", 0)
-    assert not res.solved
-    assert "unknown segment kind 'teleport'" in res.reason
+    assert not res.solved and not res.metrics.completed
+    assert "unknown segment kind 'teleport'" in res.reason == res.metrics.error
     assert res.metrics.inserted == 0
+
+
+def test_belief_book_deletes_inserted_columns_and_doubts_failed_releases():
+    obs = Observation(
+        [{"id": "0"}, {"id": "1"}],
+        ["0", "1"],
+        list(SHAPES),
+        np.array([[0.9, 0.2, 0.3], [0.1, 0.5, 0.7]]),
+    )
+    book = BeliefBook(examined={"0": {"triangle": 0.1, "octagram": 0.9, "hexagon": 0.2}})
+    book.went_in("9", "triangle")
+    book.did_not_go_in("1", "hexagon")
+    blobs, S = book.similarity(obs)
+    assert S["cols"] == ["octagram", "hexagon"]
+    data = np.array(S["data"]).reshape(2, 2)
+    assert data[0].tolist() == [0.9, 0.2]  # examined row wins over the ceiling's
+    assert data[1, 1] == pytest.approx(0.7 * DOUBT)
+    assert book.misfits == ["1"]
+    book.did_not_go_in("1", "hexagon")
+    _, S = book.similarity(obs)
+    assert S["data"][3] == pytest.approx(0.7 * DOUBT**2)
+    assert [b["id"] for b in blobs] == ["0", "1"]
+    # A close look made after the failed releases is believed as it is.
+    book.examined["1"] = {"octagram": 0.2, "hexagon": 0.9}
+    _, S = book.similarity(obs)
+    assert S["data"][3] == pytest.approx(0.9)
+
+
+class SpotView:
+    """Sees everything but the spots listed in ``hidden``."""
+
+    def __init__(self):
+        self.hidden = set()
+
+    def __call__(self, spot):
+        return tuple(spot) not in self.hidden
+
+
+def test_release_watch_verdicts():
+    view = SpotView()
+    watch = ReleaseWatch()
+    watch.saw([("1", (0.1, 0.2, 0.7)), ("2", (0.3, 0.2, 0.7)), ("3", (0.5, 0.2, 0.7))])
+    view.hidden = {(0.3, 0.2, 0.7), (0.5, 0.2, 0.7)}
+    for blob, shape in (("1", "circle"), ("2", "square"), ("3", "cross")):
+        watch.released(blob, shape)
+    # 1's spot is in view and empty: in; 2 and 3 lie where an arm hides them: taken as in.
+    assert watch.settle(["9"], view) == [
+        ("1", "circle", "in"),
+        ("2", "square", "in?"),
+        ("3", "cross", "in?"),
+    ]
+    assert watch.settle(["9"], view) == []  # still hidden: nothing new
+    view.hidden = set()
+    # The spots come into view: 2 is gone (confirmed), 3 is on the table after all.
+    assert watch.settle(["3", "9"], view) == [("2", "square", "confirmed"), ("3", "cross", "back")]
+    assert not watch.pending and not watch.provisional
+    watch.released("3", "cross")
+    view.hidden = {(0.5, 0.2, 0.7)}
+    assert watch.settle(["9"], lambda spot: True) == [("3", "cross", "in")]

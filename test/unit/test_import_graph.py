@@ -51,9 +51,7 @@ NO_SIM_NODES = (
 SHARED_ORDER = ("__init__", "config", "transforms", "wam", "profiles", "kinematics")
 
 #: (importing module, imported part) -> who removes it. Shrinks to nothing.
-KNOWN_EXCEPTIONS = {
-    ("dual_arm_htn.ros.executive_node", "sim"): "executive: pictures and the kit from sim",
-}
+KNOWN_EXCEPTIONS: dict = {}
 
 
 def _part(module: str) -> str:

@@ -9,16 +9,10 @@ import pytest
 from dual_arm_htn.executive import inhand
 from dual_arm_htn.htn.geometry import Pose
 from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
+from dual_arm_htn.perception.close_view import close_view_yaw, wrap_period
 
 PICKER = tuple(f"picker_joint_{i}" for i in range(1, 8))
 BOTH = PICKER + tuple(f"catcher_joint_{i}" for i in range(1, 8))
-
-
-def test_wrap_to_the_symmetry_takes_the_smallest_equivalent():
-    p = math.radians(60)
-    assert inhand.wrap_period(math.radians(50), p) == pytest.approx(math.radians(-10))
-    assert inhand.wrap_period(math.radians(-70), p) == pytest.approx(math.radians(-10))
-    assert inhand.wrap_period(math.radians(20), p) == pytest.approx(math.radians(20))
 
 
 def test_correction_skips_small_caps_large_and_keeps_joint_7_in_its_limits():
@@ -45,17 +39,6 @@ def test_wrist_turn_respects_the_joint_limits_and_moves_only_joint_7():
     assert np.abs(v).max() <= 1.0 + 1e-9 and v[-1] == 0.0
     times = np.array([p.time_from_start for p in t.points])
     assert np.all(np.diff(times) > 0) and np.abs(np.diff(v) / np.diff(times)).max() <= 1.0 + 1e-6
-
-
-def test_mirror_symmetric_direct_match_is_converted_to_the_mirrored_yaw():
-    from dual_arm_htn.config import load_puzzle
-
-    tri = load_puzzle().shapes["triangle"]  # vertex up: its mirror over x is itself turned 60 deg
-    y = inhand.mirrored_view_yaw(math.radians(100), False, tri.polygon, tri.symmetry)
-    assert math.degrees(y) == pytest.approx(40.0, abs=0.5)
-    assert inhand.mirrored_view_yaw(0.3, True, tri.polygon, tri.symmetry) == 0.3
-    trap = load_puzzle().shapes["trapezoid"]  # symmetric about y only, symmetry 1: same idea
-    assert math.isfinite(inhand.mirrored_view_yaw(0.3, False, trap.polygon, trap.symmetry))
 
 
 def _traj(names, q7s):
@@ -228,14 +211,12 @@ def _grasp_off_examine_insert(w, perceiver, pid, off_deg, correct):
     T = w.tool_pose("picker")
     res = perceiver.examine(*_frame(w), blob.id)
     assert res.shapes[int(np.argmax(res.similarity))] == shape
-    view = inhand.close_view_yaw(res, w.puzzle)
+    view = close_view_yaw(res, w.puzzle)
     # The planner assumed the piece aligned with the tool (it grasped it as the ceiling saw it).
     measured = inhand.measured_inhand_yaw(math.atan2(T[1, 0], T[0, 0]), view)
     corr = inhand.correction(0.0, measured, w.puzzle.shapes[shape].symmetry)
     # The close view measures the in-hand error the grasp really made (-off: tool ahead of piece).
-    assert math.degrees(inhand.wrap_period(measured, math.radians(60))) == pytest.approx(
-        -off_deg, abs=3.0
-    )
+    assert math.degrees(wrap_period(measured, math.radians(60))) == pytest.approx(-off_deg, abs=3.0)
     d = corr.delta if correct else 0.0
     if d:
         ok, err, _ = w.execute(J, _points(inhand.wrist_turn(J, w.joint_positions("picker"), d)))

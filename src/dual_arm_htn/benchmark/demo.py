@@ -1,8 +1,9 @@
 """``make demo``: the whole system on ``s1_five_pieces`` with strategy F, headless.
 
 Prints one progress line per event (one per piece at least) and the metrics JSON as its last line;
-leaves in the output folder ``scene_before.png``, ``scene_after.png``, ``perception.png``,
-``plan.txt`` (the decomposition trees), ``metrics.json`` and the launch log.
+leaves in the output folder ``perception.png``, ``plan.txt`` (the decomposition trees),
+``metrics.json``, the launch log and the simulator referee's ``scene_before.png`` and
+``scene_after.png``.
 """
 
 from __future__ import annotations
@@ -40,4 +41,4 @@ def main(argv=None) -> int:
         print(f"demo: {e}", file=sys.stderr)
         return 1
     print(json.dumps(metrics), flush=True)
-    return 0 if metrics["inserted"] == metrics["pieces"] else 1
+    return 0 if metrics.get("completed") else 1

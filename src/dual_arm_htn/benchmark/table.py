@@ -15,9 +15,10 @@ from pathlib import Path
 from typing import Dict, List
 
 from dual_arm_htn.benchmark.runs import RunFailed, run_system
+from dual_arm_htn.htn.registry import LETTERS
 
 EXPERIMENT = {
-    "s1_five_pieces": "ABCDEF",
+    "s1_five_pieces": LETTERS,
     "s2_ten_pieces": "ABCDF",
     "s3_push_required": "DF",
 }

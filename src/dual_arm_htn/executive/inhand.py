@@ -39,6 +39,8 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
+from dual_arm_htn.perception.close_view import wrap_period
+from dual_arm_htn.perception.xor import symmetry_period
 from dual_arm_htn.profiles import trapezoidal_profile
 from dual_arm_htn.transforms import yaw_of_quat
 
@@ -81,18 +83,6 @@ class Correction:
     error: float
     applied: bool
     note: str
-
-
-def symmetry_period(symmetry: int) -> float:
-    """Rotation period (rad) of a shape of this symmetry order; 0 for a circle (any rotation)."""
-    return 0.0 if symmetry <= 0 else 2.0 * math.pi / symmetry
-
-
-def wrap_period(a: float, period: float) -> float:
-    """The equivalent of ``a`` modulo ``period`` of smallest magnitude, in [-period/2, period/2)."""
-    if period <= 0:
-        return 0.0
-    return (a + period / 2.0) % period - period / 2.0
 
 
 def assumed_inhand_yaw(piece_yaw: float, grasp_tool_yaw: float) -> float:
@@ -200,48 +190,6 @@ def wrist_turn(
         vi[j] = sign * v
         pts.append(TrajectoryPoint(tuple(qi.tolist()), tuple(vi.tolist()), float(t)))
     return Trajectory(names, tuple(pts))
-
-
-def mirrored_view_yaw(yaw: float, mirrored: bool, polygon: np.ndarray, symmetry: int) -> float:
-    """The close view's yaw in the mirrored convention of srv/Examine.srv.
-
-    The close view's match may take the direct footprint for a mirror-symmetric shape (same outline):
-    ``Rz(y) p`` then equals ``Rz(y - t) M p`` where ``M p = Rz(t) p`` (as sets) for the footprint's
-    mirror image; ``t`` is found on the polygon's vertices. Returns ``yaw`` when ``mirrored``, NaN when
-    the shape is not mirror-symmetric (a direct match cannot come from a base face).
-    """
-    if mirrored or symmetry == 0:
-        return float(yaw)
-    p = np.asarray(polygon, dtype=float)
-    m = p * np.array([1.0, -1.0])
-    scale = float(np.max(np.linalg.norm(p, axis=1)))
-    best_t, best_d = 0.0, math.inf
-    for t in np.radians(np.arange(0.0, 360.0, 0.25)):
-        c, s = math.cos(t), math.sin(t)
-        r = p @ np.array([[c, s], [-s, c]])
-        d = float(np.max(np.min(np.linalg.norm(m[:, None, :] - r[None, :, :], axis=2), axis=1)))
-        if d < best_d:
-            best_t, best_d = float(t), d
-    if best_d > 0.02 * scale:
-        return float("nan")
-    return float(wrap_period(yaw - best_t, symmetry_period(symmetry)) % symmetry_period(symmetry))
-
-
-def close_view_yaw(result, puzzle) -> float:
-    """srv/Examine.srv ``yaw`` of a perception ExamineResult: the mirrored-footprint yaw of its best
-    shape (NaN when unknown).
-
-    :param result: :class:`~dual_arm_htn.perception.perceiver.ExamineResult`.
-    :param puzzle: the :class:`~dual_arm_htn.config.Puzzle` (footprints and symmetries).
-    """
-    if len(result.shapes) == 0:
-        return float("nan")
-    best = result.shapes[int(np.argmax(result.similarity))]
-    m = result.blob.matches.get(best)
-    if m is None:
-        return float("nan")
-    shape = puzzle.shapes[best]
-    return mirrored_view_yaw(m.yaw, m.mirrored, shape.polygon, shape.symmetry)
 
 
 def correct_plan(

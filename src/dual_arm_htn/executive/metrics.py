@@ -1,8 +1,11 @@
 """One run's metrics and result (no ROS).
 
 The metrics object has the keys of the system's metrics line, in its order: ``plan_s`` the wall
-seconds spent computing plans and motions, ``exec_s`` the simulated seconds of execution,
-``total_s = plan_s + exec_s`` as in the paper's Table I.
+seconds spent computing plans and motions, ``exec_s`` the simulated seconds that passed from the
+run's start to its end (thinking costs no simulated time), ``total_s = plan_s + exec_s`` as in the
+paper's Table I. ``mistakes`` (releases at another shape's cavity) is null: no robot knows that, the
+simulator's referee fills it in once the run is over. ``completed`` is true only when every piece
+went in; ``error`` says why a run stopped ("" when it completed).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ class Metrics:
     """One run's metrics (the system's metrics line).
 
     :ivar replans: re-plans counted as the paper's §VI defines them (None for A and B).
+    :ivar mistakes: None (the executive cannot tell a mistake from a piece that did not fit).
     """
 
     scenario: str
@@ -25,9 +29,11 @@ class Metrics:
     plan_s: float = 0.0
     exec_s: float = 0.0
     replans: Optional[int] = 0
-    mistakes: int = 0
+    mistakes: Optional[int] = None
     inserted: int = 0
     pieces: int = 0
+    completed: bool = False
+    error: str = ""
     wall_s: float = 0.0
 
     @property
@@ -48,6 +54,8 @@ class Metrics:
             "mistakes": self.mistakes,
             "inserted": self.inserted,
             "pieces": self.pieces,
+            "completed": self.completed,
+            "error": self.error,
             "wall_s": round(self.wall_s, 2),
         }
 

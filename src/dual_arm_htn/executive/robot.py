@@ -1,5 +1,11 @@
 """The robot and the perception as the executive drives them (no ROS): small interfaces that the
-ROS clients (:mod:`dual_arm_htn.ros.executive_node`) and the fakes of the unit tests implement."""
+ROS clients (:mod:`dual_arm_htn.ros.executive_node`) and the fakes of the unit tests implement.
+
+They are what a real cell offers, nothing more: the arms' joint states and trajectory controllers,
+a gripper that says whether it closed on something, the camera through perception, and the clock.
+Whether a release inserted a piece is not something the gripper knows: the executive sees it at
+the next observation.
+"""
 
 from __future__ import annotations
 
@@ -12,38 +18,33 @@ from dual_arm_htn.perception.book import Observation
 
 @dataclass
 class GripperOutcome:
-    """What the gripper reported.
+    """What the gripper reported (as control_msgs/GripperCommand's result says it).
 
     :param success: the command ran.
     :param error: why not.
-    :param held: the piece held afterwards ("" none).
-    :param inserted: the piece a release inserted ("" none).
-    :param mistake: the release was at a cavity of another shape.
-    :param duration: simulated seconds the command took.
+    :param holding: after a close: the fingers stalled on something (a piece is held).
     """
 
     success: bool
     error: str = ""
-    held: str = ""
-    inserted: str = ""
-    mistake: bool = False
-    duration: float = 0.0
+    holding: bool = False
 
 
 class Robot(Protocol):
-    """The two arms and the picker's gripper."""
+    """The two arms, the picker's gripper and the clock."""
+
+    def now(self) -> float:
+        """The robot's (simulated) time, s."""
 
     def joints(self) -> Dict[str, Tuple[float, ...]]:
         """arm -> current 7 joint values (rad)."""
 
-    def execute(self, trajectory: Trajectory) -> Tuple[bool, str, float]:
-        """Follow a trajectory: (success, error, simulated seconds)."""
+    def execute(self, trajectory: Trajectory) -> Tuple[bool, str]:
+        """Follow a trajectory of one arm (7 joints) or both (14, picker first, the two arms
+        started together): (success, error)."""
 
     def gripper(self, command: str) -> GripperOutcome:
         """Open or close the picker's gripper."""
-
-    def dwell(self, seconds: float) -> Tuple[bool, str]:
-        """Hold still for ``seconds`` of simulated time."""
 
 
 class Perception(Protocol):
@@ -51,6 +52,10 @@ class Perception(Protocol):
 
     def observe(self) -> Observation:
         """The ceiling view: blobs and S over all shapes of the colours seen."""
+
+    def in_view(self, spot: Tuple[float, float, float]) -> bool:
+        """Whether the last observation's view shows the table at ``spot`` (world xyz, m): no arm
+        stands between the camera and it."""
 
     def examine(self, blob: str) -> Tuple[Dict[str, float], float]:
         """The close view of the held blob: shape -> similarity over its colour's shapes, and the

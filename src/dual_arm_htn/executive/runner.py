@@ -31,13 +31,12 @@ from dual_arm_htn.config import load_puzzle, load_world
 from dual_arm_htn.executive import inhand
 from dual_arm_htn.executive.metrics import Metrics, RunResult
 from dual_arm_htn.executive.observer import RunObserver
+from dual_arm_htn.executive.releases import ReleaseWatch
 from dual_arm_htn.executive.segments import Outcome, PlanContext, SegmentHandlers
+from dual_arm_htn.htn import registry
 from dual_arm_htn.htn.plan import Plan
-from dual_arm_htn.htn.state import State
-from dual_arm_htn.perception.book import BeliefBook, Observation
-
-#: Strategies without a symbolic planner: their re-plans are not counted (paper Table I: "-").
-AUTOMATA = ("A", "B")
+from dual_arm_htn.htn.state import HOME_TOLERANCE, State
+from dual_arm_htn.perception.book import BeliefBook, Observation, blob_id
 
 
 class Executive:
@@ -73,13 +72,22 @@ class Executive:
         arms = load_world()["arms"]
         self._home = tuple(arms["picker"]["home"]) + tuple(arms["catcher"]["home"])
         self._symmetry = lambda s: shapes[s].symmetry if s in shapes else 0
+        #: The robot's clock when the current run started (s), and the run's metrics so far.
+        self.start_time: Optional[float] = None
+        self.metrics: Optional[Metrics] = None
         self.segments = SegmentHandlers(
-            robot, perception, planner, self.progress, self._notify, self._symmetry
+            robot, perception, planner, self._progress, self._notify, self._symmetry
         )
 
     def _notify(self, method: str, *args) -> None:
         for o in self.observers:
             getattr(o, method)(*args)
+
+    def _progress(self, phase: str, piece: str, message: str, m: Metrics) -> None:
+        """Bring exec_s up to the clock, then report."""
+        if self.start_time is not None:
+            m.exec_s = self.robot.now() - self.start_time
+        self.progress(phase, piece, message, m)
 
     # ---- the loop --------------------------------------------------------------------------------
     def run(
@@ -87,16 +95,24 @@ class Executive:
     ) -> RunResult:
         """Solve the puzzle with ``strategy`` ("A".."F"); returns the metrics and why it stopped.
 
+        The metrics being filled are :attr:`metrics` while the run goes on (a caller whose robot
+        failed under it can still write them).
+
         :param in_play: the shapes of the kit (None: every shape of the colours seen).
         """
         wall0 = time.perf_counter()
-        m = Metrics(scenario, strategy, seed, replans=None if strategy in AUTOMATA else 0)
+        self.start_time = self.robot.now()
+        # An automaton has no symbolic planner: its re-plans are not counted (paper Table I: "-").
+        automaton = registry.get(strategy).automaton
+        m = Metrics(scenario, strategy, seed, replans=None if automaton else 0)
+        self.metrics = m
         book = BeliefBook(in_play=list(in_play) if in_play is not None else None)
+        self._watch = ReleaseWatch()
         rng = random.Random(seed)
         result = RunResult(m, False, "")
         obs = self.perception.observe()
         m.pieces = len(obs.rows)
-        self.progress("observe", "", f"{m.pieces} pieces on the table", m)
+        self._progress("observe", "", f"{m.pieces} pieces on the table", m)
         holding: Optional[str] = None
         rounds = 0
         while True:
@@ -105,14 +121,13 @@ class Executive:
                 result.reason = f"stopped after {self.max_rounds} rounds"
                 break
             if holding is None:
-                obs = self.perception.observe()
-                if len(obs.rows) < m.pieces - m.inserted and self._clear_view(
-                    m, obs, book, strategy
-                ):
-                    # Fewer pieces than there must be: the arms hide some; look again from home.
-                    obs = self.perception.observe()
+                obs = self._look(m, book, strategy)
             blobs, S = book.similarity(obs, holding)
             self._notify("observed", obs, (S["rows"], S["cols"], _matrix(S)))
+            if not S["rows"] and self._watch.provisional:
+                obs = self._confirm_from_home(m, book, strategy)
+                blobs, S = book.similarity(obs, holding)
+                self._notify("observed", obs, (S["rows"], S["cols"], _matrix(S)))
             if not S["rows"]:
                 result.solved = m.inserted == m.pieces
                 result.reason = (
@@ -141,12 +156,12 @@ class Executive:
             result.trees.append(plan.tree)
             if not plan.success:
                 result.reason = f"htn_planner: no plan: {plan.error}"
-                self.progress("failed", "", result.reason, m)
+                self._progress("failed", "", result.reason, m)
                 break
             result.plans.append(plan.text())
             self._notify("planned", plan)
             piece = plan.order[0] if plan.order else ""
-            self.progress(
+            self._progress(
                 "plan",
                 piece,
                 f"plan {', '.join(plan.order)}: {len(plan.steps)} steps, "
@@ -157,22 +172,96 @@ class Executive:
             holding = outcome.holding
             if outcome.kind == "error":
                 result.reason = outcome.message
-                self.progress("failed", piece, outcome.message, m)
+                self._progress("failed", piece, outcome.message, m)
                 break
             if outcome.kind == "look":
-                self.progress("observe", piece, outcome.message, m)
+                self._progress("observe", piece, outcome.message, m)
                 continue
-            if outcome.kind in ("replan", "mistake"):
-                if m.replans is not None:
-                    m.replans += 1
-                self.progress("replan", piece, outcome.message, m)
+            if outcome.kind == "replan":
+                self._replanned(m, piece, outcome.message)
                 continue
-            self.progress(
-                "done" if m.inserted == m.pieces else "execute", piece, outcome.message, m
-            )
+            self._progress("execute", piece, outcome.message, m)
         m.wall_s = time.perf_counter() - wall0
+        m.exec_s = self.robot.now() - self.start_time
+        m.completed = result.solved
+        m.error = "" if result.solved else result.reason
         self._notify("finished", m.as_dict())
         return result
+
+    def _replanned(self, m: Metrics, piece: str, why: str) -> None:
+        if m.replans is not None:
+            m.replans += 1
+        self._progress("replan", piece, why, m)
+
+    # ---- looking -----------------------------------------------------------------------------------
+    def _look(self, m: Metrics, book: BeliefBook, strategy: str) -> Observation:
+        """Observe the table, and learn from it what became of the pieces released at the sphere
+        (:mod:`~dual_arm_htn.executive.releases`).
+
+        The arms may hide pieces from the ceiling camera: when fewer pieces are seen than there
+        must be, the arms go home (out of the view) and the camera looks again.
+        """
+        obs = self.perception.observe()
+        self._settle(obs, m, book)
+        if len(obs.rows) < m.pieces - m.inserted:
+            moved = self._clear_view(m, obs, book, strategy)
+            if moved:
+                obs = self.perception.observe()
+            if moved or self._at_home():
+                self._settle(obs, m, book, in_view=True)
+        self._watch.saw((blob_id(b), _position(b)) for b in obs.blobs)
+        return obs
+
+    def _confirm_from_home(self, m: Metrics, book: BeliefBook, strategy: str) -> Observation:
+        """Nothing left on the table, but a piece taken as in lay where an arm hid it: look from
+        home (if the arms cannot go there, nothing seen is all there is)."""
+        self._progress("observe", "", "a released piece's spot was hidden: looking from home", m)
+        obs = self.perception.observe()
+        if self._clear_view(m, obs, book, strategy):
+            obs = self.perception.observe()
+        self._settle(obs, m, book, in_view=True)
+        self._watch.saw((blob_id(b), _position(b)) for b in obs.blobs)
+        return obs
+
+    def _peek(self, ctx: PlanContext) -> None:
+        """Between two steps, look for the pieces taken as in: the arms have moved, the spots they
+        hid may be in view now (a look costs no robot time)."""
+        obs = self.perception.observe()
+        self._settle(obs, ctx.metrics, ctx.book)
+
+    def _settle(self, obs: Observation, m: Metrics, book: BeliefBook, in_view: bool = False):
+        """Book the verdicts a view gives on the released pieces."""
+        if not (self._watch.pending or self._watch.provisional):
+            return
+        sees = (lambda spot: True) if in_view else self.perception.in_view
+        for blob, shape, verdict in self._watch.settle(obs.rows, sees):
+            if verdict in ("out", "back"):
+                if verdict == "back":
+                    m.inserted -= 1
+                    book.took_out(shape)
+                book.did_not_go_in(blob, shape)
+                self._notify("piece", blob, "misfit")
+                self._replanned(
+                    m, blob, f"piece {blob} is on the table again: it did not go in as {shape}"
+                )
+            elif verdict in ("in", "in?"):
+                book.went_in(blob, shape)
+                m.inserted += 1
+                self._notify("piece", blob, "inserted")
+                hidden = " (its spot is hidden: it is looked for again)" if verdict == "in?" else ""
+                self._progress(
+                    "done" if m.inserted == m.pieces and verdict == "in" else "execute",
+                    blob,
+                    f"piece {blob} went in as {shape} ({m.inserted}/{m.pieces}){hidden}",
+                    m,
+                )
+            else:
+                self._progress("execute", blob, f"piece {blob} did go in: its spot is clear", m)
+
+    def _at_home(self) -> bool:
+        q = self.robot.joints()
+        start = tuple(q["picker"]) + tuple(q["catcher"])
+        return max(abs(a - b) for a, b in zip(start, self._home)) < HOME_TOLERANCE
 
     def _clear_view(self, m: Metrics, obs: Observation, book: BeliefBook, strategy: str) -> bool:
         """Move both arms home (they may hide pieces from the ceiling camera); True when they moved."""
@@ -191,19 +280,18 @@ class Executive:
             # Nothing plannable in view (the arms may hide the last pieces): an empty table and
             # gripper for the way home.
             self.planner.geometry.update_scene([])
+        if self._at_home():
+            return False
         q = self.robot.joints()
         start = tuple(q["picker"]) + tuple(q["catcher"])
-        if max(abs(a - b) for a, b in zip(start, self._home)) < 0.02:
-            return False
         t0 = time.perf_counter()
         res = self.planner.geometry.plan("both", start, goal=self._home)
         m.plan_s += time.perf_counter() - t0
         if not res.success:
-            self.progress("observe", "", f"cannot clear the camera's view: {res.error}", m)
+            self._progress("observe", "", f"cannot clear the camera's view: {res.error}", m)
             return False
-        ok, err, dur = self.robot.execute(res.trajectory)
-        m.exec_s += dur
-        self.progress(
+        ok, err = self.robot.execute(res.trajectory)
+        self._progress(
             "observe",
             "",
             "arms home to clear the camera's view" if ok else f"clearing the view failed: {err}",
@@ -214,6 +302,15 @@ class Executive:
     # ---- executing one plan ------------------------------------------------------------------------
     def _execute(self, plan: Plan, state: State, book: BeliefBook, m: Metrics) -> Outcome:
         ctx = PlanContext(plan, state, book, m, state.holding)
+        try:
+            return self._run_plan(ctx)
+        finally:
+            # Whatever ended the plan, the pieces it let go at the sphere are looked for next.
+            for blob, shape in ctx.released:
+                self._watch.released(blob, shape)
+
+    def _run_plan(self, ctx: PlanContext) -> Outcome:
+        plan, book = ctx.plan, ctx.book
         if ctx.holding is not None and ctx.holding in book.in_hand:
             out = self._correct_held(ctx)
             if out is not None:
@@ -224,14 +321,15 @@ class Executive:
             self._notify("step_finished", plan, index, out is None)
             if out is not None:
                 return out
+            if self._watch.provisional:
+                self._peek(ctx)
             if step.op == "push":
                 self._notify("piece", step.piece, "pushed")
                 # The plan predicted where the push leaves the piece; the world decides. Look again
                 # before grasping (a planned observation, not a re-plan).
                 return Outcome("look", f"pushed {step.piece}: observe again", ctx.holding)
-        return Outcome(
-            "done", f"piece {', '.join(plan.order)} done ({m.inserted}/{m.pieces})", ctx.holding
-        )
+        let_go = ", ".join(f"{blob} at the {shape} cavity" for blob, shape in ctx.released)
+        return Outcome("done", f"released {let_go or 'nothing'}", ctx.holding)
 
     def _run_step(self, ctx: PlanContext, step) -> Optional[Outcome]:
         """Realise a symbolic step (A-C), then run its segments in order."""
@@ -265,7 +363,7 @@ class Executive:
         )
         failed = self.segments.turn_wrist(ctx, turn, held)
         if failed is None:
-            self.progress(
+            self._progress(
                 "examine", held, f"held {held} as {shape or '?'}: {corr.note}", ctx.metrics
             )
         return failed
@@ -274,3 +372,9 @@ class Executive:
 def _matrix(S: dict):
     """A LabeledMatrix-like dict's data as a rows x cols array."""
     return np.asarray(S["data"], dtype=float).reshape(len(S["rows"]), len(S["cols"]))
+
+
+def _position(blob) -> tuple:
+    """A blob's (x, y, z) from a dict or a Blob message."""
+    p = blob["position"] if isinstance(blob, dict) else blob.position
+    return tuple(p) if isinstance(p, (tuple, list)) else (p.x, p.y, p.z)

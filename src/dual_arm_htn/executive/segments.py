@@ -4,25 +4,29 @@ A plan's steps carry their motions as segments (:class:`~dual_arm_htn.htn.plan.S
 trajectory, a gripper command, a dwell or an examination. :class:`SegmentHandlers` runs one segment
 with the handler of its kind; a handler returns None to go on with the plan, or the
 :class:`Outcome` that ends it (a re-plan, an error).
+
+A release at the sphere is booked in :attr:`PlanContext.released`: whether the piece went in is
+seen at the next observation (:class:`~dual_arm_htn.executive.runner.Executive`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Callable, Optional
+from dataclasses import dataclass, field
+from typing import Callable, List, Optional, Tuple
 
 from dual_arm_htn.executive import inhand
 from dual_arm_htn.executive.metrics import Metrics
-from dual_arm_htn.htn.plan import Plan, Segment, Step
+from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
 from dual_arm_htn.perception.book import BeliefBook
+from dual_arm_htn.wam import joint_names
 
 
 @dataclass
 class Outcome:
     """How the execution of a plan ended.
 
-    :param kind: "done" (plan finished), "look" (observe, plan on), "replan", "mistake" or "error".
+    :param kind: "done" (plan finished), "look" (observe, plan on), "replan" or "error".
     :param message: what happened, for the progress line.
     :param holding: the blob held at the end (None: nothing).
     """
@@ -34,13 +38,17 @@ class Outcome:
 
 @dataclass
 class PlanContext:
-    """The plan being executed and what its handlers read and update."""
+    """The plan being executed and what its handlers read and update.
+
+    :ivar released: (blob, shape) of each piece let go at the sphere's cavity of ``shape``.
+    """
 
     plan: Plan
     state: object
     book: BeliefBook
     metrics: Metrics
     holding: Optional[str]
+    released: List[Tuple[str, str]] = field(default_factory=list)
 
 
 class SegmentHandlers:
@@ -85,60 +93,40 @@ class SegmentHandlers:
 
     def trajectory(self, ctx: PlanContext, step: Step, seg: Segment) -> Optional[Outcome]:
         """Follow the segment's trajectory; a failure stops the arms where they are: re-plan."""
-        ok, err, dur = self.robot.execute(seg.trajectory)
-        ctx.metrics.exec_s += dur
+        ok, err = self.robot.execute(seg.trajectory)
         if ok:
             return None
-        return Outcome("replan", f"wam_driver: {step.text()} failed: {err}", ctx.holding)
+        return Outcome("replan", f"{step.text()} failed: {err}", ctx.holding)
 
     def gripper(self, ctx: PlanContext, step: Step, seg: Segment) -> Optional[Outcome]:
-        """Open or close; book what the gripper held, inserted or got wrong."""
-        book, m = ctx.book, ctx.metrics
+        """Close (a piece is held when the fingers stall on it) or open (a piece let go at the
+        sphere is booked as released: the next look tells whether it went in)."""
         g = self.robot.gripper(seg.command)
-        m.exec_s += g.duration
         if not g.success:
-            if seg.command == "open":
-                book.in_hand.clear()
-            if seg.command == "open" and not g.held:
-                # A release that did not fit (misaligned): the piece is back on the table; observe
-                # again and plan anew.
-                book.misfits.append(step.piece)
-                self.notify("piece", step.piece, "misfit")
-                return Outcome("replan", f"wam_driver: {g.error}", None)
-            return Outcome("error", f"wam_driver: gripper {seg.command}: {g.error}", ctx.holding)
-        was_held = ctx.holding
-        # The driver names pieces by its own ids; the plan's blob is what is held.
-        ctx.holding = (step.piece or ctx.holding) if g.held else None
-        if ctx.holding is None:
-            book.in_hand.clear()  # let go: how it sat in the hand no longer matters
-            if was_held is not None:
-                self.notify("piece", was_held, "released")
-        elif was_held is None:
-            self.notify("piece", ctx.holding, "picked")
-        if g.inserted:
-            m.inserted += 1
-            shape = ctx.plan.shapes.get(g.inserted) or (step.args[1] if len(step.args) > 1 else "")
-            if shape:
-                book.inserted_shapes.append(shape)
-            book.examined.pop(g.inserted, None)
-            self.notify("piece", g.inserted, "inserted")
-        if g.mistake:
-            m.mistakes += 1
-            blob = step.piece or (step.args[0] if step.args else "")
-            shape = step.args[1] if len(step.args) > 1 else ctx.plan.shapes.get(blob, "")
-            book.ruled_out.setdefault(blob, []).append(shape)
-            return Outcome("mistake", f"mistake: piece {blob} does not fit the {shape} cavity")
-        if seg.command == "close" and not g.held:
-            return Outcome("replan", f"grasp of {step.piece} failed: nothing held", None)
+            return Outcome("error", f"gripper {seg.command}: {g.error}", ctx.holding)
+        if seg.command == "close":
+            if not g.holding:
+                return Outcome("replan", f"grasp of {step.piece} failed: nothing held", None)
+            if ctx.holding is None:
+                ctx.holding = step.piece
+                self.notify("piece", ctx.holding, "picked")
+            return None
+        held, ctx.holding = ctx.holding, None
+        ctx.book.in_hand.clear()  # let go: how it sat in the hand no longer matters
+        if held is not None:
+            self.notify("piece", held, "released")
+            if step.op == "insert":
+                shape = step.args[1] if len(step.args) > 1 else ctx.plan.shapes.get(held, "")
+                ctx.released.append((held, shape))
         return None
 
     def dwell(self, ctx: PlanContext, step: Step, seg: Segment) -> Optional[Outcome]:
-        """Let ``seg.seconds`` of simulated time pass with the robot still."""
-        ok, err = self.robot.dwell(seg.seconds)
-        ctx.metrics.exec_s += seg.seconds if ok else 0.0
+        """Let ``seg.seconds`` pass with the picker held still where it is (a trajectory of one
+        standing point: what a real cell's controller does for a still view)."""
+        ok, err = self.robot.execute(hold(self.robot.joints()["picker"], seg.seconds))
         if ok:
             return None
-        return Outcome("error", f"wam_driver: dwell: {err}", ctx.holding)
+        return Outcome("error", f"dwell: {err}", ctx.holding)
 
     def examine(self, ctx: PlanContext, step: Step, seg: Segment) -> Optional[Outcome]:
         """The close look: book its row; a shape it does not confirm means a re-plan, a confirmed
@@ -179,10 +167,17 @@ class SegmentHandlers:
         """Run an in-hand correction's wrist turn (None: nothing to do); the outcome if it failed."""
         if turn is None:
             return None
-        ok, err, dur = self.robot.execute(turn)
-        ctx.metrics.exec_s += dur
+        ok, err = self.robot.execute(turn)
         if ok:
             return None
-        return Outcome(
-            "replan", f"wam_driver: in-hand yaw correction of {blob} failed: {err}", ctx.holding
-        )
+        return Outcome("replan", f"in-hand yaw correction of {blob} failed: {err}", ctx.holding)
+
+
+def hold(q, seconds: float, arm: str = "picker") -> Trajectory:
+    """A trajectory that keeps ``arm`` at joints ``q`` for ``seconds``."""
+    still = (0.0,) * len(q)
+    q = tuple(float(v) for v in q)
+    return Trajectory(
+        joint_names(arm),
+        (TrajectoryPoint(q, still, 0.0), TrajectoryPoint(q, still, float(seconds))),
+    )

@@ -10,8 +10,10 @@ observation into the blobs and S to plan with (:meth:`BeliefBook.similarity`):
 - the shapes already inserted (their columns leave S);
 - the close-view rows of examined blobs (a close look is better evidence than the ceiling view, so
   it replaces the blob's row for the rest of the run);
-- the (blob, shape) pairs that a release ruled out (that entry of S drops to :data:`RULED_OUT`);
-- the blobs whose last insertion did not fit (they get a close look however certain they seem);
+- the (blob, shape) pairs it released at the sphere without the piece going in (seen again on the
+  table): whether the piece is not that shape or was misaligned nobody can tell, so the pair is
+  doubted (its ceiling similarity scaled by :data:`DOUBT` for each such release) and the blob gets
+  a close look however certain it seems (a close look made after the release is believed as is);
 - how a held blob sits in the hand after a close look that did not confirm its shape.
 
 The executive keeps one book per run; the htn_planner node keeps one for the kit in play.
@@ -24,9 +26,12 @@ from typing import Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 
-#: S value given to a (blob, shape) pair that a release ruled out (the perception's own floor is
-#: 1e-3: this keeps total support while making the pair the least likely by far).
-RULED_OUT = 1e-6
+#: Factor on the ceiling similarity of a (blob, shape) pair for each release at that shape's cavity
+#: that did not put the piece in: the likelihood ratio of that event, certain for a piece of another
+#: shape, about one in four for a piece of this shape grasped with the ceiling's yaw (off by more
+#: than the cavity's 15 deg that often for the octagram and the hexagon). A wrong shape drops behind
+#: the next candidate; a clear shape, misaligned, keeps its lead.
+DOUBT = 0.25
 
 
 @dataclass
@@ -59,8 +64,8 @@ class BeliefBook:
     :ivar in_play: the shapes of the kit (None: every shape of the colours seen).
     :ivar inserted_shapes: shapes whose piece went in.
     :ivar examined: blob -> its close view's row (shape -> similarity).
-    :ivar ruled_out: blob -> shapes it was released at without going in.
-    :ivar misfits: blobs whose last insertion did not fit.
+    :ivar doubted: blob -> shape -> releases at that shape's cavity that did not put it in.
+    :ivar misfits: blobs released at the sphere that did not go in (they get a close look).
     :ivar in_hand: held blob -> (close-look tool pose, view yaw) of a close look that did not confirm
         the shape it examined: the re-plan inserts the shape it saw, corrected by that view's yaw.
     """
@@ -68,16 +73,37 @@ class BeliefBook:
     in_play: Optional[List[str]] = None
     inserted_shapes: List[str] = field(default_factory=list)
     examined: Dict[str, Dict[str, float]] = field(default_factory=dict)
-    ruled_out: Dict[str, List[str]] = field(default_factory=dict)
+    doubted: Dict[str, Dict[str, int]] = field(default_factory=dict)
     misfits: List[str] = field(default_factory=list)
     in_hand: Dict[str, tuple] = field(default_factory=dict)
+    doubt: float = DOUBT
+
+    def went_in(self, blob: str, shape: str) -> None:
+        """``blob`` was inserted as ``shape``: its column leaves S, its close view is spent."""
+        if shape and shape not in self.inserted_shapes:
+            self.inserted_shapes.append(shape)
+        self.examined.pop(blob, None)
+
+    def took_out(self, shape: str) -> None:
+        """A shape booked as inserted was not after all: its column comes back."""
+        if shape in self.inserted_shapes:
+            self.inserted_shapes.remove(shape)
+
+    def did_not_go_in(self, blob: str, shape: str) -> None:
+        """``blob`` released at ``shape``'s cavity is on the table again: doubt the pair, and look
+        closely next time (the close view that led there, if any, is spent)."""
+        per = self.doubted.setdefault(blob, {})
+        per[shape] = per.get(shape, 0) + 1
+        self.examined.pop(blob, None)
+        if blob not in self.misfits:
+            self.misfits.append(blob)
 
     def similarity(self, obs: Observation, held: Optional[str] = None) -> Tuple[list, dict]:
         """The blobs to plan with and S as a LabeledMatrix-like dict (``rows``, ``cols``, ``data``).
 
-        Inserted shapes' columns are deleted; examined rows replace the ceiling rows; ruled-out pairs
-        drop to :data:`RULED_OUT`. A held blob (not on the table, so not observed) keeps a row from
-        its examination.
+        Inserted shapes' columns are deleted; examined rows replace the ceiling rows; the ceiling's
+        doubted pairs are scaled down. A held blob (not on the table, so not observed) keeps a row
+        from its examination.
         """
         cols = [
             c
@@ -97,10 +123,11 @@ class BeliefBook:
                 for j, c in enumerate(cols):
                     if c in ex:
                         S[i, j] = ex[c]
-            for c in self.ruled_out.get(r, []):
-                if c in cols and S[i, cols.index(c)] > 0:
-                    S[i, cols.index(c)] = RULED_OUT
-        # Blobs whose every available shape is gone (a shape inserted by mistake elsewhere) cannot
+                continue
+            for c, n in self.doubted.get(r, {}).items():
+                if c in cols:
+                    S[i, cols.index(c)] *= self.doubt**n
+        # Blobs whose every available shape is gone (its shapes inserted, by another piece) cannot
         # be planned; keep only rows with support.
         ok = [i for i in range(len(rows)) if S[i].max(initial=0.0) > 0]
         rows = [rows[i] for i in ok]

@@ -1,0 +1,401 @@
+"""The executive's clients of the robot and of perception over ROS (what
+:class:`~dual_arm_htn.executive.runner.Executive` drives through its small interfaces).
+
+Every wait runs against a wall-clock deadline (simulated time stands still while the robot is idle).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+from typing import Dict, Optional, Tuple
+
+import cv2
+import numpy as np
+import rospy
+import tf2_ros
+from actionlib import SimpleActionClient
+from actionlib_msgs.msg import GoalStatus
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from control_msgs.msg import (
+    FollowJointTrajectoryAction,
+    FollowJointTrajectoryGoal,
+    FollowJointTrajectoryResult,
+    GripperCommandAction,
+    GripperCommandGoal,
+)
+from dual_arm_htn.config import ARMS, N_JOINTS
+from dual_arm_htn.executive.robot import GripperOutcome
+from dual_arm_htn.executive.view import spot_in_view
+from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
+from dual_arm_htn.perception.book import Observation
+from dual_arm_htn.perception.camera import Camera, camera_from_world_yaml
+from dual_arm_htn.ros.calls import CallError, Service, wait_until
+from dual_arm_htn.ros.perception_node import WORLD_FRAME, image_to_depth
+from dual_arm_htn.srv import Examine, Observe
+from dual_arm_htn.transforms import quat_to_matrix
+from dual_arm_htn.wam import joint_names
+
+#: Wall seconds to wait for the depth image of an observation (rendered with its colour image).
+DEPTH_WAIT_S = 2.0
+#: Wall seconds to wait for an action's result message after its terminal status.
+RESULT_WAIT_S = 2.0
+#: Joint states may lag the clock by up to this (s): the driver publishes them every 0.04 wall s.
+JOINT_STATE_LAG = 0.05
+#: An arm whose joints move less than this (rad) in a two-arm trajectory needs no goal.
+STILL_RAD = 1e-6
+
+
+def trajectory_msg(traj: Trajectory) -> JointTrajectory:
+    """A plan's :class:`Trajectory` as trajectory_msgs/JointTrajectory."""
+    msg = JointTrajectory()
+    msg.joint_names = list(traj.joint_names)
+    for p in traj.points:
+        pt = JointTrajectoryPoint()
+        pt.positions = list(p.positions)
+        pt.velocities = list(p.velocities)
+        pt.time_from_start = rospy.Duration.from_sec(p.time_from_start)
+        msg.points.append(pt)
+    return msg
+
+
+def split_by_arm(trajectory: Trajectory) -> Dict[str, Trajectory]:
+    """arm -> the trajectory of that arm's 7 columns. In a two-arm trajectory an arm whose joints
+    stay where they are gets none (it needs no goal)."""
+    names = list(trajectory.joint_names)
+    parts = {}
+    for arm in ARMS:
+        cols = [names.index(n) for n in joint_names(arm) if n in names]
+        if not cols:
+            continue
+        if len(cols) != N_JOINTS:
+            raise ValueError(f"{arm}: the trajectory names {len(cols)} of its 7 joints")
+        pts = tuple(
+            TrajectoryPoint(
+                tuple(p.positions[c] for c in cols),
+                tuple(p.velocities[c] for c in cols) if p.velocities else (),
+                p.time_from_start,
+            )
+            for p in trajectory.points
+        )
+        parts[arm] = Trajectory(joint_names(arm), pts)
+    if len(parts) > 1:
+        still = [a for a, t in parts.items() if _stands_still(t)]
+        for arm in still[: len(parts) - 1]:
+            del parts[arm]
+    return parts
+
+
+def _stands_still(trajectory: Trajectory) -> bool:
+    q0 = np.asarray(trajectory.start, dtype=float)
+    return all(np.allclose(p.positions, q0, atol=STILL_RAD, rtol=0.0) for p in trajectory.points)
+
+
+def _ended(client: SimpleActionClient) -> bool:
+    return client.get_state() not in (
+        GoalStatus.PENDING,
+        GoalStatus.ACTIVE,
+        GoalStatus.RECALLING,
+        GoalStatus.PREEMPTING,
+    )
+
+
+def _gone(client: SimpleActionClient) -> bool:
+    """The action server no longer listens to the goals (its node died)."""
+    return client.action_client.pub_goal.get_num_connections() == 0
+
+
+#: FollowJointTrajectory error codes by value, for the error strings.
+FJT_ERRORS = {
+    getattr(FollowJointTrajectoryResult, n): n
+    for n in (
+        "SUCCESSFUL",
+        "INVALID_GOAL",
+        "INVALID_JOINTS",
+        "OLD_HEADER_TIMESTAMP",
+        "PATH_TOLERANCE_VIOLATED",
+        "GOAL_TOLERANCE_VIOLATED",
+    )
+}
+
+
+class ArmController:
+    """One arm's ``control_msgs/FollowJointTrajectory`` action client.
+
+    :param namespace: the controller's namespace (``picker/arm_controller``).
+    """
+
+    def __init__(self, namespace: str):
+        self.name = rospy.resolve_name(f"{namespace}/follow_joint_trajectory")
+        self.client = SimpleActionClient(self.name, FollowJointTrajectoryAction)
+        self._sent = False
+
+    def wait(self, timeout: float) -> None:
+        """Wait for the action server (wall seconds); :raises CallError: not there in time."""
+        # wait_for_server counts simulated time, which stands still while idle: poll it instead.
+        if not wait_until(lambda: self.client.wait_for_server(rospy.Duration(0.01)), timeout):
+            raise CallError(f"{self.name}: no action server within {timeout:.0f} s")
+
+    def send(self, trajectory: Trajectory, stamp: rospy.Time) -> None:
+        """Send the goal: start at ``stamp`` (0: on arrival)."""
+        goal = FollowJointTrajectoryGoal(trajectory=trajectory_msg(trajectory))
+        goal.trajectory.header.stamp = stamp
+        self.client.send_goal(goal)
+        self._sent = True
+
+    def result(self, deadline: float) -> str:
+        """Wait for the goal's end until the wall-clock ``deadline`` (time.monotonic()): "" when it
+        succeeded, else what failed (the controller named)."""
+        left = max(0.0, deadline - time.monotonic())
+        if not wait_until(lambda: _ended(self.client) or _gone(self.client), left):
+            self.cancel()
+            return f"{self.name}: no result in time"
+        if _gone(self.client) and not _ended(self.client):
+            # The controller is the robot: without it the run cannot go on.
+            raise CallError(f"{self.name}: the action server is gone (its node died?)")
+        # The terminal status can arrive before the result message: wait for the result too.
+        wait_until(lambda: self.client.get_result() is not None, RESULT_WAIT_S)
+        self._sent = False
+        state, res = self.client.get_state(), self.client.get_result()
+        if res is not None and res.error_code != FollowJointTrajectoryResult.SUCCESSFUL:
+            code = FJT_ERRORS.get(res.error_code, str(res.error_code))
+            return f"{self.name}: {code}: {res.error_string}"
+        if state != GoalStatus.SUCCEEDED:
+            text = self.client.get_goal_status_text()
+            return f"{self.name}: {GoalStatus.to_string(state)} {text}".strip()
+        return ""
+
+    def cancel(self) -> None:
+        """Stop the arm where it is (nothing when no goal runs)."""
+        if self._sent and not _ended(self.client):
+            self.client.cancel_goal()
+
+
+class RosRobot:
+    """The cell's standard interfaces: ``joint_states``, one FollowJointTrajectory controller per
+    arm, the picker's GripperCommand action and the clock.
+
+    A trajectory of both arms is sent as two goals with the same stamp ``start_delay`` in the
+    future (the controllers start them together); an arm that does not move in it gets no goal.
+
+    :param params: the node's parameters (:func:`~dual_arm_htn.ros.executive_node.read_params`).
+    """
+
+    def __init__(self, params: dict):
+        self.timeouts = params["timeouts"]
+        self.start_delay = params["start_delay"]
+        self.gripper_params = params["gripper"]
+        self._joints: Dict[str, Tuple[float, ...]] = {}
+        self._stamp = 0.0
+        self._lock = threading.Lock()
+        self._sub = rospy.Subscriber("joint_states", JointState, self._on_joints, queue_size=5)
+        self.controllers = {arm: ArmController(params["controllers"][arm]) for arm in ARMS}
+        name = self.gripper_params["action"]
+        self.gripper_client = SimpleActionClient(name, GripperCommandAction)
+        self._gripper_name = rospy.resolve_name(name)
+
+    def _on_joints(self, msg: JointState) -> None:
+        pos = dict(zip(msg.name, msg.position))
+        with self._lock:
+            for arm in ARMS:
+                names = joint_names(arm)
+                if all(n in pos for n in names):
+                    self._joints[arm] = tuple(float(pos[n]) for n in names)
+            self._stamp = msg.header.stamp.to_sec()
+
+    def wait_ready(self, timeout: float) -> None:
+        """Wait for both arms' joint states and every action server (wall seconds).
+
+        :raises CallError: one is not there in time (named).
+        """
+        if not wait_until(lambda: len(self._joints) == len(ARMS), timeout):
+            missing = [a for a in ARMS if a not in self._joints]
+            raise CallError(
+                f"joint_states: no {' or '.join(missing)} joints within {timeout:.0f} s"
+            )
+        for c in self.controllers.values():
+            c.wait(timeout)
+        # wait_for_server counts simulated time, which stands still while idle: poll it instead.
+        ok = wait_until(lambda: self.gripper_client.wait_for_server(rospy.Duration(0.01)), timeout)
+        if not ok:
+            raise CallError(f"{self._gripper_name}: no action server within {timeout:.0f} s")
+
+    def now(self) -> float:
+        """The robot's clock (/clock in simulation), s."""
+        return rospy.get_time()
+
+    def joints(self) -> Dict[str, Tuple[float, ...]]:
+        """The latest joint states of both arms."""
+        with self._lock:
+            return dict(self._joints)
+
+    def execute(self, trajectory: Trajectory) -> Tuple[bool, str]:
+        """Run a trajectory of one arm or both; (success, error naming the controller)."""
+        try:
+            parts = split_by_arm(trajectory)
+        except ValueError as e:
+            return False, str(e)
+        if not parts:
+            return False, f"trajectory names no arm's joints: {list(trajectory.joint_names)}"
+        stamp = rospy.Time(0)
+        if len(parts) > 1:
+            stamp = rospy.Time.from_sec(self.now() + self.start_delay)
+        for arm, part in parts.items():
+            self.controllers[arm].send(part, stamp)
+        limit = (
+            self.timeouts["trajectory_base"]
+            + self.timeouts["trajectory_factor"] * trajectory.duration
+            + self.start_delay
+        )
+        deadline = time.monotonic() + limit
+        errors = []
+        for arm in parts:
+            err = self.controllers[arm].result(deadline)
+            if err:
+                errors.append(err)
+                # One arm stopped: stop the other where it is too, then plan again from there.
+                for other in parts:
+                    self.controllers[other].cancel()
+        self._wait_joints_after()
+        return (not errors), "; ".join(errors)
+
+    def _wait_joints_after(self) -> None:
+        # The controllers publish the final joint states as their goals end; wait until this node
+        # has them, so that the next motion starts from where the arms really are.
+        t = self.now()
+        wait_until(lambda: self._stamp >= t - JOINT_STATE_LAG, 0.5)
+
+    def gripper(self, command: str) -> GripperOutcome:
+        """Open (to ``gripper/open_position``) or close (to 0, pressing with at most
+        ``gripper/max_effort``): holding when a close stalled on something (gap > 0)."""
+        if command not in ("open", "close"):
+            return GripperOutcome(False, f"unknown gripper command {command!r}; use open or close")
+        g = self.gripper_params
+        goal = GripperCommandGoal()
+        goal.command.position = float(g["open_position"]) if command == "open" else 0.0
+        goal.command.max_effort = float(g["max_effort"])
+        self.gripper_client.send_goal(goal)
+        limit = self.timeouts["gripper"]
+        done = wait_until(lambda: _ended(self.gripper_client) or _gone(self.gripper_client), limit)
+        if _gone(self.gripper_client) and not _ended(self.gripper_client):
+            raise CallError(f"{self._gripper_name}: the action server is gone (its node died?)")
+        if not done:
+            self.gripper_client.cancel_goal()
+            return GripperOutcome(False, f"{self._gripper_name}: no result within {limit:.0f} s")
+        wait_until(lambda: self.gripper_client.get_result() is not None, RESULT_WAIT_S)
+        state, res = self.gripper_client.get_state(), self.gripper_client.get_result()
+        if state != GoalStatus.SUCCEEDED or res is None:
+            text = self.gripper_client.get_goal_status_text()
+            return GripperOutcome(
+                False, f"{self._gripper_name}: {GoalStatus.to_string(state)} {text}".strip()
+            )
+        return GripperOutcome(True, holding=command == "close" and res.stalled and res.position > 0)
+
+
+class RosPerception:
+    """perception/observe and perception/examine, and the Kinect's depth image with its
+    camera_info (whether a view shows the table at a spot)."""
+
+    def __init__(self, timeouts: Dict[str, float]):
+        self.observe_srv = Service("perception/observe", Observe, timeouts["perception"])
+        self.examine_srv = Service("perception/examine", Examine, timeouts["perception"])
+        self.last_image = None
+        self._cond = threading.Condition()
+        self._depth: Optional[Image] = None
+        self._info: Optional[CameraInfo] = None
+        self._stamp = 0.0
+        self._camera_pose: Optional[np.ndarray] = None
+        self._tf = tf2_ros.Buffer()
+        self._tf_listener = tf2_ros.TransformListener(self._tf)
+        self._subs = [
+            rospy.Subscriber("perception/debug_image", Image, self._on_debug, queue_size=1),
+            rospy.Subscriber("kinect/depth/image_raw", Image, self._on_depth, queue_size=1),
+            rospy.Subscriber("kinect/rgb/camera_info", CameraInfo, self._on_info, queue_size=1),
+        ]
+
+    def _on_debug(self, msg: Image) -> None:
+        self.last_image = msg
+
+    def _on_depth(self, msg: Image) -> None:
+        with self._cond:
+            self._depth = msg
+            self._cond.notify_all()
+
+    def _on_info(self, msg: CameraInfo) -> None:
+        self._info = msg
+
+    def wait_ready(self, timeout: float) -> None:
+        """Wait for both services."""
+        self.observe_srv.wait(timeout)
+        self.examine_srv.wait(timeout)
+
+    def observe(self) -> Observation:
+        """perception/observe; :raises CallError: when it fails."""
+        r = self.observe_srv()
+        if not r.success:
+            raise CallError(f"perception/observe: {r.error}")
+        n, m = len(r.S.rows), len(r.S.cols)
+        S = np.array(r.S.data, dtype=float).reshape(n, m) if n and m else np.zeros((n, m))
+        self._stamp = float(r.stamp)
+        return Observation(list(r.blobs), list(r.S.rows), list(r.S.cols), S, r.stamp)
+
+    def in_view(self, spot) -> bool:
+        """Whether the depth image of the last observation shows the table at ``spot`` (world
+        xyz, m; :func:`~dual_arm_htn.executive.view.spot_in_view`). False when that image or the
+        camera's calibration is not there: an unseen spot proves nothing."""
+        with self._cond:
+            fresh = self._cond.wait_for(
+                lambda: self._depth is not None
+                and self._depth.header.stamp.to_sec() >= self._stamp - 1e-6,
+                DEPTH_WAIT_S,
+            )
+            msg = self._depth
+        camera = self._camera(msg) if fresh else None
+        if camera is None:
+            return False
+        return spot_in_view(image_to_depth(msg), camera, spot)
+
+    def _camera(self, depth: Image) -> Optional[Camera]:
+        """The depth image's camera: intrinsics from camera_info, pose from TF (the optical frame
+        of the image in the world; config/world.yaml's when TF has none)."""
+        if self._info is None or self._info.K[0] <= 0:
+            return None
+        if self._camera_pose is None:
+            self._camera_pose = self._lookup_pose(depth.header.frame_id)
+        K = np.array(self._info.K, dtype=float).reshape(3, 3)
+        return Camera(K, self._camera_pose, depth.width, depth.height)
+
+    def _lookup_pose(self, frame: str) -> np.ndarray:
+        deadline = time.monotonic() + DEPTH_WAIT_S
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            if self._tf.can_transform(WORLD_FRAME, frame, rospy.Time(0)):
+                tr = self._tf.lookup_transform(WORLD_FRAME, frame, rospy.Time(0)).transform
+                q, t = tr.rotation, tr.translation
+                pose = np.eye(4)
+                pose[:3, :3] = quat_to_matrix((q.x, q.y, q.z, q.w))
+                pose[:3, 3] = (t.x, t.y, t.z)
+                return pose
+            time.sleep(0.02)
+        rospy.logwarn(f"executive: no TF {WORLD_FRAME} -> {frame}; camera pose of world.yaml")
+        return camera_from_world_yaml().T_world_optical
+
+    def examine(self, blob: str) -> Tuple[Dict[str, float], float]:
+        """perception/examine; the close view's shape -> similarity, and the held piece's yaw in the
+        close view (srv/Examine.srv ``yaw``: mirrored footprint, rad about world z; NaN unknown)."""
+        r = self.examine_srv(int(blob))
+        if not r.success:
+            raise CallError(f"perception/examine: {r.error}")
+        return dict(zip(r.shapes, r.similarity)), float(r.yaw)
+
+
+def save_image(msg: Image, path: Path) -> bool:
+    """Write an rgb8 sensor_msgs/Image as PNG (numpy, no cv_bridge)."""
+    if msg is None or msg.encoding not in ("rgb8", "bgr8"):
+        return False
+    img = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.width, 3)
+    if msg.encoding == "rgb8":
+        img = img[:, :, ::-1]
+    return bool(cv2.imwrite(str(path), img))
