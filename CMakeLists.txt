@@ -25,9 +25,8 @@ catkin_python_setup()
 add_message_files(FILES
   Blob.msg LabeledMatrix.msg PieceState.msg PlanStep.msg Progress.msg SceneObject.msg)
 add_service_files(FILES
-  CheckState.srv ComputeIK.srv Dwell.srv Examine.srv Gripper.srv HtnPlan.srv Observe.srv
+  CheckState.srv ComputeIK.srv Examine.srv HtnPlan.srv Observe.srv
   PlanCartesian.srv PlanMotion.srv ResetSim.srv UpdateScene.srv WorldState.srv)
-add_action_files(FILES ExecuteTrajectory.action)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs trajectory_msgs actionlib_msgs)
 
 catkin_package(

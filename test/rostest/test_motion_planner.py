@@ -6,13 +6,13 @@ import threading
 import time
 import unittest
 
-import actionlib
 import rospy
 import rostest
 from geometry_msgs.msg import Pose
 from sensor_msgs.msg import JointState
 
-from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryGoal, SceneObject
+from dual_arm_htn.msg import SceneObject
+from dual_arm_htn.ros.sim_client import SimClient
 from dual_arm_htn.srv import CheckState, ComputeIK, PlanCartesian, PlanMotion, UpdateScene
 
 WAIT = 20.0  # wall s for any single wait
@@ -45,13 +45,14 @@ class TestMotionPlanner(unittest.TestCase):
             cls.srv[name] = rospy.ServiceProxy("motion/" + name, kind, persistent=True)
         cls.joints = {}
         cls.lock = threading.Lock()
-        for arm in ("picker", "catcher"):
-            rospy.Subscriber(f"{arm}/joint_states", JointState, cls._joints, callback_args=arm)
+        rospy.Subscriber("joint_states", JointState, cls._joints)
 
     @classmethod
-    def _joints(cls, msg, arm):
+    def _joints(cls, msg):
         with cls.lock:
-            cls.joints[arm] = list(msg.position)
+            q = dict(zip(msg.name, msg.position))
+            for arm in ("picker", "catcher"):
+                cls.joints[arm] = [q[f"{arm}_joint_{i}"] for i in range(1, 8)]
 
     def wait_for(self, cond, timeout=WAIT):
         end = time.time() + timeout
@@ -204,11 +205,11 @@ class TestMotionPlanner(unittest.TestCase):
         )
         self.assertTrue(res.success, res.error)
         self.assertEqual(len(res.trajectory.joint_names), 14)
-        client = actionlib.SimpleActionClient("execute_trajectory", ExecuteTrajectoryAction)
-        self.assertTrue(client.wait_for_server(rospy.Duration(WAIT)))
-        client.send_goal(ExecuteTrajectoryGoal(trajectory=res.trajectory))
-        self.assertTrue(client.wait_for_result(rospy.Duration(WAIT + res.duration * 5)))
-        result = client.get_result()
+        # As the executive does: one FollowJointTrajectory goal per arm with a shared stamp.
+        points = [
+            (p.time_from_start.to_sec(), p.positions, p.velocities) for p in res.trajectory.points
+        ]
+        result = SimClient(timeout=WAIT).execute(res.trajectory.joint_names, points)
         self.assertTrue(result.success, result.error)
 
         def arrived():

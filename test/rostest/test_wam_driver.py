@@ -12,7 +12,6 @@ import sys
 import time
 import unittest
 
-import actionlib
 import numpy as np
 import rosgraph
 import rospy
@@ -21,14 +20,11 @@ import tf2_ros
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from tf2_msgs.msg import TFMessage
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from dual_arm_htn.msg import ExecuteTrajectoryAction, ExecuteTrajectoryGoal
-from dual_arm_htn.ros.calls import Service, wait_until
+from dual_arm_htn.ros.calls import wait_until
 from dual_arm_htn.ros.sim_client import SimClient
 from dual_arm_htn.sim import reference as ref
 from dual_arm_htn.sim.world import World
-from dual_arm_htn.srv import Dwell, Gripper
 
 ARRIVAL_TOLERANCE = 0.01  # rad
 DURATION_TOLERANCE = 0.05  # relative
@@ -260,29 +256,6 @@ class TestWamDriver(unittest.TestCase):
         self.assertFalse(r.success)
         self.assertIn("unknown scenario", r.error)
         self.assertTrue(self.sim.world_state().success)
-
-    def test_the_old_interfaces_still_work(self):
-        """execute_trajectory, picker/gripper and sim/dwell, until every client has moved on."""
-        client = actionlib.SimpleActionClient("execute_trajectory", ExecuteTrajectoryAction)
-        self.assertTrue(wait_until(lambda: client.wait_for_server(rospy.Duration(0.02)), WAIT))
-        q0 = self.q("picker")
-        traj = JointTrajectory(joint_names=self.local.arm_joints["picker"])
-        for t, q, v in ref.joint_move(q0, q0 + np.array([0.3, 0, 0, 0, 0, 0, 0])):
-            traj.points.append(
-                JointTrajectoryPoint(
-                    positions=list(q), velocities=list(v), time_from_start=rospy.Duration(t)
-                )
-            )
-        client.send_goal(ExecuteTrajectoryGoal(trajectory=traj))
-        self.assertTrue(wait_until(lambda: client.get_result() is not None, WAIT))
-        self.assertTrue(client.get_result().success, client.get_result().error)
-        g = Service("picker/gripper", Gripper, timeout=WAIT)("pinch")
-        self.assertFalse(g.success)
-        self.assertIn("unknown gripper command", g.error)
-        c0 = self.clock
-        d = Service("sim/dwell", Dwell, timeout=WAIT)(2.0)
-        self.assertTrue(d.success, d.error)
-        self.assertTrue(wait_until(lambda: abs(self.clock - c0 - 2.0) < 0.01, 5.0), self.clock - c0)
 
     def test_clock_flows_while_moving_and_the_driver_is_its_only_source(self):
         """/clock keeps coming at a wall rate while the robot moves (a message every

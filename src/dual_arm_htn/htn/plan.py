@@ -59,8 +59,8 @@ class Trajectory:
 class Segment:
     """One thing the executive does, in order.
 
-    :param kind: ``"trajectory"`` (run ``trajectory`` with the driver's execute_trajectory action),
-        ``"gripper"`` (call picker/gripper with ``command`` "open"/"close"), ``"dwell"`` (let
+    :param kind: ``"trajectory"`` (run ``trajectory`` with the arms' trajectory controllers),
+        ``"gripper"`` (the gripper controller, ``command`` "open"/"close"), ``"dwell"`` (let
         ``seconds`` of simulated time pass, e.g. the examination's dwell) or ``"examine"`` (call
         perception/examine for ``blob`` and check that it is ``shape``, see
         :meth:`dual_arm_htn.htn.strategies.Planner.examination_passes`).

@@ -172,7 +172,7 @@ class State:
             an object with .x .y .z), yaw, area, isolation``.
         :param S: the similarity matrix: a ``LabeledMatrix`` (``rows, cols, data``) message, a dict
             with those keys, or a :class:`Belief`. Rows are blob ids, columns the available shapes.
-        :param joints: arm -> 7 joints (rad), e.g. from ``picker/joint_states``.
+        :param joints: arm -> 7 joints (rad), e.g. from ``joint_states``.
         :param P: accepted for symmetry with ``Observe.srv`` but not used: P is always recomputed
             from S with the one Sinkhorn implementation, so that planner and perception agree.
         :param holding: blob id held by the picker (after a re-plan with a piece in the gripper:

@@ -14,10 +14,8 @@ latched, published only when simulated time has advanced); actions
 (control_msgs/GripperCommand); latched ``kinect/rgb/image_raw`` (rgb8), ``kinect/depth/image_raw``
 (32FC1, m), ``kinect/rgb/camera_info``, rendered after every reset and whenever the robot comes to
 rest; simulation-only services ``sim/reset`` and ``sim/world_state`` (ground truth, for tests and
-metrics). The robot is the ``robot_description`` parameter. Until every client has moved to the
-interfaces above the driver also keeps ``execute_trajectory`` (dual_arm_htn/ExecuteTrajectory),
-``picker/gripper``, ``sim/dwell``, ``picker/joint_states`` and ``catcher/joint_states``. It
-publishes no TF: robot_state_publisher does, from ``robot_description`` and ``joint_states``.
+metrics). The robot is the ``robot_description`` parameter. It publishes no TF:
+robot_state_publisher does, from ``robot_description`` and ``joint_states``.
 
 ``/clock`` is 1 s plus the simulated seconds since start-up, so it never runs backwards across resets
 (``sim/world_state`` reports the seconds since the last reset).
@@ -34,19 +32,13 @@ import warnings
 import weakref
 from typing import Callable, Dict, Optional
 
-import actionlib
 import rospy
 from rosgraph_msgs.msg import Clock
 from rospy.impl import simtime
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from dual_arm_htn.config import ARMS
-from dual_arm_htn.msg import (
-    ExecuteTrajectoryAction,
-    ExecuteTrajectoryFeedback,
-    ExecuteTrajectoryResult,
-    PieceState,
-)
+from dual_arm_htn.msg import PieceState
 from dual_arm_htn.ros import sim_conversions as conv
 from dual_arm_htn.ros.sim_controllers import controllers
 from dual_arm_htn.sim import scenarios as scen
@@ -54,16 +46,7 @@ from dual_arm_htn.sim.gripper import GripperResult
 from dual_arm_htn.sim.params import SimError, load_sim_params
 from dual_arm_htn.sim.scenarios import ScenarioError
 from dual_arm_htn.sim.world import World
-from dual_arm_htn.srv import (
-    Dwell,
-    DwellResponse,
-    Gripper,
-    GripperResponse,
-    ResetSim,
-    ResetSimResponse,
-    WorldState,
-    WorldStateResponse,
-)
+from dual_arm_htn.srv import ResetSim, ResetSimResponse, WorldState, WorldStateResponse
 
 CAMERA_FRAME = "kinect_rgb_optical_frame"
 #: /clock at start-up (s): some ROS code treats time 0 as "not initialised".
@@ -180,9 +163,6 @@ class WamDriver:
         t = params.send_timeout
         self.clock_pub = _DirectPublisher("/clock", Clock, t, latch=True)
         self.js_pub = _DirectPublisher("joint_states", JointState, t, latch=True)
-        self.arm_js_pub = {
-            a: _DirectPublisher(f"{a}/joint_states", JointState, t, latch=True) for a in ARMS
-        }
         self.rgb_pub = rospy.Publisher("kinect/rgb/image_raw", Image, queue_size=1, latch=True)
         self.depth_pub = rospy.Publisher("kinect/depth/image_raw", Image, queue_size=1, latch=True)
         self.info_pub = rospy.Publisher(
@@ -193,22 +173,11 @@ class WamDriver:
         self._state_sent: Optional[rospy.Time] = None
         self._pace: Optional[tuple] = None  # (wall, sim) anchor while only waiting motions exist
         self.controllers = controllers(self.world, self.inbox.put, lambda: self.clock_offset)
-        self.action = actionlib.SimpleActionServer(
-            "execute_trajectory",
-            ExecuteTrajectoryAction,
-            execute_cb=self._on_execute,
-            auto_start=False,
-        )
         self.services = [
-            rospy.Service("picker/gripper", Gripper, self._on_gripper),
             rospy.Service("sim/reset", ResetSim, self._on_reset),
             rospy.Service("sim/world_state", WorldState, self._on_world_state),
-            rospy.Service("sim/dwell", Dwell, self._on_dwell),
         ]
-        self.action.start()
-        # The old action's status timer runs on simulated time too (see sim_controllers._server).
-        self.action.action_server.status_timer.shutdown()
-        self._servers = [c.server for c in self.controllers.values()] + [self.action.action_server]
+        self._servers = [c.server for c in self.controllers.values()]
         self._steps = 0
         self._poll = int(self.world.params["control"]["cancel_check_every"])
 
@@ -235,8 +204,6 @@ class WamDriver:
         self._state_sent = stamp
         names, q, qd, effort = self.world.joint_state()
         self.js_pub.publish(conv.joint_state(names, q, qd, stamp, effort))
-        for a, cols in (("picker", slice(0, 7)), ("catcher", slice(7, 14))):
-            self.arm_js_pub[a].publish(conv.joint_state(names[cols], q[cols], qd[cols], stamp))
 
     def _publish_images(self) -> None:
         rgb, depth, k, _ = self.world.render_camera()
@@ -250,7 +217,7 @@ class WamDriver:
         for server in self._servers:
             server.publish_status()
 
-    def _on_tick(self, _sim_time: float = 0.0) -> None:
+    def _on_tick(self) -> None:
         """After a physics step: clock, joint states, feedback and status at bounded wall rates."""
         wall = time.monotonic()
         last = self._last
@@ -263,16 +230,9 @@ class WamDriver:
             stamp = self.now()
             for arm in ARMS:
                 self.controllers[arm].feedback(stamp)
-            if self.action.is_active():
-                self.action.publish_feedback(
-                    ExecuteTrajectoryFeedback(time_from_start=self._exec_t())
-                )
         if wall - last["status"] >= STATUS_PERIOD:
             last["status"] = wall
             self._publish_status()
-
-    def _exec_t(self) -> float:
-        return self.world.sim_time - getattr(self, "_exec_start", self.world.sim_time)
 
     def _at_rest(self, render: bool = True) -> None:
         """The robot has come to rest (or a service changed the world): the final clock and
@@ -379,55 +339,7 @@ class WamDriver:
             )
         return job
 
-    # --- service and old-action callbacks (ROS threads) -------------------------------------------
-    def _on_execute(self, goal) -> None:
-        traj = goal.trajectory
-        points = [
-            (
-                p.time_from_start.to_sec(),
-                list(p.positions),
-                list(p.velocities) if p.velocities else None,
-            )
-            for p in traj.points
-        ]
-
-        def work():
-            self._exec_start = self.world.sim_time
-            return self.world.execute(
-                list(traj.joint_names),
-                points,
-                on_tick=self._on_tick,
-                should_stop=self.action.is_preempt_requested,
-            )
-
-        job = self._run(work)
-        if job.error is not None:
-            res = ExecuteTrajectoryResult(success=False, error=job.error, duration=0.0)
-            self.action.set_aborted(res, job.error)
-            return
-        ok, error, duration = job.result
-        res = ExecuteTrajectoryResult(success=ok, error=error, duration=duration)
-        if ok:
-            self.action.set_succeeded(res)
-        elif error == "cancelled":
-            self.action.set_preempted(res, error)
-        else:
-            self.action.set_aborted(res, error)
-
-    def _on_gripper(self, req) -> GripperResponse:
-        job = self._run(lambda: self.world.gripper(req.command, on_tick=self._on_tick))
-        if job.error is not None:
-            return GripperResponse(success=False, error=job.error, held=self.world.held)
-        r = job.result
-        return GripperResponse(
-            success=r.success,
-            error=r.error,
-            held=r.held,
-            inserted=r.inserted,
-            mistake=r.mistake,
-            duration=r.duration,
-        )
-
+    # --- service callbacks (ROS threads) ---------------------------------------------------------
     def _on_reset(self, req) -> ResetSimResponse:
         def work():
             before = self.world.sim_time
@@ -448,12 +360,6 @@ class WamDriver:
         if job.error is not None:
             return ResetSimResponse(success=False, error=job.error, pieces=[])
         return ResetSimResponse(success=True, error="", pieces=list(job.result))
-
-    def _on_dwell(self, req) -> DwellResponse:
-        job = self._run(lambda: self.world.dwell(float(req.seconds), on_tick=self._on_tick))
-        if job.error is not None:
-            return DwellResponse(success=False, error=job.error)
-        return DwellResponse(success=True, error="")
 
     def _on_world_state(self, _req) -> WorldStateResponse:
         job = self._run(self.world.world_state, render=False)
