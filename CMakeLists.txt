@@ -10,7 +10,7 @@ endif()
 # What the C++ and the message generation use (package.xml declares the same, plus what the Python
 # nodes import at run time).
 find_package(catkin REQUIRED COMPONENTS
-  roscpp message_generation std_msgs geometry_msgs trajectory_msgs actionlib_msgs kdl_parser)
+  roscpp message_generation geometry_msgs trajectory_msgs actionlib_msgs kdl_parser)
 find_package(orocos_kdl REQUIRED)
 find_package(ompl REQUIRED)
 find_package(Eigen3 REQUIRED)
@@ -27,11 +27,11 @@ add_message_files(FILES
 add_service_files(FILES
   CheckState.srv ComputeIK.srv Examine.srv HtnPlan.srv Observe.srv
   PlanCartesian.srv PlanMotion.srv ResetSim.srv UpdateScene.srv WorldState.srv)
-generate_messages(DEPENDENCIES std_msgs geometry_msgs trajectory_msgs actionlib_msgs)
+generate_messages(DEPENDENCIES geometry_msgs trajectory_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  CATKIN_DEPENDS roscpp message_runtime std_msgs geometry_msgs trajectory_msgs actionlib_msgs)
+  CATKIN_DEPENDS roscpp message_runtime geometry_msgs trajectory_msgs)
 
 ################################################################################
 ## Build ##

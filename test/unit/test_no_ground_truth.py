@@ -25,16 +25,8 @@ FILES = sorted(
 )
 #: A service or topic name under sim/ in a string literal.
 SIM_NAME = re.compile(r"""["']/?sim/""")
-#: The simulator's own interfaces (its ground truth and the old driver's), and where they live.
-SIM_ONLY = {
-    "WorldState",
-    "ResetSim",
-    "Dwell",
-    "Gripper",
-    "ExecuteTrajectoryAction",
-    "ExecuteTrajectoryGoal",
-    "PieceState",
-}
+#: The simulator's own interfaces (its ground truth and its reset), and where they live.
+SIM_ONLY = {"WorldState", "ResetSim", "PieceState"}
 SIM_MODULES = ("dual_arm_htn.srv", "dual_arm_htn.msg")
 
 
