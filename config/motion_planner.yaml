@@ -8,7 +8,9 @@ planner:
   name: RRTConnect      # OMPL planner: RRTConnect, RRT, BiTRRT, LBKPIECE1, KPIECE1 or PRM
   time_limit: 1.0       # s of wall time per query when the request gives 0
   range: 0.0            # RRT step (rad); 0 = OMPL's default (a fifth of the space's extent)
-  seed: 0               # OMPL's random seed; 0 = seeded from the clock
+  seed: 0               # base of every query's random seed (system.launch sets the run's seed):
+                        # a query's answer depends on the query and this seed, not on the clock
+                        # nor on the queries before it
 collision:
   # Clearance every planned state keeps (m): states are checked with each URDF primitive inflated
   # by it (check_state uses the exact primitives). Segments are checked by conservative

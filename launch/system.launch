@@ -36,7 +36,9 @@
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="seed" value="$(arg seed)"/>
   </include>
-  <include file="$(find dual_arm_htn)/launch/inc/motion_planner.launch.xml"/>
+  <include file="$(find dual_arm_htn)/launch/inc/motion_planner.launch.xml">
+    <arg name="seed" value="$(arg seed)"/>
+  </include>
   <include file="$(find dual_arm_htn)/launch/inc/perception.launch.xml">
     <arg name="camera" value="$(arg camera)"/>
     <arg name="depth" value="$(arg depth)"/>

@@ -3,6 +3,8 @@
 // solver under random restarts as the numeric fallback.
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <kdl/chain.hpp>
 #include <kdl/chainfksolverpos_recursive.hpp>
@@ -16,6 +18,16 @@
 #include "dual_arm_htn/robot_model.h"
 
 namespace dual_arm_htn {
+
+/**
+ * FNV-1a over bytes, continuing from `h`: the seed of a query's random source is a hash of the
+ * query, so that repeated queries get the same answer whatever came before them.
+ */
+inline std::uint32_t hashBytes(const void* data, std::size_t n, std::uint32_t h = 2166136261u) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 16777619u;
+  return h;
+}
 
 /** Options of one IK query. */
 struct IkOptions {
@@ -65,6 +77,11 @@ class ArmKinematics {
   void error(const Vector7& q, const Eigen::Isometry3d& pose, double* pos, double* rot) const;
   /** Wraps each joint by 2 pi to the value nearest `seed` within limits; false if impossible. */
   bool wrapToLimits(Vector7* q, const Vector7& seed) const;
+  /**
+   * The base of the numeric fallback's random restarts. Each query draws them from this base and
+   * the query itself (pose and seed), so an answer does not depend on the queries before it.
+   */
+  void setRandomSeed(unsigned int seed) { random_seed_ = seed; }
 
  private:
   bool numeric(const Eigen::Isometry3d& pose, const Vector7& seed, const IkOptions& opt,
@@ -80,7 +97,7 @@ class ArmKinematics {
   std::unique_ptr<KDL::ChainFkSolverPos_recursive> fk_;
   std::unique_ptr<KDL::ChainIkSolverPos_LMA> lma_;
   std::unique_ptr<KDL::ChainJntToJacSolver> jac_;
-  std::mt19937 rng_{12345};
+  unsigned int random_seed_ = 12345;
   // Product-of-exponentials model at the zero configuration (world frame).
   bool closed_form_ = false;
   Eigen::Vector3d w_[kArmJoints], r_[kArmJoints];

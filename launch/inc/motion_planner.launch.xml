@@ -8,6 +8,8 @@
   <arg name="extra_params" default="$(find dual_arm_htn)/config/motion_planner.yaml"
        doc="a second parameter file loaded after params (overrides, e.g. a test's time limit)"/>
   <arg name="output" default="log" doc="screen or log"/>
+  <arg name="seed" default="0"
+       doc="the run's seed (>= 0): with the query, it seeds every random source of a query, so the same query gets the same answer"/>
 
   <node pkg="dual_arm_htn" type="motion_planner" name="motion_planner" output="$(arg output)" required="true">
     <!-- roscpp's XML-RPC server listens on every interface whatever ROS_IP says: this library keeps
@@ -15,6 +17,7 @@
     <env name="LD_PRELOAD" value="libdual_arm_htn_loopback_bind.so $(optenv LD_PRELOAD)"/>
     <rosparam command="load" file="$(arg params)"/>
     <rosparam command="load" file="$(arg extra_params)"/>
+    <param name="planner/seed" value="$(arg seed)"/>
     <rosparam command="load" file="$(find dual_arm_htn)/config/joint_limits.yaml"/>
     <rosparam command="load" file="$(find dual_arm_htn)/config/world.yaml" ns="world"/>
     <rosparam command="load" file="$(find dual_arm_htn)/config/puzzle.yaml" ns="puzzle"/>

@@ -276,12 +276,16 @@ bool ArmKinematics::numeric(const Eigen::Isometry3d& pose, const Vector7& seed,
                             const IkOptions& opt, double deadline, Vector7* q) {
   const KDL::Frame target = toKdl(world_T_base_.inverse() * pose);
   KDL::JntArray in(kArmJoints), sol(kArmJoints);
+  // Restarts seeded from the query (and the base seed), not from the queries before it.
+  std::seed_seq sequence{random_seed_, hashBytes(pose.data(), 16 * sizeof(double)),
+                         hashBytes(seed.data(), kArmJoints * sizeof(double))};
+  std::mt19937 rng(sequence);
   bool found = false;
   double best = 1e300;
   for (int attempt = 0; now() < deadline; ++attempt) {
     for (int j = 0; j < kArmJoints; ++j) {
       std::uniform_real_distribution<double> u(lower_[j], upper_[j]);
-      in(j) = attempt == 0 ? seed[j] : u(rng_);
+      in(j) = attempt == 0 ? seed[j] : u(rng);
     }
     if (lma_->CartToJnt(in, target, sol) < 0) continue;
     Vector7 c;

@@ -17,8 +17,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 namespace dual_arm_htn {
 
@@ -54,12 +56,50 @@ bool finitePose(const Eigen::Isometry3d& t) { return t.matrix().allFinite(); }
 
 }  // namespace
 
+namespace {
+
+// A uniform sampler whose random source is seeded by the query that allocates it.
+class SeededSampler : public ob::RealVectorStateSampler {
+ public:
+  SeededSampler(const ob::StateSpace* space, std::uint32_t seed) : RealVectorStateSampler(space) {
+    reseed(seed);
+  }
+  void reseed(std::uint32_t seed) { rng_.setLocalSeed(seed); }
+};
+
+// An OMPL planner or path simplifier whose own random source can be reseeded for each query.
+template <class P>
+class Seeded : public P {
+ public:
+  using P::P;
+  void reseed(std::uint32_t seed) { this->rng_.setLocalSeed(seed); }
+};
+
+// OMPL refuses a zero seed.
+std::uint32_t nonZero(std::uint32_t s) { return s == 0 ? 1 : s; }
+
+}  // namespace
+
 struct MotionPlanner::Space {
   int active = 0, dim = 0, offset = 0;
   ob::StateSpacePtr space;
   ob::SpaceInformationPtr si;
   ob::PlannerPtr planner;
-  std::shared_ptr<og::PathSimplifier> simplifier;
+  std::function<void(std::uint32_t)> reseed_planner;  // its own random source
+  std::shared_ptr<Seeded<og::PathSimplifier>> simplifier;
+  // The query's seed, for the samplers the planner allocates during the query (and the last one
+  // allocated, reseeded by the next query if the planner keeps it).
+  std::uint32_t query_seed = 1;
+  std::weak_ptr<SeededSampler> sampler;
+
+  // Every random source of this space restarts from the query's seed: the answer to a query
+  // depends on the query alone, not on the queries before it.
+  void reseed(std::uint32_t seed) {
+    query_seed = nonZero(seed);
+    if (reseed_planner) reseed_planner(nonZero(seed * 2654435761u + 1));
+    simplifier->reseed(nonZero(seed * 2246822519u + 2));
+    if (auto s = sampler.lock()) s->reseed(query_seed);
+  }
 };
 
 namespace {
@@ -94,29 +134,38 @@ class CertifiedMotionValidator : public ob::MotionValidator {
   std::function<bool(const Vector14&, const Vector14&, double*)> free_;
 };
 
-// An OMPL planner whose RRT step (range) is set when given (> 0); OMPL's default otherwise.
+// An OMPL planner whose RRT step (range) is set when given (> 0); OMPL's default otherwise. With
+// `reseed`, its own random source is reseeded by each query (BiTRRT has none of its own).
 template <class P>
-ob::PlannerPtr withRange(const ob::SpaceInformationPtr& si, double range) {
+ob::PlannerPtr withRange(const ob::SpaceInformationPtr& si, double range,
+                         std::function<void(std::uint32_t)>* reseed) {
   auto p = std::make_shared<P>(si);
   if (range > 0) p->setRange(range);
+  if constexpr (std::is_base_of_v<og::BiTRRT, P>) {
+    *reseed = nullptr;
+  } else {
+    *reseed = [p](std::uint32_t s) { p->reseed(s); };
+  }
   return p;
 }
 
-ob::PlannerPtr makePlanner(const std::string& name, const ob::SpaceInformationPtr& si,
-                           double range) {
+ob::PlannerPtr makePlanner(const std::string& name, const ob::SpaceInformationPtr& si, double range,
+                           std::function<void(std::uint32_t)>* reseed) {
   ob::PlannerPtr p;
   if (name == "RRTConnect") {
-    p = withRange<og::RRTConnect>(si, range);
+    p = withRange<Seeded<og::RRTConnect>>(si, range, reseed);
   } else if (name == "RRT") {
-    p = withRange<og::RRT>(si, range);
+    p = withRange<Seeded<og::RRT>>(si, range, reseed);
   } else if (name == "BiTRRT") {
-    p = withRange<og::BiTRRT>(si, range);
+    p = withRange<og::BiTRRT>(si, range, reseed);
   } else if (name == "LBKPIECE1") {
-    p = withRange<og::LBKPIECE1>(si, range);
+    p = withRange<Seeded<og::LBKPIECE1>>(si, range, reseed);
   } else if (name == "KPIECE1") {
-    p = withRange<og::KPIECE1>(si, range);
+    p = withRange<Seeded<og::KPIECE1>>(si, range, reseed);
   } else if (name == "PRM") {
-    p = std::make_shared<og::PRM>(si);
+    auto prm = std::make_shared<Seeded<og::PRM>>(si);
+    *reseed = [prm](std::uint32_t s) { prm->reseed(s); };
+    p = prm;
   } else {
     throw std::invalid_argument("unknown planner '" + name +
                                 "' (RRTConnect, RRT, BiTRRT, LBKPIECE1, KPIECE1, PRM)");
@@ -130,7 +179,11 @@ ob::PlannerPtr makePlanner(const std::string& name, const ob::SpaceInformationPt
 MotionPlanner::MotionPlanner(const std::string& urdf, const PlannerConfig& config)
     : config_(config) {
   ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
-  if (config_.seed != 0) ompl::RNG::setSeed(config_.seed);
+  // Every random source a query uses is reseeded by the query from config_.seed (Space::reseed,
+  // ArmKinematics::setRandomSeed). OMPL's global seed (once a process: it cannot change after the
+  // first random number) makes the sources OMPL creates on its own start from it, not the clock.
+  static std::once_flag global_seed;
+  std::call_once(global_seed, [this] { ompl::RNG::setSeed(nonZero(config_.seed)); });
   if (!(config_.default_time_limit > 0))
     throw std::invalid_argument("default_time_limit must be > 0");
   if (!(config_.resample_step > 0)) throw std::invalid_argument("resample_step must be > 0");
@@ -148,6 +201,7 @@ MotionPlanner::MotionPlanner(const std::string& urdf, const PlannerConfig& confi
   for (int a = 0; a < 2; ++a) {
     kin_[a] =
         std::make_unique<ArmKinematics>(*model_, a, config_.base_link[a], config_.tip_link[a]);
+    kin_[a]->setRandomSeed(config_.seed * 2u + static_cast<unsigned>(a));
     for (int j = 0; j < kArmJoints; ++j) {
       const double h = config_.home[a][j];
       if (!(h >= model_->lower()[a * kArmJoints + j] && h <= model_->upper()[a * kArmJoints + j]))
@@ -167,6 +221,12 @@ MotionPlanner::MotionPlanner(const std::string& urdf, const PlannerConfig& confi
       bounds.setHigh(j, model_->upper()[sp->offset + j]);
     }
     rv->setBounds(bounds);
+    Space* raw = sp.get();
+    rv->setStateSamplerAllocator([raw](const ob::StateSpace* space) {
+      auto sampler = std::make_shared<SeededSampler>(space, raw->query_seed);
+      raw->sampler = sampler;
+      return sampler;
+    });
     sp->space = rv;
     sp->si = std::make_shared<ob::SpaceInformation>(sp->space);
     const int off = sp->offset, dim = sp->dim;
@@ -183,8 +243,8 @@ MotionPlanner::MotionPlanner(const std::string& urdf, const PlannerConfig& confi
           return segmentFree(a, b, active, false, lv);
         }));
     sp->si->setup();
-    sp->planner = makePlanner(config_.planner, sp->si, config_.range);
-    sp->simplifier = std::make_shared<og::PathSimplifier>(sp->si);
+    sp->planner = makePlanner(config_.planner, sp->si, config_.range, &sp->reseed_planner);
+    sp->simplifier = std::make_shared<Seeded<og::PathSimplifier>>(sp->si);
     spaces_[active - 1] = std::move(sp);
   }
 }
@@ -413,6 +473,10 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
   put(&key, req.goal);
   for (const auto& p : req.goal_poses) put(&key, p);
   put(&key, req.other);
+  // The query's own seed: from the query and the base seed alone (not the scene's version, which
+  // counts updates), so the same query in the same scene gets the same path.
+  const std::uint32_t query_seed =
+      hashBytes(key.data(), key.size(), hashBytes(&config_.seed, sizeof config_.seed));
   put(&key, &scene_version_, sizeof scene_version_);
   TrajectoryResult hit;
   if (cacheLookup(key, t0, &hit)) return hit;
@@ -487,6 +551,7 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
   }
   pdef->setStartAndGoalStates(s, g);
   sp.planner->clear();
+  sp.reseed(query_seed);
   sp.planner->setProblemDefinition(pdef);
   const double left = limit - (now() - t0);
   if (left <= 0)

@@ -86,11 +86,42 @@ class Planning : public ::testing::Test {
     return true;
   }
 
+  // A start and goal whose straight joint line makes the arms hit each other (so the planner has
+  // to search); false if none was found.
+  bool armsCrossing(std::mt19937& rng, Vector14* s, Vector14* g) {
+    Vector14 home;
+    home << planner_->config().home[0], planner_->config().home[1];
+    for (int i = 0; i < 20000; ++i) {
+      *s = randomValid(rng, kActiveBoth, home);
+      *g = randomValid(rng, kActiveBoth, home);
+      for (int k = 1; k < 50; ++k) {
+        std::vector<std::string> contacts;
+        const Vector14 q = *s + (*g - *s) * (k / 50.0);
+        if (!planner_->scene().inCollision(q, 0, kActiveBoth, false, &contacts)) continue;
+        const std::string& c = contacts.front();
+        if (c.find("picker_") != std::string::npos && c.find("catcher_") != std::string::npos)
+          return true;
+        break;  // blocked by something else first
+      }
+    }
+    return false;
+  }
+
   static MotionPlanner* planner_;
 };
 MotionPlanner* Planning::planner_ = nullptr;
 
 std::vector<double> vec(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
+
+// A dual-arm request from s to g with a generous time limit.
+PlanRequest bothRequest(const Vector14& s, const Vector14& g) {
+  PlanRequest r;
+  r.arm = "both";
+  r.start = vec(s);
+  r.goal = vec(g);
+  r.time_limit = 5.0;
+  return r;
+}
 
 TEST(Trajectory, StraightLineIsATrapezoid) {
   const Eigen::VectorXd v = Eigen::VectorXd::Constant(2, 1.0),
@@ -244,36 +275,48 @@ TEST_F(Planning, RandomDualArmQueriesGiveCollisionFreePaths) {
 }
 
 TEST_F(Planning, DualArmGoalBehindTheOtherArmIsPlannedAround) {
-  // Find a start and goal whose straight joint line makes the arms hit each other.
   std::mt19937 rng(13);
   Vector14 home;
   home << planner_->config().home[0], planner_->config().home[1];
   Vector14 s, g;
-  bool found = false;
-  for (int i = 0; i < 20000 && !found; ++i) {
-    s = randomValid(rng, kActiveBoth, home);
-    g = randomValid(rng, kActiveBoth, home);
-    for (int k = 1; k < 50 && !found; ++k) {
-      std::vector<std::string> contacts;
-      const Vector14 q = s + (g - s) * (k / 50.0);
-      if (!planner_->scene().inCollision(q, 0, kActiveBoth, false, &contacts)) continue;
-      const std::string& c = contacts.front();
-      found = c.find("picker_") != std::string::npos && c.find("catcher_") != std::string::npos;
-      if (!found) break;  // blocked by something else first
-    }
-  }
-  ASSERT_TRUE(found);
+  ASSERT_TRUE(armsCrossing(rng, &s, &g));
   ASSERT_FALSE(planner_->segmentFree(s, g, kActiveBoth, false));
-  PlanRequest r;
-  r.arm = "both";
-  r.start = vec(s);
-  r.goal = vec(g);
-  r.time_limit = 5.0;
-  const TrajectoryResult res = planner_->plan(r);
+  const TrajectoryResult res = planner_->plan(bothRequest(s, g));
   ASSERT_TRUE(res.success) << res.error;
   EXPECT_GT(res.path.size(), 2u);
   std::string where;
   EXPECT_TRUE(denseFree(res.path, 0, home, &where)) << where;
+}
+
+TEST_F(Planning, ASearchedQueryGetsTheSamePathWhateverCameBeforeIt) {
+  std::mt19937 rng(14);
+  Vector14 s, g;
+  ASSERT_TRUE(armsCrossing(rng, &s, &g));
+  const PlanRequest r = bothRequest(s, g);
+  const TrajectoryResult a = planner_->plan(r);
+  ASSERT_TRUE(a.success) << a.error;
+  ASSERT_GT(a.path.size(), 2u);  // searched, not the straight line
+  // Other searches in between, and a new scene version with the same pieces (no cache hit).
+  for (int i = 0; i < 3; ++i) {
+    Vector14 s2, g2;
+    ASSERT_TRUE(armsCrossing(rng, &s2, &g2));
+    planner_->plan(bothRequest(s2, g2));
+  }
+  planner_->updateScene(puzzlePieces(), nullptr);
+  const TrajectoryResult b = planner_->plan(r);
+  ASSERT_TRUE(b.success) << b.error;
+  EXPECT_FALSE(b.cached);
+  ASSERT_EQ(a.path.size(), b.path.size());
+  for (size_t i = 0; i < a.path.size(); ++i) EXPECT_EQ(a.path[i], b.path[i]) << "waypoint " << i;
+  EXPECT_DOUBLE_EQ(a.duration, b.duration);
+  // Another base seed searches differently: the seed is what makes the path.
+  PlannerConfig c = testConfig();
+  c.seed = 43;
+  MotionPlanner other(readUrdf(), c);
+  other.updateScene(puzzlePieces(), nullptr);
+  const TrajectoryResult d = other.plan(r);
+  ASSERT_TRUE(d.success) << d.error;
+  EXPECT_TRUE(d.path.size() != a.path.size() || d.path[1] != a.path[1]);
 }
 
 TEST_F(Planning, RepeatedQueriesComeFromTheCacheUntilTheSceneChanges) {
