@@ -53,3 +53,5 @@ driver:
   service_timeout: 120.0            # wall s a service waits for the simulation thread
   send_timeout: 0.5                 # wall s a subscriber may keep /clock or joint states waiting
                                     # (then it is dropped; it may connect again)
+  frame_delay: 0.03                 # wall s the robot stays at rest before its Kinect frame is
+                                    # rendered (the next goal usually comes first: no frame needed)

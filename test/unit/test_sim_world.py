@@ -340,8 +340,12 @@ def test_camera_noise_is_seeded_and_configurable():
         # Mean |N(0, 3)| = 3 * sqrt(2 / pi) = 2.39, where 0 and 255 do not clip it (the table).
         mid = np.all((rb > 20) & (rb < 235), axis=2)
         assert 2.1 < np.abs(ra.astype(float) - rb)[mid].mean() < 2.7
+        # The same moment of a run gives the same frame, however many were rendered before it
+        # (the driver renders a rest's frame only when a client may look at it).
+        assert np.array_equal(a.render_camera()[0], ra2)
+        a.dwell(0.1)
         ra3, da3, _, _ = a.render_camera()
-        assert not np.array_equal(ra3, ra2)  # a new frame, new noise
+        assert not np.array_equal(ra3, ra2)  # a later frame, new noise
         assert abs(float(np.std(da3 - db_clean)) - 0.002) < 0.0005
     finally:
         a.close()

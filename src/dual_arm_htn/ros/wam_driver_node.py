@@ -124,12 +124,14 @@ class DriverParams:
         self.idle_rate = float(d["idle_rate"])
         self.service_timeout = float(d["service_timeout"])
         self.send_timeout = float(d["send_timeout"])
+        self.frame_delay = float(d["frame_delay"])
         for name in (
             "clock_period",
             "state_period",
             "idle_rate",
             "service_timeout",
             "send_timeout",
+            "frame_delay",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -172,6 +174,8 @@ class WamDriver:
         self._clock_sent: Optional[rospy.Time] = None
         self._state_sent: Optional[rospy.Time] = None
         self._pace: Optional[tuple] = None  # (wall, sim) anchor while only waiting motions exist
+        # The wall time at which the frame of the robot at rest is rendered, unless it moves first.
+        self._frame_due: Optional[float] = None
         self.controllers = controllers(self.world, self.inbox.put, lambda: self.clock_offset)
         self.services = [
             rospy.Service("sim/reset", ResetSim, self._on_reset),
@@ -234,13 +238,28 @@ class WamDriver:
             last["status"] = wall
             self._publish_status()
 
-    def _at_rest(self, render: bool = True) -> None:
+    def _at_rest(self, render: bool = True, defer: bool = False) -> None:
         """The robot has come to rest (or a service changed the world): the final clock and
-        state, a new Kinect frame."""
+        state, a new Kinect frame.
+
+        :param defer: render the frame only once the robot has stayed at rest for
+            ``driver/frame_delay`` wall seconds: a client that sends its next goal at once (most
+            rests between the segments of a plan) never looks at that frame, and the render is
+            the dearest part of a rest. Simulated time stands still meanwhile, so the frame is
+            the same; a reader waits for a frame stamped at or after its request (perception).
+        """
         self._publish_clock()
         self._publish_state()
-        if render:
-            self._publish_images()
+        if not render:
+            return
+        if defer:
+            self._frame_due = time.monotonic() + self.params.frame_delay
+        else:
+            self._render_frame()
+
+    def _render_frame(self) -> None:
+        self._frame_due = None
+        self._publish_images()
 
     # --- the main loop ----------------------------------------------------------------------------
     def spin(self) -> None:
@@ -249,12 +268,18 @@ class WamDriver:
         period = 1.0 / self.params.idle_rate
         while not rospy.is_shutdown():
             if self.world.busy():
+                self._frame_due = None  # it moves again: that rest's frame is never rendered
                 self._step()
                 continue
+            due = self._frame_due
+            wait = period if due is None else max(0.0, due - time.monotonic())
             try:
-                work = self.inbox.get(timeout=period)
+                work = self.inbox.get(timeout=wait)
             except queue.Empty:
-                self._publish_status()
+                if due is not None:
+                    self._render_frame()
+                else:
+                    self._publish_status()
                 continue
             self._do(work)
 
@@ -285,7 +310,7 @@ class WamDriver:
             if self._steps % self._poll == 0:
                 self._drain()
                 if not world.busy():
-                    return self._at_rest()
+                    return self._at_rest(defer=True)
         ended = world.tick()
         self._on_tick()
         if ended:
@@ -300,7 +325,7 @@ class WamDriver:
                     self.controllers[end.arm].ended(end)
         if not world.busy():
             self._pace = None
-            self._at_rest()
+            self._at_rest(defer=True)
 
     def _drain(self) -> None:
         while True:

@@ -18,6 +18,9 @@ from dual_arm_htn.sim.pieces import Pieces
 from dual_arm_htn.sim.robot import Robot, quiet
 from dual_arm_htn.sim.scenery import Scenery
 
+#: The noise images of a frame (each its own draw).
+_NOISE_KEYS = ("rgb", "depth")
+
 #: The optical frame of the ceiling camera (a URDF link).
 OPTICAL_FRAME = "kinect_rgb_optical_frame"
 
@@ -43,8 +46,10 @@ class Kinect:
 
     def reseed(self, seed: int) -> None:
         """Restart the noise from ``seed`` (every reset)."""
-        self.rng = np.random.default_rng(int(seed))
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
         self._noise_buf: Dict[str, np.ndarray] = {}
+        self._frame: Optional[int] = None
 
     def model(self) -> Tuple[np.ndarray, np.ndarray, int, int]:
         """(K 3x3, T_world_optical 4x4, width, height)."""
@@ -53,8 +58,14 @@ class Kinect:
         k = np.array([[f, 0, (w - 1) / 2], [0, f, (h - 1) / 2], [0, 0, 1.0]])
         return k, self._robot.link_pose(OPTICAL_FRAME), w, h
 
-    def render(self, noise: bool = True) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def render(
+        self, noise: bool = True, frame: Optional[int] = None
+    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Render the camera (TinyRenderer) with the ``camera_noise`` model.
+
+        :param frame: what names the frame (e.g. its simulated time in µs): its noise is drawn from
+            the seed and this alone, so that a frame's noise does not depend on how many frames
+            came before it; None: the next draws of the seed's stream.
 
         :returns: (rgb HxWx3 uint8, depth HxW float32 metres along the optical axis, K 3x3,
             T_world_optical 4x4).
@@ -72,6 +83,7 @@ class Kinect:
             far,
         )
         if noise:
+            self._frame = frame
             rgb, depth = self._apply_noise(rgb, depth)
         return rgb, depth, k, t
 
@@ -94,12 +106,17 @@ class Kinect:
         """Standard normal noise of ``shape`` for one frame: a window at a random offset into a
         buffer of three frames' worth drawn once per reset (drawing 0.9 M normals for every frame
         took 15 ms of the ~60 ms frame budget). Every frame is i.i.d. Gaussian pixel by pixel;
-        successive frames are shifted windows of the same buffer, seeded by the reset's seed."""
+        successive frames are shifted windows of the same buffer, seeded by the reset's seed (and
+        the frame's name, when it has one)."""
         size = int(np.prod(shape))
         buf = self._noise_buf.get(key)
         if buf is None or buf.size < 3 * size:
             buf = self._noise_buf[key] = self.rng.standard_normal(3 * size, dtype=np.float32)
-        off = int(self.rng.integers(0, buf.size - size + 1))
+        if self._frame is None:
+            rng = self.rng
+        else:
+            rng = np.random.default_rng([self.seed, int(self._frame), _NOISE_KEYS.index(key)])
+        off = int(rng.integers(0, buf.size - size + 1))
         return buf[off : off + size].reshape(shape)
 
     def render_view(self, *view, **options) -> Tuple[np.ndarray, np.ndarray]:

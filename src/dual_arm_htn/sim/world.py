@@ -488,7 +488,9 @@ class World:
         :returns: (rgb HxWx3 uint8, depth HxW float32 metres along the optical axis, K 3x3,
             T_world_optical 4x4).
         """
-        return self.camera.render(noise)
+        # The frame's noise from the seed and the moment it shows (simulated µs), not from how
+        # many frames were rendered before: the same moment of the same run looks the same.
+        return self.camera.render(noise, frame=int(round(self.sim_time * 1e6)))
 
     def render_view(self, *view, **options) -> Tuple[np.ndarray, np.ndarray]:
         """A picture of the world now: :func:`~dual_arm_htn.sim.scenery.render_view` (eye, target,
