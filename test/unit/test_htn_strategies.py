@@ -116,6 +116,23 @@ def test_plan_sequence_covers_every_piece_and_bad_input(planner):
     assert not bad.success and "99" in bad.error
 
 
+def test_plan_sequence_in_order_keeps_the_given_order_and_chains_the_costs(planner):
+    s = three_pieces()
+    chosen = planner.plan_sequence(s, "F")
+    order = list(reversed(chosen.order))
+    assert order != chosen.order
+    fixed = planner.plan_sequence(s, "F", order, in_order=True)
+    assert fixed.success and fixed.order == order
+    # The same as planning each piece in turn from the state the last one predicts.
+    cur, cost = s, 0.0
+    for b in order:
+        p = planner.plan_next(cur, "F", [b])
+        cost, cur = cost + p.total_cost, p.final_state
+    assert fixed.total_cost == pytest.approx(cost)
+    # Without in_order the strategy chooses among the given pieces (F: the lowest y first).
+    assert planner.plan_sequence(s, "F", order).order == chosen.order
+
+
 def test_registry_holds_the_papers_six_strategies():
     assert registry.LETTERS == "ABCDEF"
     assert [s.letter for s in registry.STRATEGIES.values() if s.automaton] == ["A", "B"]

@@ -224,9 +224,14 @@ class Planner:
         strategy: str,
         pieces: Optional[Sequence[str]] = None,
         rng: Optional[random.Random] = None,
+        in_order: bool = False,
     ) -> Plan:
         """Chain :meth:`plan_next` over the predicted states until every candidate is planned (the
-        ``htn/plan`` service's answer). Stops at the first piece that cannot be planned."""
+        ``htn/plan`` service's answer). Stops at the first piece that cannot be planned.
+
+        :param in_order: plan ``pieces`` in the order given instead of letting the strategy choose
+            the next one (an evaluation tool: the cost of one order, e.g. to find the best of all).
+        """
         t0 = time.perf_counter()
         rng = rng or random.Random(0)
         total = Plan(True, "", strategy, final_state=state)
@@ -236,7 +241,7 @@ class Planner:
         while True:
             if remaining is not None and not remaining:
                 break
-            cands = self._candidates(cur, remaining)
+            cands = self._candidates(cur, remaining[:1] if in_order and remaining else remaining)
             if isinstance(cands, str) or not cands:
                 break
             p = self.plan_next(cur, strategy, cands, rng)

@@ -165,7 +165,9 @@ class HtnPlannerNode:
                     f"{', '.join(state.pieces()) or 'none'}"
                 )
                 return resp
-            plan: Plan = self.planner.plan_sequence(state, strategy, list(req.pieces) or None)
+            plan: Plan = self.planner.plan_sequence(
+                state, strategy, list(req.pieces) or None, in_order=req.in_order
+            )
         return self.response(plan, resp)
 
     @staticmethod
