@@ -14,8 +14,11 @@ STAMPS := $(ROOT)/build/stamps
 OUT ?= $(ROOT)/out
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 JOBS ?= 2
-# Seeds per (scenario, strategy) of bench-table (the paper ran five).
-SEEDS ?= 3
+# Seeds per (scenario, strategy) of make bench (the paper ran five).
+SEEDS ?= 5
+# make bench SCHEDULER=tcp://host:port: the runs go to that Dask distributed scheduler's workers
+# (each started with make bench-worker) instead of JOBS at once on this machine.
+SCHEDULER ?=
 # Extra CMake flags, e.g. CMAKE_ARGS=-DBUILD_MOTION_PLANNER=OFF for a Python-only workspace.
 CMAKE_ARGS ?=
 # Every ROS command runs with the workspace sourced and the venv's python3 first on PATH, on the
@@ -34,7 +37,7 @@ CATKIN_MAKE := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_
        -u PKG_CONFIG_PATH catkin_make -j$(JOBS)
 
 .PHONY: all setup build lint format test test-unit test-gtest test-rostest test-system demo demo-world bench-sim bench-motion \
-        bench-perception bench-plan bench-table urdf clean
+        bench-perception bench-plan bench bench-table bench-worker urdf clean
 
 all: build
 
@@ -119,8 +122,19 @@ bench-perception: build
 bench-plan: build
 	$(RUN) python3 -m dual_arm_htn.benchmark.plan --out $(OUT)/bench
 
-bench-table: build
-	$(RUN) python3 -m dual_arm_htn.benchmark.table --out $(OUT)/bench --seeds $(SEEDS)
+# Table I as the paper ran it (SEEDS seeds) and the best order of s1: out/bench/results.jsonl,
+# table1.md, table1.png; JOBS runs at once (each its own master), or on a Dask cluster.
+bench: build
+	$(RUN) python3 -m dual_arm_htn.benchmark.bench --out $(OUT)/bench --seeds $(SEEDS) --jobs $(JOBS) \
+	  $(if $(SCHEDULER),--scheduler $(SCHEDULER))
+
+bench-table: bench
+
+# One Dask worker on this machine for make bench SCHEDULER=...: JOBS runs at once, each run in its
+# own ROS master on loopback here. Needs this repository built here; the scheduler: dask scheduler.
+bench-worker: build
+	@[ -n "$(SCHEDULER)" ] || { echo "make bench-worker SCHEDULER=tcp://host:port"; exit 2; }
+	$(RUN) dask worker $(SCHEDULER) --nworkers 1 --nthreads $(JOBS) --name $$(hostname)-bench
 
 urdf: setup
 	PYTHONPATH=$(ROOT)/src ROS_PACKAGE_PATH=$(ROOT) $(VENV)/bin/python3 scripts/generate_urdf

@@ -24,8 +24,9 @@ PYTHON_KEYS = {
     "pytest": "python3-pytest",
     "PyKDL": "python3-pykdl",
 }
-#: Imported only where present, by a benchmark that installs it itself (make bench-motion).
-OPTIONAL_MODULES = {"trac_ik"}
+#: Imported only where present, by a benchmark that installs it itself (make bench-motion), or
+#: only by a sweep sent to a Dask cluster (make bench SCHEDULER=...; PyPI, requirements.txt).
+OPTIONAL_MODULES = {"trac_ik", "distributed"}
 #: Header folders of the C++ -> rosdep key (the C++ standard library's headers have no folder).
 CXX_KEYS = {
     "sys": None,  # the C library's (the loopback-bind library)

@@ -1,0 +1,152 @@
+"""make bench's bookkeeping without the system: the sweep (every record kept, failed runs too, in
+the order of the specs, streamed to the file), the progress bar, Table I from records (failed runs
+shown, ranges where figures vary), the best-order ranking, the bench's own list of runs."""
+
+from __future__ import annotations
+
+import io
+import json
+import threading
+import time
+
+import pytest
+
+from dual_arm_htn.benchmark import bench, orders, sweep, table
+from dual_arm_htn.benchmark.runs import METRIC_KEYS, RunSpec, failed_record, solved
+
+
+def record(scenario, strategy, seed, exec_s=90.0, completed=True, **kw):
+    """A metrics line as the referee leaves it."""
+    r = {
+        "scenario": scenario,
+        "strategy": strategy,
+        "seed": seed,
+        "plan_s": 0.3,
+        "exec_s": exec_s,
+        "total_s": exec_s + 0.3,
+        "replans": 1,
+        "mistakes": 0,
+        "inserted": 5 if completed else 2,
+        "pieces": 5,
+        "completed": completed,
+        "error": "" if completed else "htn_planner: no plan",
+        "wall_s": 10.0,
+    }
+    r.update(kw)
+    return r
+
+
+def test_failed_record_has_every_metric_key_and_says_why():
+    spec = RunSpec("s1_five_pieces", "D", 3, tag="order_0-1")
+    r = failed_record(spec, "timed out", 12.345)
+    assert list(r)[: len(METRIC_KEYS)] == list(METRIC_KEYS)
+    assert r["completed"] is False and r["error"] == "timed out" and r["exec_s"] is None
+    assert r["tag"] == "order_0-1" and r["run_s"] == 12.35
+    assert not solved(r)
+    assert spec.name == "s1_five_pieces_D_3_order_0-1"
+
+
+def test_a_sweep_keeps_every_run_in_order_and_streams_them(tmp_path, monkeypatch):
+    specs = [RunSpec("s1_five_pieces", s, seed) for s in "AF" for seed in range(3)]
+    running, peak = [0], [0]
+    lock = threading.Lock()
+
+    def fake(spec, root, timeout):
+        with lock:
+            running[0] += 1
+            peak[0] = max(peak[0], running[0])
+        time.sleep(0.05 if spec.strategy == "A" else 0.01)
+        with lock:
+            running[0] -= 1
+        if spec.seed == 1 and spec.strategy == "A":
+            raise RuntimeError("a bug in one run")
+        if spec.seed == 2:
+            return failed_record(spec, "ended without a final record")
+        return record(spec.scenario, spec.strategy, spec.seed)
+
+    monkeypatch.setattr(sweep, "perform", fake)
+    results = tmp_path / "results.jsonl"
+    seen = []
+    out = sweep.Sweep(tmp_path / "runs", results, jobs=2, on_record=seen.append).run(specs)
+    assert [(r["strategy"], r["seed"]) for r in out] == [(s.strategy, s.seed) for s in specs]
+    assert peak[0] == 2  # two at once, never more
+    lines = [json.loads(x) for x in results.read_text().splitlines()]
+    assert len(lines) == len(specs) == len(seen)
+    assert sorted((r["strategy"], r["seed"]) for r in lines) == sorted(
+        (s.strategy, s.seed) for s in specs
+    )
+    bug = next(r for r in out if r["strategy"] == "A" and r["seed"] == 1)
+    assert not solved(bug) and "a bug in one run" in bug["error"]
+    assert bug["run"] == specs[1].as_dict()
+    assert sum(not solved(r) for r in out) == 3
+    with pytest.raises(ValueError):
+        sweep.Sweep(tmp_path, results, jobs=0)
+
+
+def test_progress_counts_failures_and_estimates_what_is_left():
+    stream = io.StringIO()
+    bar = sweep.Progress(4, stream)
+    bar.update(record("s1_five_pieces", "F", 0, exec_s=91.25))
+    bar.update(failed_record(RunSpec("s2_ten_pieces", "A", 1), "timed out"))
+    lines = stream.getvalue().splitlines()
+    assert "1/4 runs" in lines[0] and "solved, exec 91.2 s" in lines[0]
+    assert "2/4 runs, 1 failed" in lines[1] and "FAILED: timed out" in lines[1]
+    assert "left" in lines[1]
+
+
+def test_table_shows_failed_runs_and_ranges():
+    runs = [
+        record("s1_five_pieces", "F", 0, exec_s=90.0, replans=1),
+        record("s1_five_pieces", "F", 1, exec_s=94.0, replans=3),
+        record("s1_five_pieces", "F", 2, completed=False),
+        record("s1_five_pieces", "F", 0, exec_s=80.0, tag="order_0-1-2-3-4"),  # not Table I
+    ]
+    summ = table.summary(runs)
+    assert summ["s1"]["F"]["exec_s"] == 92.0
+    assert summ["s1"]["F"]["solved"] == pytest.approx(2 / 3, abs=1e-3)
+    md = table.markdown(runs, optimal_exec_s1=85.0)
+    row = next(line for line in md.splitlines() if line.startswith("| F |"))
+    assert "92.0 ± 2.8" in row and "91.6 ± 6.3" in row  # ours, the paper's
+    assert "[1, 3]" in row and "2/3" in row and f"{92.0 / 85.0:.3f}" in row
+    assert "- failed: F seed 2: htn_planner: no plan (2/5 inserted)" in md
+
+
+def test_orders_rank_only_orders_planned_on_every_seed():
+    tables = [
+        {"costs": {"0-1": 10.0, "1-0": 12.0, "0-2": 5.0}, "shapes": {"0": "star", "1": "cross"}},
+        {"costs": {"0-1": 11.0, "1-0": 11.0, "0-2": None}},
+    ]
+    assert orders.rank(tables) == [("0-1", 10.5), ("1-0", 11.5)]
+    executed = [
+        record("s1_five_pieces", "F", 0, exec_s=70.0, tag="order_0-1"),
+        record("s1_five_pieces", "F", 1, exec_s=74.0, tag="order_0-1"),
+        record("s1_five_pieces", "F", 0, exec_s=71.0, tag="order_1-0"),
+        record("s1_five_pieces", "F", 1, completed=False, tag="order_1-0"),
+    ]
+    s = orders.summary(tables, executed)
+    assert s["best"][0]["order"] == "0-1" and s["best"][0]["exec_s"] == 72.0
+    assert s["best"][0]["shapes"] == ["star", "cross"]
+    assert s["best"][1]["solved"] == 1 and s["best"][1]["runs"] == 2
+    assert s["optimal_exec_s"] == 71.0  # the best executed, whichever computed order it was
+
+
+def test_bench_runs_the_papers_experiment():
+    specs = bench.table_specs(5, list(table.EXPERIMENT))
+    cells = {(s.scenario, s.strategy) for s in specs}
+    assert {("s1_five_pieces", s) for s in "ABCDEF"} <= cells
+    assert {("s2_ten_pieces", s) for s in "ABCDF"} <= cells
+    assert ("s2_ten_pieces", "E") not in cells
+    assert {("s3_push_required", s) for s in "DF"} <= cells
+    assert len(specs) == 5 * len(cells)
+    assert [s.seed for s in specs if s.strategy == "F" and s.scenario == "s2_ten_pieces"] == [
+        0,
+        1,
+        2,
+        3,
+        4,
+    ]
+    fixed = bench.executed_order_specs([("3-0-1-2-4", 80.0), ("0-1-2-3-4", 81.0)], 2)
+    assert [dict(s.args)["order"] for s in fixed] == ["3,0,1,2,4"] * 2 + ["0,1,2,3,4"] * 2
+    assert fixed[0].tag == "order_3-0-1-2-4"
+    ordered = sweep.longest_first(specs, bench.expected_wall)
+    assert ordered[0].scenario == "s2_ten_pieces"
