@@ -9,6 +9,7 @@
   <arg name="scenario" default="s1_five_pieces" doc="scenario in config/scenarios/ (s1_five_pieces, s2_ten_pieces, s3_push_required), a file, or random"/>
   <arg name="strategy" default="F" doc="A..F, the strategies of the paper's section VI: A always believe perception; B never believe perception; C examine when necessary; D lowest cost plan; E lowest cost plan with a longer horizon; F simple position-based heuristic"/>
   <arg name="seed" default="0" doc="seed of the camera noise, random layouts and strategies A/B's random order"/>
+  <arg name="order" default="" doc="the executive handles the pieces in this order (blob ids, comma-separated): an evaluation tool for the best order of a scenario; empty: the strategy chooses"/>
   <arg name="out" default="$(eval optenv('ROS_HOME', env('HOME') + '/.ros') + '/dual_arm_htn/run')"
        doc="folder for metrics.json, plan.txt and pictures (default: dual_arm_htn/run in ROS_HOME, ~/.ros unless set)"/>
   <arg name="executive" default="true" doc="false: bring the system up without running a strategy"/>
@@ -49,6 +50,7 @@
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="out" value="$(arg out)"/>
+    <arg name="order" value="$(arg order)"/>
     <!-- In simulation the referee ends the launch, once it has the simulator's side of the record. -->
     <arg name="required" value="$(eval required and not sim)"/>
     <arg name="camera" value="$(arg camera)"/>

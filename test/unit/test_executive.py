@@ -10,12 +10,13 @@ from dual_arm_htn.config import load_world
 from dual_arm_htn.executive.observer import PIECE_EVENTS, RunObserver
 from dual_arm_htn.executive.releases import ReleaseWatch
 from dual_arm_htn.executive.robot import GripperOutcome
-from dual_arm_htn.executive.runner import Executive
+from dual_arm_htn.executive.runner import Executive, fixed_next
 from dual_arm_htn.executive.segments import hold
 from dual_arm_htn.htn.geometry import MotionResult
 from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
 from dual_arm_htn.perception.belief import Belief
 from dual_arm_htn.perception.book import DOUBT, BeliefBook, Observation
+from dual_arm_htn.ros.executive_node import ParamError, parse_order
 
 SHAPES = ["triangle", "octagram", "hexagon"]
 PICKER = tuple(f"picker_joint_{i}" for i in range(1, 8))
@@ -145,10 +146,10 @@ class FakePlanner:
     def examination_passes(self, belief: Belief, blob, shape):
         return belief.best(blob) == shape and belief.s(blob, shape) > 0.6
 
-    def plan_next(self, state, strategy, rng=None):
+    def plan_next(self, state, strategy, pieces=None, rng=None):
         self.calls += 1
         self.states.append(state)
-        blob = state.holding or state.pieces()[0]
+        blob = state.holding or (pieces or state.pieces())[0]
         shape = state.best_shape(blob)
         self.world.target = blob
         self.world.cavity = shape
@@ -290,6 +291,28 @@ def test_exec_s_is_the_clock_from_the_start_to_the_end_of_the_run():
     assert res.metrics.exec_s >= 3 * 6.0
 
 
+def test_a_fixed_order_is_followed():
+    w = FakeWorld()
+    planner = FakePlanner(w, examine=True)
+    chosen = []
+    plan_next = planner.plan_next
+
+    def recording(state, strategy, pieces=None, rng=None):
+        plan = plan_next(state, strategy, pieces, rng)
+        if state.holding is None:
+            chosen.append(plan.order[0])
+        return plan
+
+    planner.plan_next = recording
+    res = Executive(w, w, planner, realise=None).run("fake", "D", 0, order=["2", "0", "1"])
+    assert res.solved, res.reason
+    assert [b for i, b in enumerate(chosen) if b not in chosen[:i]] == ["2", "0", "1"]
+    first = planner.states[0]  # every piece on the table, none held
+    assert fixed_next(["9", "1"], first) == ["1"]
+    assert fixed_next(["9"], first) is None  # not seen under that id: the strategy chooses
+    assert fixed_next([], first) is None
+
+
 def test_the_dwell_is_a_trajectory_that_holds_the_picker_still():
     _, w, _ = _run("D", examine=True)
     holds = [t for t in w.trajectories if t.start == t.end and t.duration == 1.0]
@@ -374,8 +397,8 @@ def test_an_unknown_segment_kind_stops_the_run_with_a_reason():
     planner = FakePlanner(w, examine=False)
     plan_next = planner.plan_next
 
-    def odd_plan(state, strategy, rng=None):
-        plan = plan_next(state, strategy, rng)
+    def odd_plan(state, strategy, pieces=None, rng=None):
+        plan = plan_next(state, strategy, pieces, rng)
         plan.steps[0].segments.insert(0, Segment("teleport"))
         return plan
 
@@ -443,3 +466,12 @@ def test_release_watch_verdicts():
     watch.released("3", "cross")
     view.hidden = {(0.5, 0.2, 0.7)}
     assert watch.settle(["9"], lambda spot: True) == [("3", "cross", "in")]
+
+
+def test_the_order_parameter_is_checked():
+    assert parse_order("") == [] and parse_order(None) == []
+    assert parse_order(" 3, 0,1 ") == ["3", "0", "1"]
+    assert parse_order(4) == ["4"]  # roslaunch gives a single id as an int
+    for bad in ("1,,2", "1,2,1", ","):
+        with pytest.raises(ParamError):
+            parse_order(bad)

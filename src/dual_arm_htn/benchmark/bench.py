@@ -3,7 +3,8 @@
 1. Table I (:mod:`.table`): every (scenario, strategy) of the experiment, ``--seeds`` seeds each,
    and, beside them, the cost of every order of s1's pieces computed from the framework's plans
    on each seed (:mod:`.orders`);
-2. the best orders by their mean computed cost (:func:`.orders.summary`).
+2. the best :data:`~.orders.EXECUTED` orders (by mean computed cost) executed for real on every
+   seed, with the executive's order fixed (its ``order`` launch arg).
 
 Runs go ``--jobs`` at once on this machine, or to a Dask distributed cluster (``--scheduler
 tcp://host:port``), longest first. Writes into ``--out``:
@@ -152,7 +153,7 @@ def main(argv=None) -> int:
     first = table_specs(args.seeds, scenarios, args.strategies)
     if do_orders:
         first += order_specs(args.seeds)
-    total = len(first)
+    total = len(first) + (best_order.EXECUTED * args.seeds if do_orders else 0)
     bar = Progress(total)
 
     # The order computations' records go to orders.jsonl, the runs' to results.jsonl.
@@ -169,7 +170,12 @@ def main(argv=None) -> int:
     optimal = None
     if do_orders:
         tables = order_tables(out / "runs", records)
-        optimal = best_order.summary(tables, [])
+        ranked = best_order.rank(tables)
+        executed = recorded.run(
+            longest_first(executed_order_specs(ranked, args.seeds), expected_wall)
+        )
+        records += executed
+        optimal = best_order.summary(tables, executed)
         (out / "orders.json").write_text(json.dumps(optimal, indent=1) + "\n")
     runs = [r for r in records if r.get("kind") != "orders"]
     optimal_exec = optimal["optimal_exec_s"] if optimal else None

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import random
 import time
-from typing import Callable, Iterable, Optional, Sequence
+from typing import Callable, Iterable, List, Optional, Sequence
 
 import numpy as np
 
@@ -91,7 +91,12 @@ class Executive:
 
     # ---- the loop --------------------------------------------------------------------------------
     def run(
-        self, scenario: str, strategy: str, seed: int = 0, in_play: Optional[Sequence[str]] = None
+        self,
+        scenario: str,
+        strategy: str,
+        seed: int = 0,
+        in_play: Optional[Sequence[str]] = None,
+        order: Sequence[str] = (),
     ) -> RunResult:
         """Solve the puzzle with ``strategy`` ("A".."F"); returns the metrics and why it stopped.
 
@@ -99,6 +104,9 @@ class Executive:
         failed under it can still write them).
 
         :param in_play: the shapes of the kit (None: every shape of the colours seen).
+        :param order: blob ids in the order the pieces are to be handled (an evaluation tool: the
+            execution time of one order under the strategy's domain); empty: the strategy
+            chooses. A piece not in it (or seen under another id) is left to the strategy.
         """
         wall0 = time.perf_counter()
         self.start_time = self.robot.now()
@@ -148,7 +156,9 @@ class Executive:
                 # the re-plan takes its verdict (m14 succeeds for the shape it points to).
                 state.verified[holding] = state.best_shape(holding)
             t0 = time.perf_counter()
-            plan: Plan = self.planner.plan_next(state, strategy, rng=rng)
+            plan: Plan = self.planner.plan_next(
+                state, strategy, pieces=fixed_next(order, state), rng=rng
+            )
             dt = time.perf_counter() - t0
             m.plan_s += dt
             if holding is not None:
@@ -378,3 +388,14 @@ def _position(blob) -> tuple:
     """A blob's (x, y, z) from a dict or a Blob message."""
     p = blob["position"] if isinstance(blob, dict) else blob.position
     return tuple(p) if isinstance(p, (tuple, list)) else (p.x, p.y, p.z)
+
+
+def fixed_next(order: Sequence[str], state: State) -> Optional[List[str]]:
+    """The candidates of the next plan when the order of the pieces is fixed: the first piece of
+    ``order`` still to insert; None (the strategy chooses) without an order, while a piece is held
+    (the planner goes on with it) or when none of its pieces is left."""
+    if not order or state.holding is not None:
+        return None
+    left = set(state.pieces())
+    nxt = [b for b in order if b in left]
+    return nxt[:1] or None

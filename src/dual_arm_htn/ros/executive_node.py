@@ -2,7 +2,7 @@
 
 Params (private, read and checked once by :func:`read_params`): ``strategy``, ``scenario``,
 ``seed``, ``out`` (folder for metrics.json, plan.txt, perception.png; in simulation the referee adds
-the scene's pictures) from the launch args; from config/executive.yaml, the one place of their
+the scene's pictures) and ``order`` (:func:`parse_order`) from the launch args; from config/executive.yaml, the one place of their
 values, ``controllers`` (each arm's FollowJointTrajectory namespace), ``gripper`` (its
 GripperCommand action, open gap, effort), ``start_delay`` and ``timeouts`` (wall seconds).
 Publishes ``htn/progress`` (dual_arm_htn/Progress); prints one ``[progress]`` line per event and the
@@ -63,6 +63,7 @@ def read_params() -> dict:
     except (TypeError, ValueError):
         raise ParamError(f"~seed must be an integer, not {get('seed')!r}") from None
     p["out"] = Path(str(get("out")))
+    p["order"] = parse_order(get("order"))
     given = get("timeouts")
     if not isinstance(given, dict):
         raise ParamError("~timeouts must be a mapping")
@@ -87,6 +88,21 @@ def read_params() -> dict:
         p["gripper"][k] = _positive(f"gripper/{k}", gripper[k])
     p["start_delay"] = _positive("start_delay", get("start_delay"))
     return p
+
+
+def parse_order(value) -> List[str]:
+    """``~order``: blob ids, comma-separated (``"3,0,1,2,4"``), in the order the pieces are to be
+    handled; empty: the strategy chooses (an evaluation tool, not a strategy).
+
+    :raises ParamError: an empty id or one given twice.
+    """
+    text = "" if value is None else str(value).strip()
+    if not text:
+        return []
+    ids = [b.strip() for b in text.split(",")]
+    if any(not b for b in ids) or len(set(ids)) != len(ids):
+        raise ParamError(f"~order must be distinct blob ids separated by commas, not {text!r}")
+    return ids
 
 
 def _positive(name: str, value) -> float:
@@ -224,7 +240,7 @@ def main() -> int:
         return 2
     ex = Executive(robot, perception, planner, realise, record.progress, observers=observers())
     try:
-        result = ex.run(scenario, strategy, seed, in_play)
+        result = ex.run(scenario, strategy, seed, in_play, params["order"])
     except CallError as e:
         rospy.logfatal(f"executive: {e}")
         m = ex.metrics
