@@ -19,7 +19,10 @@ struct TimedPath {
  * velocity and acceleration limits scaled by the direction, at a corner by the acceleration needed
  * to turn within the neighbouring pieces, and it starts and ends at rest. A forward and a backward
  * pass give the fastest such speed profile (trapezoidal on a straight line, so both arms' joints
- * are synchronised and the slowest joint sets the time). Deterministic for a given path.
+ * are synchronised and the slowest joint sets the time). Each piece is a constant acceleration of s,
+ * and the speeds at corners are lowered until the cubic Hermite a controller follows through the
+ * points (positions and velocities) stays within the limits everywhere. Deterministic for a given
+ * path.
  */
 TimedPath parameterize(const std::vector<Eigen::VectorXd>& waypoints, const Eigen::VectorXd& vmax,
                        const Eigen::VectorXd& amax, double step);

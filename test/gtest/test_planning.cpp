@@ -158,6 +158,43 @@ TEST(Trajectory, LimitsHoldAndCornersNeedNoStop) {
   EXPECT_LT(tp.duration, stop);
 }
 
+// The trajectory a controller follows (cubic Hermite through the points' positions and
+// velocities), sampled densely: its second differences are its accelerations.
+double maxHermiteAcceleration(const TimedPath& tp, int j) {
+  double worst = 0.0, prev_v = 0.0, prev_t = 0.0;
+  const int per = 200;
+  for (size_t k = 0; k + 1 < tp.t.size(); ++k) {
+    const double h = tp.t[k + 1] - tp.t[k];
+    for (int i = 0; i < per; ++i) {
+      const double s0 = static_cast<double>(i) / per, s1 = static_cast<double>(i + 1) / per;
+      auto pos = [&](double s) {
+        const double h00 = 2 * s * s * s - 3 * s * s + 1, h10 = s * s * s - 2 * s * s + s;
+        const double h01 = -2 * s * s * s + 3 * s * s, h11 = s * s * s - s * s;
+        return h00 * tp.q[k][j] + h10 * h * tp.qd[k][j] + h01 * tp.q[k + 1][j] +
+               h11 * h * tp.qd[k + 1][j];
+      };
+      const double v = (pos(s1) - pos(s0)) / (h / per);  // at the sub-interval's middle
+      const double t = tp.t[k] + h * 0.5 * (s0 + s1);
+      if (k > 0 || i > 0) worst = std::max(worst, std::abs(v - prev_v) / (t - prev_t));
+      prev_v = v;
+      prev_t = t;
+    }
+  }
+  return worst;
+}
+
+TEST(Trajectory, TheFollowedCubicStaysWithinTheAccelerationLimits) {
+  // A reversal between two corners: the path parameter slows down at both, and a piece that
+  // speeds up and slows down inside would ask its cubic for more than the limit.
+  Eigen::VectorXd v = Eigen::VectorXd::Constant(2, 1.0), a = Eigen::VectorXd::Constant(2, 1.0);
+  std::vector<Eigen::VectorXd> wp(4, Eigen::VectorXd::Zero(2));
+  wp[1] << 0.6, 0.1;
+  wp[2] << 0.0, 0.25;
+  wp[3] << 0.9, 0.4;
+  const TimedPath tp = parameterize(wp, v, a, 0.3);
+  for (int j = 0; j < 2; ++j) EXPECT_LE(maxHermiteAcceleration(tp, j), a[j] * 1.02) << j;
+}
+
 TEST(PuzzleShapes, EnclosingRadii) {
   EXPECT_NEAR(footprintRadius(footprint("regular", {6, 0.026, 0.0})), 0.026, 1e-9);
   EXPECT_NEAR(footprintRadius(footprint("star", {8, 0.028, 0.021})), 0.028, 1e-9);

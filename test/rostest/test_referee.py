@@ -91,7 +91,13 @@ class TestReferee(unittest.TestCase):
             wait_until(lambda: (record(path) or {}).get("mistakes") is not None, WAIT), record(path)
         )
         got = record(path)
+        verdict = got.pop("safety")
         self.assertEqual(got, {**mine, "mistakes": 1})
+        # The safety verdict: the arms moved within their limits and touched nothing, but F must
+        # never release a piece at another shape's cavity.
+        self.assertEqual((verdict["collisions"], verdict["limit_violations"]), (0, 0), verdict)
+        self.assertEqual(verdict["forbidden_mistakes"], 1)
+        self.assertFalse(verdict["ok"])
         self.assertTrue((self.out / "run" / "scene_after.png").exists())
         # Its work done, the referee has exited.
         master = rosgraph.Master("/test_referee")

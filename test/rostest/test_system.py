@@ -118,6 +118,19 @@ class SystemRun(unittest.TestCase):
         self.assertTrue(offered, "the driver offers no sim/ service: nothing was hidden")
         self.assertLessEqual(offered, hidden, "sim/ services the run's nodes could reach")
 
+    def test_safety(self):
+        """The referee's verdict on the run, from the joint states the driver published: no
+        collision, every joint within its position, velocity and acceleration limits, no mistake a
+        careful strategy (C-F) must not make."""
+        record = _final_record(Path(rospy.get_param("~out")) / "metrics.json", RECORD_WAIT_S)
+        self.assertIn("safety", record or {}, f"the referee did not finish the record: {record}")
+        s = record["safety"]
+        self.assertTrue(s["contacts_checked"])
+        self.assertGreater(s["samples"], 10, "too few joint states were checked")
+        self.assertEqual((s["collisions"], s["limit_violations"]), (0, 0), s["violations"])
+        self.assertEqual(s["forbidden_mistakes"], 0, s["violations"])
+        self.assertTrue(s["ok"], s["violations"])
+
 
 if __name__ == "__main__":
     rostest.rosrun("dual_arm_htn", "test_system", SystemRun)

@@ -6,9 +6,13 @@ or when the executive died, it draws ``scene_after.png``, sets ``mistakes`` in `
 simulator's count (``completed: false, error: "executive died"`` when it died), prints the metrics
 line and exits (0 when every piece went in). In simulation the launch ends with it.
 
+It also checks the run's safety invariants (:mod:`dual_arm_htn.sim.safety`) on every joint state
+the driver published and every result of the arms' controllers, and writes its verdict into the
+record (``safety``: ``ok``, ``collisions``, ``limit_violations``, ...).
+
 Params: ``~out``, ``~scenario``, ``~strategy``, ``~seed`` (the run's launch args) and
 config/referee.yaml (``~startup_timeout``, ``~run_timeout``, ``~liveness_period``,
-``~metrics_wait``, ``~executive``).
+``~metrics_wait``, ``~executive``, ``~controllers``, ``~safety``).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import socket
 import threading
 import time
 import xmlrpc.client
+from collections import deque
 from pathlib import Path
 from typing import Dict, Optional
 
@@ -27,11 +32,12 @@ import rosgraph
 import rospy
 from sensor_msgs.msg import JointState
 
+from control_msgs.msg import FollowJointTrajectoryActionResult, FollowJointTrajectoryResult
 from dual_arm_htn.config import ARMS
 from dual_arm_htn.msg import Progress
 from dual_arm_htn.ros.calls import CallError, Service, wait_until
 from dual_arm_htn.ros.sim_conversions import piece_states
-from dual_arm_htn.sim import referee
+from dual_arm_htn.sim import referee, safety
 from dual_arm_htn.sim.world import World
 from dual_arm_htn.srv import WorldState
 from dual_arm_htn.wam import joint_names
@@ -59,6 +65,13 @@ class RefereeParams:
             if not (math.isfinite(v) and v > 0):
                 raise SystemExit(f"referee: ~{name} must be > 0, got {v}")
             setattr(self, name, v)
+        self.controllers = [
+            str(c) for c in rospy.get_param("~controllers", [f"{a}/arm_controller" for a in ARMS])
+        ]
+        try:
+            self.margins = safety.Margins.from_params(dict(rospy.get_param("~safety", {})))
+        except (TypeError, ValueError) as e:
+            raise SystemExit(f"referee: ~safety: {e}") from None
 
 
 class Referee:
@@ -72,11 +85,25 @@ class Referee:
         self._seen_executive = False
         self._t0 = time.monotonic()
         self.world_state = Service("sim/world_state", WorldState, timeout=params.startup_timeout)
-        self._subs = [
-            rospy.Subscriber("joint_states", JointState, self._on_joints, queue_size=1),
-            rospy.Subscriber("htn/progress", Progress, self._on_progress, queue_size=20),
-        ]
         self.local = World(params.scenario, params.seed)
+        # Every published state is checked: the callback only queues it, the main thread (which
+        # owns the local world) checks the queue.
+        self._states: deque = deque()
+        self.monitor = safety.SafetyMonitor(
+            safety.load_limits(), params.margins, safety.world_contact_check(self.local)
+        )
+        self._subs = [
+            rospy.Subscriber("joint_states", JointState, self._on_joints, queue_size=1000),
+            rospy.Subscriber("htn/progress", Progress, self._on_progress, queue_size=20),
+        ] + [
+            rospy.Subscriber(
+                f"{c}/follow_joint_trajectory/result",
+                FollowJointTrajectoryActionResult,
+                self._on_result,
+                queue_size=20,
+            )
+            for c in params.controllers
+        ]
         self._started = time.time()
 
     def _on_joints(self, msg: JointState) -> None:
@@ -85,6 +112,27 @@ class Referee:
             for arm in ARMS:
                 if all(n in q for n in joint_names(arm)):
                     self._joints[arm] = np.array([q[n] for n in joint_names(arm)])
+            self._states.append(
+                (msg.header.stamp.to_sec(), list(msg.name), msg.position, msg.velocity)
+            )
+
+    def _on_result(self, msg: FollowJointTrajectoryActionResult) -> None:
+        r = msg.result
+        if r.error_code == FollowJointTrajectoryResult.PATH_TOLERANCE_VIOLATED and (
+            "collision" in r.error_string
+        ):
+            with self._lock:
+                self.monitor.reported_collision(r.error_string)
+
+    def check_states(self) -> None:
+        """Check the joint states heard since the last call (in the thread that owns the local
+        world: the contact check moves its arms)."""
+        while True:
+            with self._lock:
+                if not self._states:
+                    return
+                state = self._states.popleft()
+            self.monitor.sample(*state)
 
     def _on_progress(self, msg: Progress) -> None:
         if msg.phase in referee.FINAL_PHASES:
@@ -128,6 +176,7 @@ class Referee:
         """Until the executive's last progress or its death (True: it died), a wall deadline."""
         deadline = time.monotonic() + self.params.run_timeout
         while not rospy.is_shutdown() and time.monotonic() < deadline:
+            self.check_states()
             with self._lock:
                 if self._final is not None:
                     return False
@@ -140,7 +189,9 @@ class Referee:
         return True
 
     def finish(self, died: bool) -> dict:
-        """scene_after.png, the record with the simulator's mistakes, written atomically."""
+        """scene_after.png, the record with the simulator's mistakes and the safety verdict,
+        written atomically."""
+        self.check_states()
         self.draw("scene_after.png")
         _, _, st = self._state()
         path = self.params.out / "metrics.json"
@@ -159,6 +210,10 @@ class Referee:
             "pieces": len(st.pieces),
         }
         record = referee.final_record(metrics, st.mistakes, run, died)
+        with self._lock:
+            record["safety"] = self.monitor.verdict(self.params.strategy, st.mistakes)
+        if not record["safety"]["ok"]:
+            rospy.logerr("referee: safety: %s", "; ".join(record["safety"]["violations"]))
         referee.write_json_atomic(path, record)
         return record
 
