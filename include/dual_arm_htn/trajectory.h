@@ -19,8 +19,8 @@ struct TimedPath {
  * velocity and acceleration limits scaled by the direction, at a corner by the acceleration needed
  * to turn within the neighbouring pieces, and it starts and ends at rest. A forward and a backward
  * pass give the fastest such speed profile (trapezoidal on a straight line, so both arms' joints
- * are synchronised and the slowest joint sets the time). Each piece is a constant acceleration of s,
- * and the speeds at corners are lowered until the cubic Hermite a controller follows through the
+ * are synchronised and the slowest joint sets the time). Each piece is a constant acceleration of
+ * s, and the speeds at corners are lowered until the cubic Hermite a controller follows through the
  * points (positions and velocities) stays within the limits everywhere. Deterministic for a given
  * path.
  */
