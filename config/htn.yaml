@@ -12,7 +12,8 @@ examine:
   min_sim: 0.002        # similarity threshold, in [0, 1]
   max_ent: 0.5          # normalised-entropy threshold, in [0, 1]
 costs:
-  gripper_s: 1.0        # simulated seconds of one gripper command (open or close)
+  gripper_s: 0.5        # seconds one gripper command (open or close) takes: the gripper's own time
+                        # (config/sim.yaml gripper.time in simulation; a real gripper's, measured)
   examine_s: 2.0        # dwell of a close examination at the close-look pose (simulated s)
   # Symbolic planning (strategies A, B, C) estimates no motion; these are the costs it assumes.
   symbolic_move_s: 0.0          # per joint-space move (s)

@@ -41,7 +41,7 @@ class HtnConfig:
 
     min_sim: float = 0.6
     max_ent: float = 0.5
-    gripper_s: float = 1.0
+    gripper_s: float = 0.5
     examine_s: float = 2.0
     symbolic_move_s: float = 0.0
     symbolic_cartesian_s: float = 0.0
