@@ -152,3 +152,58 @@ def test_put_down_another_held_piece_first(planner):
     assert "<m11>" in p.tree
     o = ops(p)
     assert o.index("find_location") < o.index("release") < o.index("pick")
+
+
+def _one_clear_circle(x, y):
+    """A blue circle the ceiling view is sure of, alone on the table at (x, y)."""
+    blobs = [blob(1, "blue", x, y, 0.2)]
+    return State.from_observation(
+        blobs, observation(blobs, {"1": dict(circle=0.95, ellipse=0.05)}), HOME
+    )
+
+
+def test_m23_catcher_presents_while_the_picker_picks(planner):
+    """A piece certain without a look: the catcher goes to the cavity during the picker's approach,
+    so after the grasp only the picker moves; cheaper than handling the piece by Fig. 3's m1."""
+    p = planner.plan_piece(_one_clear_circle(0.3, 0.3), "1", "F")
+    assert p.success, p.error
+    assert "<m23>" in p.tree and "<m1>" not in p.tree
+    assert [s.text() for s in p.steps] == [
+        "move_j_both(pre-grasp 1, show-cavity circle)",
+        "pick(1)",
+        "move_j_one(picker, pre-ungrasp insert-pose circle)",
+        "insert(1, circle)",
+    ]
+    assert p.final_state.holding is None and "circle" not in p.final_state.available_shapes
+    assert p.total_cost == pytest.approx(sum(s.cost for s in p.steps))
+    # The same piece by m1 alone (m23 taken out of the domain): the catcher moves only after the
+    # grasp, and the piece takes longer.
+    without = Planner(HtnConfig.load(), LocalGeometry())
+    methods = without.domain("F").domain.methods
+    methods["piece_handled"] = [(n, m) for n, m in methods["piece_handled"] if n != "m23"]
+    q = without.plan_piece(_one_clear_circle(0.3, 0.3), "1", "F")
+    assert q.success and "<m1>" in q.tree
+    assert p.total_cost < q.total_cost
+
+
+def test_m23_not_for_a_piece_whose_shape_needs_a_look(planner):
+    p = planner.plan_piece(three_pieces(), "3", "F")
+    assert p.success, p.error
+    assert "m23 rejected: its shape needs a look first (H(P[3])" in p.tree
+    assert "examine(3, pentagon)" in [s.text() for s in p.steps]
+
+
+def test_m23_falls_back_to_m1_when_its_motions_fail(planner):
+    # Here the picker's direct way from the grasp to the cavity crosses the presented sphere.
+    p = planner.plan_piece(three_pieces(), "1", "F")
+    assert p.success, p.error
+    assert "m23 rejected: move_j_one(picker, pre-ungrasp insert-pose circle)" in p.tree
+    assert "<m1>" in p.tree
+
+
+@pytest.mark.parametrize("strategy", ["A", "B", "C"])
+def test_m23_only_for_the_framework(planner, strategy):
+    p = planner.plan_piece(_one_clear_circle(0.3, 0.3), "1", strategy)
+    assert p.success, p.error
+    assert "m23 rejected: strategy moves one arm at a time" in p.tree
+    assert "move_j_both" not in [s.op for s in p.steps]

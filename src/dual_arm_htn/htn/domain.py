@@ -1,9 +1,13 @@
 """The domain of paper §V: the operators (§V-B, :mod:`.operators`) and the methods m1..m18 of
-Fig. 3 plus m19..m22 (:mod:`.methods`), bound here to one strategy's options.
+Fig. 3 plus m19..m23 (:mod:`.methods`), bound here to one strategy's options.
 
 Task hierarchy for one piece (methods tried in order, cheapest first)::
 
-    piece_handled(b)     m1  grasped(b), inserted(b, argmax P[b,:])
+    piece_handled(b)     m23 isolated(b), tool_ready(), move_j_both((pre-grasp, b),   (extra: the
+                             (show-cavity, s)), pick(b), move_j_one(picker,      catcher presents
+                             (pre-ungrasp, insert-pose, s)), insert(b, s)        while the picker
+                             with s = argmax P[b,:], when m14 holds now          picks)
+                         m1  grasped(b), inserted(b, argmax P[b,:])
     grasped(b)           m2  (empty: holding b)
                          m3  isolated(b), tool_ready(), robot_at(picker, (pre-grasp, b)), pick(b)
     isolated(b)          m4  (empty: isolation >= isolation_min)
@@ -86,6 +90,7 @@ class HtnDomain(Operators, Methods):
             "release",
         ):
             d.operator(name, getattr(self, "op_" + name))
+        d.method("piece_handled", "m23", self.m23)
         d.method("piece_handled", "m1", self.m1)
         d.method("grasped", "m2", self.m2)
         d.method("grasped", "m3", self.m3)

@@ -1,6 +1,6 @@
-"""The methods of paper Fig. 3 (m1..m20) and the two this set-up adds (m21, m22), as the HTN domain
-tries them: each returns its subtasks for a task, or a string saying why it does not apply. Methods
-never change the state.
+"""The methods of paper Fig. 3 (m1..m20) and the three this set-up adds (m21, m22, m23), as the HTN
+domain tries them: each returns its subtasks for a task, or a string saying why it does not apply.
+Methods never change the state.
 """
 
 from __future__ import annotations
@@ -20,6 +20,37 @@ class Methods:
         if blob not in state.objects:
             return f"blob {blob} unknown"
         return [("grasped", blob), ("inserted", blob, state.best_shape(blob))]
+
+    def m23(self, state: State, blob: str):
+        """piece_handled(b) -> isolated(b), tool_ready(), move_j_both((pre-grasp, b), (show-cavity,
+        s)), pick(b), move_j_one(picker, (pre-ungrasp, insert-pose, s)), insert(b, s) with s =
+        argmax P[b,:] (extra, tried before m1): the catcher presents the cavity while the picker
+        approaches and picks, so that after the grasp only the picker moves (m1's insertion moves
+        both arms then, m17).
+
+        Only for a piece whose shape needs no look (m14 holds now: a close look could change the
+        shape, and with it the cavity), with both arms planned together (the framework), and with
+        these two motions direct: where either fails, m1 plans the piece as Fig. 3 does."""
+        if not (self.options.dual_arm and self.options.geometric):
+            return "strategy moves one arm at a time"
+        if state.holding is not None:
+            return f"holding {state.holding}"
+        if blob not in state.belief.rows or blob not in state.objects:
+            return f"blob {blob} unknown"
+        shape = state.best_shape(blob)
+        if shape not in state.available_shapes:
+            return f"{shape} not available"
+        needs_look = self.m14(state, blob, shape)
+        if needs_look:
+            return f"its shape needs a look first ({needs_look})"
+        return [
+            ("isolated", blob),
+            ("tool_ready",),
+            ("move_j_both", ("pre-grasp", blob), ("show-cavity", shape)),
+            ("pick", blob),
+            ("move_j_one", "picker", ("pre-ungrasp", "insert-pose", shape)),
+            ("insert", blob, shape),
+        ]
 
     def m2(self, state: State, blob: str):
         """grasped(b): empty when holding b."""
