@@ -24,6 +24,7 @@ from dual_arm_htn.config import ARMS, ConfigError, load_puzzle
 from dual_arm_htn.executive.metrics import Metrics
 from dual_arm_htn.executive.observer import RunObserver
 from dual_arm_htn.executive.runner import Executive
+from dual_arm_htn.executive.step_log import StepLog
 from dual_arm_htn.htn import HtnConfig, Planner, realise
 from dual_arm_htn.htn.registry import STRATEGIES
 from dual_arm_htn.msg import Progress
@@ -115,9 +116,10 @@ def _positive(name: str, value) -> float:
     return v
 
 
-def observers() -> List[RunObserver]:
-    """The run's observers (each hears every event of the run; see executive/observer.py)."""
-    return []
+def observers(out: Path) -> List[RunObserver]:
+    """The run's observers (each hears every event of the run; see executive/observer.py): the
+    step log times every step on the robot's clock (``<out>/steps.jsonl``)."""
+    return [StepLog(rospy.get_time, out / "steps.jsonl")]
 
 
 def write_json(path: Path, data: dict) -> None:
@@ -238,7 +240,7 @@ def main() -> int:
         rospy.logfatal(f"executive: {e}")
         record.end(Metrics(scenario, strategy, seed, error=str(e)))
         return 2
-    ex = Executive(robot, perception, planner, realise, record.progress, observers=observers())
+    ex = Executive(robot, perception, planner, realise, record.progress, observers=observers(out))
     try:
         result = ex.run(scenario, strategy, seed, in_play, params["order"])
     except CallError as e:
