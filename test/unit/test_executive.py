@@ -475,3 +475,59 @@ def test_the_order_parameter_is_checked():
     for bad in ("1,,2", "1,2,1", ","):
         with pytest.raises(ParamError):
             parse_order(bad)
+
+
+class ReachShadowView:
+    """The picker hides blobs 1 and 2 while it is less than half its way from where it inserts
+    (joints 0.2) to home."""
+
+    SPOTS = (_at("1"), _at("2"))
+    INSERTS = np.full(7, 0.2)
+
+    def hides(self, joints, spot):
+        way = np.linalg.norm(np.asarray(HOME["picker"]) - self.INSERTS)
+        near = np.linalg.norm(np.asarray(joints["picker"]) - self.INSERTS) < 0.5 * way - 1e-9
+        return near and any(np.allclose(spot, s) for s in self.SPOTS)
+
+    def sees(self, joints, spot):
+        return not self.hides(joints, spot)
+
+
+class PredictingWorld(FakeWorld):
+    """A world whose perception also predicts which arm hides which spot (as the real one does
+    from the robot description), and rightly."""
+
+    def hidden_by(self, joints, spots):
+        self.predictions = getattr(self, "predictions", 0) + 1
+        hidden = [i for i, s in enumerate(spots) if self.view.hides(joints, s)]
+        return {"picker": hidden, "catcher": []}
+
+
+def _clearings(w):
+    """The 14-joint trajectories the executive sent (the plans' own are the picker's)."""
+    return [t for t in w.trajectories if len(t.joint_names) == 14]
+
+
+def test_only_the_arm_that_hides_a_piece_moves_and_only_as_far_as_needed():
+    w = PredictingWorld(pieces=("0", "1", "2"))
+    w.view = ReachShadowView()
+    res, w, events = _run("D", examine=False, world=w, geometry=FakeGeometry())
+    assert res.solved, res.reason and w.predictions > 0
+    moves = _clearings(w)
+    assert moves, "the picker hid two pieces after the first insertion"
+    half = tuple(0.2 + 0.5 * (np.asarray(HOME["picker"]) - 0.2))
+    for t in moves:
+        # The catcher, which hides nothing, stays; the picker stops half way home.
+        np.testing.assert_allclose(t.end[7:], HOME["catcher"])
+        np.testing.assert_allclose(t.end[:7], half)
+    assert any("picker out of the camera's view of 2 hidden spot(s)" in e[2] for e in events)
+
+
+def test_without_a_prediction_both_arms_go_home_to_look():
+    w = FakeWorld(pieces=("0", "1", "2"))
+    w.view = ReachShadowView()
+    res, w, events = _run("D", examine=False, world=w, geometry=FakeGeometry())
+    assert res.solved, res.reason
+    moves = _clearings(w)
+    assert moves and all(np.allclose(t.end, HOME["picker"] + HOME["catcher"]) for t in moves)
+    assert any("arms home to clear the camera's view" in e[2] for e in events)

@@ -10,7 +10,7 @@ the next observation.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, Protocol, Tuple
+from typing import Dict, List, Optional, Protocol, Sequence, Tuple
 
 from dual_arm_htn.htn.plan import Trajectory
 from dual_arm_htn.perception.book import Observation
@@ -56,6 +56,13 @@ class Perception(Protocol):
     def in_view(self, spot: Tuple[float, float, float]) -> bool:
         """Whether the last observation's view shows the table at ``spot`` (world xyz, m): no arm
         stands between the camera and it."""
+
+    def hidden_by(
+        self, joints: Dict[str, Sequence[float]], spots: Sequence[Sequence[float]]
+    ) -> Optional[Dict[str, List[int]]]:
+        """Optional: which of the ``spots`` (world xyz, m) each arm would hide from the camera in
+        the configuration ``joints``, predicted (``{"picker": [0, 2], "catcher": []}``); None when
+        it cannot tell. Without it the executive sends both arms home to see what they hide."""
 
     def examine(self, blob: str) -> Tuple[Dict[str, float], float]:
         """The close view of the held blob: shape -> similarity over its colour's shapes, and the

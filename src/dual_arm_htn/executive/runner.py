@@ -29,6 +29,7 @@ import numpy as np
 
 from dual_arm_htn.config import load_puzzle, load_world
 from dual_arm_htn.executive import inhand
+from dual_arm_htn.executive.clearing import clearing_goal
 from dual_arm_htn.executive.metrics import Metrics, RunResult
 from dual_arm_htn.executive.observer import RunObserver
 from dual_arm_htn.executive.releases import ReleaseWatch
@@ -71,6 +72,7 @@ class Executive:
         shapes = load_puzzle().shapes
         arms = load_world()["arms"]
         self._home = tuple(arms["picker"]["home"]) + tuple(arms["catcher"]["home"])
+        self._home_by_arm = {a: tuple(arms[a]["home"]) for a in ("picker", "catcher")}
         self._symmetry = lambda s: shapes[s].symmetry if s in shapes else 0
         #: The robot's clock when the current run started (s), and the run's metrics so far.
         self.start_time: Optional[float] = None
@@ -116,6 +118,8 @@ class Executive:
         self.metrics = m
         book = BeliefBook(in_play=list(in_play) if in_play is not None else None)
         self._watch = ReleaseWatch()
+        #: Blobs seen to have gone in (a view showed their spot empty).
+        self._inserted = set()
         rng = random.Random(seed)
         result = RunResult(m, False, "")
         obs = self.perception.observe()
@@ -209,27 +213,52 @@ class Executive:
         (:mod:`~dual_arm_htn.executive.releases`).
 
         The arms may hide pieces from the ceiling camera: when fewer pieces are seen than there
-        must be, the arms go home (out of the view) and the camera looks again.
+        must be, the arms that hide where they were last seen move out of the view as far as
+        uncovers them (:meth:`_clear_view`), or both go home, and the camera looks again.
         """
         obs = self.perception.observe()
         self._settle(obs, m, book)
-        if len(obs.rows) < m.pieces - m.inserted:
-            moved = self._clear_view(m, obs, book, strategy)
+        # First only the arms predicted to hide where the missing pieces were, only as far as
+        # uncovers them; then, if pieces are still missing, both arms home.
+        for spots in (self._missing_spots(obs), ()):
+            if len(obs.rows) >= m.pieces - m.inserted:
+                break
+            moved = self._clear_view(m, obs, book, strategy, spots)
             if moved:
                 obs = self.perception.observe()
             if moved or self._at_home():
-                self._settle(obs, m, book, in_view=True)
+                self._settle(obs, m, book, in_view=self._at_home())
         self._watch.saw((blob_id(b), _position(b)) for b in obs.blobs)
         return obs
 
+    def _missing_spots(self, obs: Observation) -> list:
+        """Where the pieces not seen now were last seen (the pieces known to be in excepted)."""
+        rows = set(obs.rows)
+        return [
+            xyz
+            for blob, xyz in self._watch.seen_at.items()
+            if blob not in rows and blob not in self._inserted
+        ]
+
     def _confirm_from_home(self, m: Metrics, book: BeliefBook, strategy: str) -> Observation:
-        """Nothing left on the table, but a piece taken as in lay where an arm hid it: look from
-        home (if the arms cannot go there, nothing seen is all there is)."""
+        """Nothing left on the table, but a piece taken as in lay where an arm hid it: uncover its
+        spot (the arms that hide it, as far as needed; else from home) and look (if the arms
+        cannot go there, nothing seen is all there is)."""
         self._progress("observe", "", "a released piece's spot was hidden: looking from home", m)
         obs = self.perception.observe()
-        if self._clear_view(m, obs, book, strategy):
-            obs = self.perception.observe()
-        self._settle(obs, m, book, in_view=True)
+        spots = [
+            self._watch.seen_at[b] for b in self._watch.provisional if b in self._watch.seen_at
+        ]
+        # Only as far as uncovers their spots, if that can be predicted; else home.
+        for where in (spots, ()):
+            if self._clear_view(m, obs, book, strategy, where):
+                obs = self.perception.observe()
+            if self._at_home():
+                break
+            self._settle(obs, m, book)
+            if not self._watch.provisional:
+                break
+        self._settle(obs, m, book, in_view=self._at_home())
         self._watch.saw((blob_id(b), _position(b)) for b in obs.blobs)
         return obs
 
@@ -245,6 +274,8 @@ class Executive:
             return
         sees = (lambda spot: True) if in_view else self.perception.in_view
         for blob, shape, verdict in self._watch.settle(obs.rows, sees):
+            if verdict == "confirmed":
+                self._inserted.add(blob)
             if verdict in ("out", "back"):
                 if verdict == "back":
                     m.inserted -= 1
@@ -255,6 +286,8 @@ class Executive:
                     m, blob, f"piece {blob} is on the table again: it did not go in as {shape}"
                 )
             elif verdict in ("in", "in?"):
+                if verdict == "in":
+                    self._inserted.add(blob)
                 book.went_in(blob, shape)
                 m.inserted += 1
                 self._notify("piece", blob, "inserted")
@@ -273,8 +306,13 @@ class Executive:
         start = tuple(q["picker"]) + tuple(q["catcher"])
         return max(abs(a - b) for a, b in zip(start, self._home)) < HOME_TOLERANCE
 
-    def _clear_view(self, m: Metrics, obs: Observation, book: BeliefBook, strategy: str) -> bool:
-        """Move both arms home (they may hide pieces from the ceiling camera); True when they moved."""
+    def _clear_view(
+        self, m: Metrics, obs: Observation, book: BeliefBook, strategy: str, spots=()
+    ) -> bool:
+        """Move the arms out of the ceiling camera's view; True when they moved. With ``spots``
+        (where missing pieces were last seen) and a prediction of what each arm hides
+        (``perception.hidden_by``), only the arms that hide one, only as far as uncovers them
+        (:func:`~dual_arm_htn.executive.clearing.clearing_goal`); otherwise both arms home."""
         if getattr(self.planner, "geometry", None) is None:
             return False
         # The planning scene may still hold what the last plan predicted (a piece in the gripper):
@@ -294,19 +332,25 @@ class Executive:
             return False
         q = self.robot.joints()
         start = tuple(q["picker"]) + tuple(q["catcher"])
+        hidden_by = getattr(self.perception, "hidden_by", None)
+        part = clearing_goal(q, self._home_by_arm, spots, hidden_by) if hidden_by else None
+        what, res = "arms home to clear the camera's view", None
         t0 = time.perf_counter()
-        res = self.planner.geometry.plan("both", start, goal=self._home)
+        if part is not None:
+            moving = [a for a in part if part[a] != tuple(q[a])]
+            res = self.planner.geometry.plan(
+                "both", start, goal=tuple(part["picker"]) + tuple(part["catcher"])
+            )
+            what = f"{' and '.join(moving)} out of the camera's view of {len(spots)} hidden spot(s)"
+        if res is None or not res.success:  # no prediction, or its point is out of reach: home
+            what = "arms home to clear the camera's view"
+            res = self.planner.geometry.plan("both", start, goal=self._home)
         m.plan_s += time.perf_counter() - t0
         if not res.success:
             self._progress("observe", "", f"cannot clear the camera's view: {res.error}", m)
             return False
         ok, err = self.robot.execute(res.trajectory)
-        self._progress(
-            "observe",
-            "",
-            "arms home to clear the camera's view" if ok else f"clearing the view failed: {err}",
-            m,
-        )
+        self._progress("observe", "", what if ok else f"clearing the view failed: {err}", m)
         return ok
 
     # ---- executing one plan ------------------------------------------------------------------------

@@ -9,7 +9,7 @@ from __future__ import annotations
 import threading
 import time
 from pathlib import Path
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
@@ -29,10 +29,11 @@ from control_msgs.msg import (
 )
 from dual_arm_htn.config import ARMS, N_JOINTS
 from dual_arm_htn.executive.robot import GripperOutcome
-from dual_arm_htn.executive.view import spot_in_view
+from dual_arm_htn.executive.view import SPOT_RADIUS, spot_in_view
 from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
 from dual_arm_htn.perception.book import Observation
 from dual_arm_htn.perception.camera import Camera, camera_from_world_yaml
+from dual_arm_htn.perception.occlusion import Occlusion
 from dual_arm_htn.ros.calls import CallError, Service, wait_until
 from dual_arm_htn.ros.perception_node import WORLD_FRAME, image_to_depth
 from dual_arm_htn.srv import Examine, Observe
@@ -308,6 +309,7 @@ class RosPerception:
         self._info: Optional[CameraInfo] = None
         self._stamp = 0.0
         self._camera_pose: Optional[np.ndarray] = None
+        self._occlusion: Optional[Occlusion] = None
         self._tf = tf2_ros.Buffer()
         self._tf_listener = tf2_ros.TransformListener(self._tf)
         self._subs = [
@@ -357,6 +359,27 @@ class RosPerception:
         if camera is None:
             return False
         return spot_in_view(image_to_depth(msg), camera, spot)
+
+    def hidden_by(
+        self, joints: Mapping[str, Sequence[float]], spots: Sequence[Sequence[float]]
+    ) -> Optional[Dict[str, List[int]]]:
+        """Which of the ``spots`` (world xyz, m) each arm would hide from the camera in the
+        configuration ``joints`` (arm -> 7 joints), predicted from the robot description
+        (:class:`~dual_arm_htn.perception.occlusion.Occlusion`); None when the camera's model or
+        the robot description is not there (nothing is predicted then)."""
+        if self._occlusion is None:
+            with self._cond:
+                msg = self._depth
+            camera = self._camera(msg) if msg is not None else None
+            urdf = rospy.get_param("robot_description", "")
+            if camera is None or not urdf:
+                return None
+            try:
+                self._occlusion = Occlusion(urdf, camera)
+            except ValueError as e:
+                rospy.logwarn_once(f"executive: no occlusion prediction: {e}")
+                return None
+        return self._occlusion.hidden(joints, spots, SPOT_RADIUS)
 
     def _camera(self, depth: Image) -> Optional[Camera]:
         """The depth image's camera: intrinsics from camera_info, pose from TF (the optical frame
