@@ -49,7 +49,8 @@ def main() -> int:
         result[f"exec_{strategy}_s"] = round(statistics.median(ex), 1) if ex else None
     result["replan_s"] = round(statistics.median(replans), 4) if replans else None
     result["runs"] = len([r for r in runs if "plan_s" in r])
-    result["failed_runs"] = len([r for r in runs if "error" in r])
+    # Every record has "error" now ("" when the run solved the puzzle): a failed run has a reason.
+    result["failed_runs"] = len([r for r in runs if r.get("error")])
     (out / "plan.json").write_text(json.dumps({"summary": result, "runs": runs}, indent=1))
     try:
         # Optional dependency: the chart needs matplotlib; the figures do not.
