@@ -1,0 +1,70 @@
+"""The markers as visualization_msgs (dual_arm_htn.ros.markers), without a master: types, frames,
+poses, the DELETEALL first, and reuse of the messages of unchanged markers."""
+
+import numpy as np
+import pytest
+from visualization_msgs.msg import Marker as MarkerMsg
+
+from dual_arm_htn.htn.geometry import LocalGeometry
+from dual_arm_htn.ros.markers import MarkerConverter, marker_msg
+from dual_arm_htn.viz.markers import Marker
+from dual_arm_htn.viz.scene import RunScene
+
+
+def test_a_marker_keeps_its_frame_pose_colour_points_and_text():
+    m = Marker(
+        "cavities",
+        3,
+        "line_strip",
+        frame="catcher_tool",
+        position=(0.1, 0.2, 0.3),
+        orientation=(0.0, 0.0, 0.6, 0.8),
+        scale=(0.003, 0.0, 0.0),
+        rgba=(0.1, 0.2, 0.3, 0.4),
+        points=np.array([[0.0, 0.0, 0.0], [0.01, 0.02, 0.03]]),
+        text="hexagon",
+        frame_locked=True,
+        stamp=4.25,
+    )
+    msg = marker_msg(m)
+    assert msg.type == MarkerMsg.LINE_STRIP and msg.action == MarkerMsg.ADD
+    assert (msg.ns, msg.id, msg.header.frame_id, msg.frame_locked) == (
+        "cavities",
+        3,
+        "catcher_tool",
+        True,
+    )
+    assert msg.header.stamp.to_sec() == 4.25
+    assert (msg.pose.position.x, msg.pose.position.y, msg.pose.position.z) == (0.1, 0.2, 0.3)
+    assert (msg.pose.orientation.z, msg.pose.orientation.w) == (0.6, 0.8)
+    assert (msg.color.r, msg.color.a) == pytest.approx((0.1, 0.4))
+    assert [(p.x, p.y, p.z) for p in msg.points] == [(0, 0, 0), (0.01, 0.02, 0.03)]
+    assert msg.text == "hexagon" and msg.scale.x == 0.003
+    assert marker_msg(Marker("status", 0, "text")).header.stamp.to_sec() == 0.0  # latest TF
+
+
+def test_unknown_kinds_are_refused():
+    with pytest.raises(ValueError, match="marker kind"):
+        Marker("x", 0, "teapot")
+
+
+def test_the_array_starts_with_deleteall_and_reuses_unchanged_messages():
+    scene = RunScene(LocalGeometry().fk)
+    blobs = [dict(id="7", colour="green", position=(0.5, 0.1, 0.7), yaw=0.3)]
+    scene.observed(dict(blobs=blobs), (["7"], ["hexagon"], np.array([[1.0]])))
+    convert = MarkerConverter()
+    first = convert(scene.markers())
+    assert first.markers[0].action == MarkerMsg.DELETEALL
+    kinds = {(m.ns, m.type) for m in first.markers[1:]}
+    assert ("pieces", MarkerMsg.TRIANGLE_LIST) in kinds
+    assert ("cavity_labels", MarkerMsg.TEXT_VIEW_FACING) in kinds
+    assert len({(m.ns, m.id) for m in first.markers[1:]}) == len(first.markers) - 1
+    scene.piece("7", "examined")
+    second = convert(scene.markers())
+    old = {(m.ns, m.id): m for m in first.markers[1:]}
+    new = {(m.ns, m.id): m for m in second.markers[1:]}
+    assert new[("cavity_fill", 0)] is old[("cavity_fill", 0)]
+    assert new[("piece_labels", 7)] is not old[("piece_labels", 7)]
+    assert new[("piece_labels", 7)].text.endswith("\nexamined")
+    # A rebuilt piece body shares the converted points of its shape's mesh.
+    assert new[("pieces", 7)].points is old[("pieces", 7)].points
