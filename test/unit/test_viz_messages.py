@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from visualization_msgs.msg import Marker as MarkerMsg
 
-from dual_arm_htn.htn.geometry import LocalGeometry
+from dual_arm_htn.kinematics import WamKinematics
 from dual_arm_htn.ros.markers import MarkerConverter, marker_msg
 from dual_arm_htn.viz.markers import Marker
 from dual_arm_htn.viz.scene import RunScene
@@ -49,7 +49,7 @@ def test_unknown_kinds_are_refused():
 
 
 def test_the_array_starts_with_deleteall_and_reuses_unchanged_messages():
-    scene = RunScene(LocalGeometry().fk)
+    scene = RunScene(WamKinematics().fk)
     blobs = [dict(id="7", colour="green", position=(0.5, 0.1, 0.7), yaw=0.3)]
     scene.observed(dict(blobs=blobs), (["7"], ["hexagon"], np.array([[1.0]])))
     convert = MarkerConverter()

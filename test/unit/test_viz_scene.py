@@ -9,11 +9,12 @@ from _htn_fixtures import PUZZLE, three_pieces
 
 from dual_arm_htn.htn import HtnConfig, Planner
 from dual_arm_htn.htn.geometry import LocalGeometry
+from dual_arm_htn.kinematics import WamKinematics
 from dual_arm_htn.transforms import quat_to_matrix, yaw_of_quat
 from dual_arm_htn.viz import markers as mk
 from dual_arm_htn.viz.scene import CAVITY_LIFT, PICKER_TOOL, SPHERE_FRAME, RunScene
 
-GEOMETRY = LocalGeometry()
+KIN = WamKinematics()
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +33,7 @@ def run():
         for o in state.objects.values()
     ]
     b = state.belief
-    plan = Planner(HtnConfig.load(), GEOMETRY).plan_next(state, "F")
+    plan = Planner(HtnConfig.load(), LocalGeometry()).plan_next(state, "F")
     assert plan.success
     return state, dict(blobs=blobs), (list(b.rows), list(b.cols), b.S), plan
 
@@ -40,7 +41,7 @@ def run():
 @pytest.fixture
 def scene(run):
     _, obs, belief, plan = run
-    s = RunScene(GEOMETRY.fk)
+    s = RunScene(KIN.fk)
     s.observed(obs, belief)
     return s
 
@@ -144,8 +145,8 @@ def test_the_plan_draws_each_moving_arms_tool_path_from_start_to_goal(run, scene
                 continue
             drawn += 1
             first = [t for t in trajs if arm in t.joint_names[0]]
-            start = GEOMETRY.fk(arm, first[0].start)[:3, 3]
-            goal = GEOMETRY.fk(arm, first[-1].end)[:3, 3]
+            start = KIN.fk(arm, first[0].start)[:3, 3]
+            goal = KIN.fk(arm, first[-1].end)[:3, 3]
             assert m.points[0] == pytest.approx(start, abs=1e-9)
             assert m.points[-1] == pytest.approx(goal, abs=1e-9)
             assert m.kind == "line_strip" and m.frame == "world"

@@ -24,6 +24,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker as MarkerMsg
 from visualization_msgs.msg import MarkerArray
 
+from dual_arm_htn.kinematics import WamKinematics
 from dual_arm_htn.viz.markers import Marker
 from dual_arm_htn.viz.scene import RunScene
 
@@ -118,15 +119,19 @@ class MarkerConverter:
 class MarkerPublisher:
     """The run observer that publishes the markers (see the module docstring).
 
-    :param fk: ``fk(arm, q) -> 4x4`` tool transform (the WAM's forward kinematics).
+    :param fk: ``fk(arm, q) -> 4x4`` tool transform (default: the WAM's,
+        :class:`~dual_arm_htn.kinematics.WamKinematics`).
     :param topic: the MarkerArray topic (relative: in the node's namespace).
     :param now: simulated seconds now (default: rospy's clock).
     """
 
     def __init__(
-        self, fk: Callable, topic: str = TOPIC, now: Optional[Callable[[], float]] = None
+        self,
+        fk: Optional[Callable] = None,
+        topic: str = TOPIC,
+        now: Optional[Callable[[], float]] = None,
     ):
-        self.scene = RunScene(fk)
+        self.scene = RunScene(fk or WamKinematics().fk)
         self.costs = Costs()
         self._now = now or rospy.get_time
         self._convert = MarkerConverter()
