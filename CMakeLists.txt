@@ -86,6 +86,7 @@ install(PROGRAMS
   scripts/htn_planner
   scripts/perception_node
   scripts/referee
+  scripts/rviz_screenshots
   scripts/scenario_kit
   scripts/wam_driver
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -36,7 +36,7 @@ RUN := source $(WS)/devel/setup.bash && $(LOOPBACK) export PATH=$(VENV)/bin:$$PA
 CATKIN_MAKE := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_LIBRARY_PATH \
        -u PKG_CONFIG_PATH catkin_make -j$(JOBS)
 
-.PHONY: all setup build lint format test test-unit test-gtest test-rostest test-system demo demo-world bench-sim bench-motion \
+.PHONY: all setup build lint format test test-unit test-gtest test-rostest test-system demo demo-rviz demo-world bench-sim bench-motion \
         bench-perception bench-plan bench bench-table bench-worker urdf clean
 
 all: build
@@ -102,6 +102,12 @@ test-system: build
 
 demo: build
 	$(RUN) python3 scripts/demo --out $(OUT)/demo
+
+# The demo with RViz on a virtual X display (Xvfb, Mesa's software OpenGL): screenshots of the RViz
+# window at four moments of the run in out/demo-rviz/ (launch/demo_rviz.launch).
+demo-rviz: build
+	$(RUN) LIBGL_ALWAYS_SOFTWARE=1 xvfb-run -a -s "-screen 0 1280x800x24" \
+	  python3 scripts/demo --rviz --out $(OUT)/demo-rviz
 
 # The simulated world alone: both arms move; out/demo-world/scene.png and kinect.png.
 demo-world: build

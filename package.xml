@@ -38,10 +38,13 @@
   <exec_depend>actionlib</exec_depend>
   <exec_depend>control_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
+  <!-- RViz only with system.launch rviz:=true: the system runs without it -->
+  <exec_depend>rviz</exec_depend>
   <exec_depend>python3-rospkg</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

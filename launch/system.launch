@@ -20,6 +20,8 @@
        doc="URDF of the whole cell (arms, table, sphere, camera): on a real cell, with the camera's calibrated pose"/>
   <arg name="camera" default="kinect"
        doc="namespace of the Kinect-style camera driver (rgb/image_raw, rgb/camera_info and the depth image under it); the simulated one is kinect"/>
+  <arg name="rviz" default="false"
+       doc="true: RViz with config/dual_arm_htn.rviz (the robot, the run's markers, the ceiling camera with perception's overlay); needs a display and the rviz package"/>
   <arg name="depth" default="depth"
        doc="the camera's depth image is CAMERA/DEPTH/image_raw: depth (the simulation's, aligned with the colour image) or depth_registered (a Kinect driver's depth registered to the colour image)"/>
 
@@ -45,6 +47,7 @@
     <arg name="depth" value="$(arg depth)"/>
   </include>
   <include file="$(find dual_arm_htn)/launch/inc/htn_planner.launch.xml"/>
+  <include if="$(arg rviz)" file="$(find dual_arm_htn)/launch/inc/rviz.launch.xml"/>
   <include if="$(arg executive)" file="$(find dual_arm_htn)/launch/inc/executive.launch.xml">
     <arg name="strategy" value="$(arg strategy)"/>
     <arg name="scenario" value="$(arg scenario)"/>

@@ -41,7 +41,7 @@ SYSTEM_NODES = {
     "referee",
 }
 #: Packages other than ours whose nodes the launch files may start.
-OTHER_PACKAGES = {"robot_state_publisher"}
+OTHER_PACKAGES = {"robot_state_publisher", "rviz"}
 
 
 def _rel(path):

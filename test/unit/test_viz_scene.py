@@ -8,7 +8,7 @@ import pytest
 from _htn_fixtures import PUZZLE, three_pieces
 
 from dual_arm_htn.htn import HtnConfig, Planner
-from dual_arm_htn.htn.geometry import LocalGeometry
+from dual_arm_htn.htn.local_geometry import LocalGeometry
 from dual_arm_htn.kinematics import WamKinematics
 from dual_arm_htn.transforms import quat_to_matrix, yaw_of_quat
 from dual_arm_htn.viz import markers as mk
@@ -167,14 +167,16 @@ def test_the_executing_step_is_highlighted_and_named_with_its_cost(run, scene):
     assert current[0].scale[0] > by_ns(after, "plan")[0].scale[0]
     status = by_ns(after, "status")[0].text.splitlines()
     assert status[0] == f"step 1/{len(plan.steps)}: {step.text()} {step.cost:.1f} s"
-    assert status[1] == "inserted 0/4   re-plans -   mistakes -"
+    assert status[1] == "inserted 0/4   re-plans 0   mistakes -"
     # What did not change is handed back as the same objects (the converter's cache relies on it).
     same = {(m.ns, m.id) for m in before} & {(m.ns, m.id) for m in after}
     for m in after:
         if m.ns in ("pieces", "cavities", "cavity_fill", "plan") and (m.ns, m.id) in same:
             assert any(m is b for b in before)
-    scene.set_counters({"inserted": 1, "pieces": 4, "replans": 2, "mistakes": None})
-    scene.finished({"completed": False, "replans": 2})
+    # A failed step abandons the plan: a re-plan; the final metrics have the last word.
+    scene.step_finished(plan, 0, False)
+    assert by_ns(scene.markers(), "status")[0].text.endswith("re-plans 1   mistakes -")
+    scene.finished({"completed": False, "inserted": 1, "replans": 2, "mistakes": None})
     ms = scene.markers()
     assert not by_ns(ms, "plan_current")
     assert by_ns(ms, "status")[0].text == "stopped\ninserted 1/4   re-plans 2   mistakes -"

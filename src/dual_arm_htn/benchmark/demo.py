@@ -24,6 +24,11 @@ def main(argv=None) -> int:
     ap.add_argument("--strategy", default="F")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timeout", type=float, default=600.0, help="wall seconds")
+    ap.add_argument(
+        "--rviz",
+        action="store_true",
+        help="with RViz and screenshots of its window in the output folder (launch/demo_rviz.launch)",
+    )
     args = ap.parse_args(argv)
     out = Path(args.out).resolve()
     print(
@@ -36,7 +41,10 @@ def main(argv=None) -> int:
             print(line[len("[progress] ") :], flush=True)
 
     try:
-        metrics = run_system(args.scenario, args.strategy, args.seed, out, args.timeout, show)
+        launch = "demo_rviz.launch" if args.rviz else "system.launch"
+        metrics = run_system(
+            args.scenario, args.strategy, args.seed, out, args.timeout, show, launch
+        )
     except RunFailed as e:
         print(f"demo: {e}", file=sys.stderr)
         return 1

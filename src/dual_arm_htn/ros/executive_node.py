@@ -32,6 +32,7 @@ from dual_arm_htn.ros.calls import CallError
 from dual_arm_htn.ros.executive_clients import RosPerception, RosRobot, save_image
 from dual_arm_htn.ros.geometry_client import RosGeometry
 from dual_arm_htn.ros.kit import read_kit
+from dual_arm_htn.ros.markers import MarkerPublisher
 
 #: Wall seconds the node lives on after its last progress message (for its subscribers to get it).
 LAST_WORD_S = 0.5
@@ -118,8 +119,9 @@ def _positive(name: str, value) -> float:
 
 def observers(out: Path) -> List[RunObserver]:
     """The run's observers (each hears every event of the run; see executive/observer.py): the
-    step log times every step on the robot's clock (``<out>/steps.jsonl``)."""
-    return [StepLog(rospy.get_time, out / "steps.jsonl")]
+    step log times every step on the robot's clock (``<out>/steps.jsonl``); the RViz markers
+    (viz/markers)."""
+    return [StepLog(rospy.get_time, out / "steps.jsonl"), MarkerPublisher()]
 
 
 def write_json(path: Path, data: dict) -> None:

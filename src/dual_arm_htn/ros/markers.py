@@ -24,6 +24,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker as MarkerMsg
 from visualization_msgs.msg import MarkerArray
 
+from dual_arm_htn.executive.observer import RunObserver
 from dual_arm_htn.kinematics import WamKinematics
 from dual_arm_htn.viz.markers import Marker
 from dual_arm_htn.viz.scene import RunScene
@@ -116,7 +117,7 @@ class MarkerConverter:
         return hit[1]
 
 
-class MarkerPublisher:
+class MarkerPublisher(RunObserver):
     """The run observer that publishes the markers (see the module docstring).
 
     :param fk: ``fk(arm, q) -> 4x4`` tool transform (default: the WAM's,
@@ -165,13 +166,9 @@ class MarkerPublisher:
         """See :meth:`RunScene.piece`."""
         self._post("piece", blob, event)
 
-    def progress(self, counters) -> None:
-        """The executive's counters (a metrics dict or object with ``as_dict``)."""
-        self._post("set_counters", _as_dict(counters))
-
     def finished(self, metrics) -> None:
         """The run ended: publish the last picture before the node exits (bounded wait)."""
-        self._post("finished", _as_dict(metrics))
+        self._post("finished", dict(metrics))
         self.flush(2.0)
         rospy.loginfo(self.costs.line())
 
@@ -233,9 +230,3 @@ class MarkerPublisher:
             self.costs.publishes += 1
             self.costs.worker_s += dt
             self.costs.worker_max_s = max(self.costs.worker_max_s, dt)
-
-
-def _as_dict(metrics) -> dict:
-    if hasattr(metrics, "as_dict"):
-        return metrics.as_dict()
-    return dict(metrics)

@@ -30,6 +30,8 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from dual_arm_htn.config import ARMS, Puzzle, load_puzzle
+from dual_arm_htn.executive.observer import PIECE_EVENTS
+from dual_arm_htn.htn.registry import STRATEGIES
 from dual_arm_htn.perception.belief import Belief, ScalingError
 from dual_arm_htn.transforms import quat_tuple, yaw_quat
 from dual_arm_htn.viz import markers as mk
@@ -38,8 +40,6 @@ from dual_arm_htn.viz.markers import WORLD, Marker
 #: Frames of the links things ride on (config/world.yaml's tool frames, the URDF's link names).
 PICKER_TOOL = "picker_tool"
 SPHERE_FRAME = "catcher_tool"
-#: Piece events of the run observer.
-EVENTS = ("picked", "examined", "pushed", "inserted", "misfit", "released")
 #: Path colours per arm, and the line widths (m).
 ARM_RGB = {"picker": (0.15, 0.55, 1.0), "catcher": (1.0, 0.25, 0.75)}
 PATH_WIDTH, CURRENT_WIDTH = 0.004, 0.012
@@ -115,11 +115,13 @@ class RunScene:
         self.plan = None
         self.current: Optional[int] = None
         self.current_stamp = 0.0
-        #: The executive's counters (None: not counted; mistakes are known only after the run).
+        #: The run's counters as the executive counts them (pieces: blobs of the first
+        #: observation; re-plans: plans abandoned at a failed step, not counted for an automaton;
+        #: mistakes: known only from the final metrics, as no robot knows them during the run).
         self.counters: Dict[str, Optional[int]] = {
-            "inserted": None,
+            "inserted": 0,
             "pieces": None,
-            "replans": None,
+            "replans": 0,
             "mistakes": None,
         }
         self.phase = "observing"
@@ -145,6 +147,8 @@ class RunScene:
                 "yaws": {str(s): float(y) for s, y in zip(shapes, yaws)},
             }
         self.belief = _belief(belief)
+        if self.counters["pieces"] is None:
+            self.counters["pieces"] = len(self.blobs)
         self.hidden = {b for b in self.inserted.values()} | ({self.held} if self.held else set())
         self.phase = "planning"
         self._touch("pieces", "held", "status")
@@ -152,6 +156,9 @@ class RunScene:
     def planned(self, plan) -> None:
         """A new plan (its steps with their trajectories): draw every step's tool paths."""
         self.plan = plan
+        strategy = STRATEGIES.get(str(getattr(plan, "strategy", "")).upper())
+        if strategy is not None and strategy.automaton:
+            self.counters["replans"] = None
         self.current = None
         self._paths = {}
         for step in plan.steps:
@@ -171,12 +178,14 @@ class RunScene:
         """Step ``index`` ended (``ok`` False: the plan is abandoned)."""
         if not ok:
             self.phase = "re-planning"
+            if self.counters["replans"] is not None:
+                self.counters["replans"] += 1
             self._touch("status")
 
     def piece(self, blob: str, event: str) -> None:
-        """Something happened to a piece (one of :data:`EVENTS`)."""
-        if event not in EVENTS:
-            raise ValueError(f"piece event {event!r}; known: {', '.join(EVENTS)}")
+        """Something happened to a piece (one of the observer's ``PIECE_EVENTS``)."""
+        if event not in PIECE_EVENTS:
+            raise ValueError(f"piece event {event!r}; known: {', '.join(PIECE_EVENTS)}")
         blob = str(blob)
         if event == "picked":
             self.held = blob
@@ -189,23 +198,18 @@ class RunScene:
             shape = self._shape_of(blob)
             if shape:
                 self.inserted[shape] = blob
+            self.counters["inserted"] += 1
             self._touch("cavities")
         if event in ("examined", "pushed", "misfit") and event not in self.marks.get(blob, []):
             self.marks.setdefault(blob, []).append(event)
         self._touch("pieces", "held", "status")
 
-    def set_counters(self, counters: Mapping) -> None:
-        """The executive's counters: any of ``inserted``, ``pieces``, ``replans``, ``mistakes`` (a
-        metrics dict will do; None: not counted)."""
-        for k in self.counters:
-            if k in counters:
-                self.counters[k] = counters[k]
-        self._touch("status")
-
     def finished(self, metrics: Mapping) -> None:
-        """The run ended with these metrics."""
+        """The run ended with these metrics (their counters replace the ones counted here)."""
         self.phase = "finished" if metrics.get("completed") else "stopped"
-        self.set_counters(metrics)
+        for k in self.counters:
+            if k in metrics:
+                self.counters[k] = metrics[k]
         self.current = None
         self._touch("plan_current", "status")
 
@@ -478,12 +482,7 @@ class RunScene:
             head = f"step {self.current + 1}/{n}: {step.text()} {step.cost:.1f} s"
         else:
             head = self.phase
-        c = dict(self.counters)
-        if c["inserted"] is None:
-            c["inserted"] = len(self.inserted)
-        if c["pieces"] is None:
-            c["pieces"] = len(set(self.blobs) | set(self.inserted.values()) | {self.held} - {None})
-        c = {k: "-" if v is None else v for k, v in c.items()}
+        c = {k: "-" if v is None else v for k, v in self.counters.items()}
         return (
             f"{head}\ninserted {c['inserted']}/{c['pieces']}"
             f"   re-plans {c['replans']}   mistakes {c['mistakes']}"

@@ -1,0 +1,214 @@
+#!/usr/bin/env python3
+"""rostest client of markers.test: the RViz markers of a whole run against what the run did.
+
+The executive's ``perception/observe`` is remapped to this node, which forwards every call to the
+perception node and records the answer: the test knows exactly what the executive observed. It
+records every ``viz/markers`` MarkerArray and, through TF (robot_state_publisher's, from the URDF),
+where the tools were. At the end of the run it checks:
+
+- every MarkerArray's pieces against the observation before it: one marker per blob, within
+  :data:`POSE_TOLERANCE` of the blob's estimated position, in its colour of config/puzzle.yaml;
+- every cavity: a marker on the sphere (the ``catcher_tool`` frame, which TF puts where the
+  catcher's forward kinematics does) at its pose from config/puzzle.yaml;
+- every highlighted step's tool path: it starts at the arm's tool pose (TF) when the step started,
+  within :data:`START_TOLERANCE`, and ends where the arm's tool was when the next step of the same
+  plan started, within :data:`END_TOLERANCE`;
+- the cavities of the inserted pieces (sim/world_state, ground truth for tests) are filled in their
+  colour and labelled inserted, the others open.
+"""
+
+import sys
+import threading
+import time
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+import tf2_ros
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
+
+from dual_arm_htn.config import load_puzzle
+from dual_arm_htn.kinematics import WamKinematics
+from dual_arm_htn.msg import Progress
+from dual_arm_htn.ros.calls import Service
+from dual_arm_htn.srv import Observe, ObserveResponse, WorldState
+from dual_arm_htn.transforms import quat_to_matrix
+from dual_arm_htn.viz.scene import CAVITY_OPEN_RGBA, SPHERE_FRAME
+
+POSE_TOLERANCE = 0.005  # m: a blob's marker at its estimated position
+START_TOLERANCE = 0.001  # m: a path's first point at the tool when its step starts
+# m: a path's last point at the tool when the next step starts: the driver stops a trajectory
+# within its arrival tolerance (config/sim.yaml control/arrival_tolerance, 0.01 rad a joint), which
+# is up to a few millimetres at the tool.
+END_TOLERANCE = 0.005
+CAVITY_TOLERANCE = 1e-6  # m, rad: a cavity marker's pose is the puzzle's
+TF_WAIT = 5.0  # wall s for a transform at a stamp
+PUZZLE = load_puzzle()
+
+
+def _xyz(p):
+    return np.array([p.x, p.y, p.z])
+
+
+def _step_index(status_text):
+    """(k, n) of a status text 'step k/n: ...' (k from 1), or None."""
+    head = status_text.split(":", 1)[0]
+    if not head.startswith("step "):
+        return None
+    k, n = head[len("step ") :].split("/")
+    return int(k), int(n)
+
+
+class Markers(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_markers")
+        cls.lock = threading.Lock()
+        cls.observations = []  # (wall time, ObserveResponse)
+        cls.arrays = []  # (wall time, MarkerArray)
+        cls.end = None
+        cls.tf = tf2_ros.Buffer(cache_time=rospy.Duration(3600.0))
+        cls.tf_listener = tf2_ros.TransformListener(cls.tf)
+        timeout = float(rospy.get_param("~timeout", 260.0))
+        perception = Service("perception/observe", Observe, timeout=60.0)
+        perception.wait(60.0)
+
+        def observe(req):
+            res = perception()
+            with cls.lock:
+                cls.observations.append((time.monotonic(), res))
+            return ObserveResponse(res.success, res.error, res.blobs, res.S, res.P, res.stamp)
+
+        def on_markers(msg):
+            with cls.lock:
+                cls.arrays.append((time.monotonic(), msg))
+
+        def on_progress(msg):
+            if msg.phase in ("finished", "stopped"):
+                cls.end = msg
+
+        cls.srv = rospy.Service("test_markers/observe", Observe, observe)
+        rospy.Subscriber("viz/markers", MarkerArray, on_markers, queue_size=100)
+        rospy.Subscriber("htn/progress", Progress, on_progress, queue_size=50)
+        deadline = time.monotonic() + timeout
+        while cls.end is None and time.monotonic() < deadline and not rospy.is_shutdown():
+            time.sleep(0.1)
+        # The marker thread publishes the last picture as the run ends.
+        time.sleep(1.0)
+
+    def setUp(self):
+        self.assertIsNotNone(self.end, "the run did not end within the time limit")
+        self.assertEqual(self.end.phase, "finished", self.end.message)
+
+    def tool(self, arm, stamp):
+        t = self.tf.lookup_transform(
+            "world", f"{arm}_tool", stamp, rospy.Duration(TF_WAIT)
+        ).transform
+        return _xyz(t.translation), t.rotation
+
+    # ---- pieces ---------------------------------------------------------------------------------
+    def test_every_observed_blob_has_a_marker_at_its_pose_in_its_colour(self):
+        checked = set()
+        for t, arr in self.arrays:
+            pieces = {m.id: m for m in arr.markers if m.ns == "pieces"}
+            if not pieces:
+                continue
+            before = [i for i, (to, _) in enumerate(self.observations) if to < t]
+            self.assertTrue(before, "pieces shown before any observation")
+            k = before[-1]
+            blobs = {b.id: b for b in self.observations[k][1].blobs}
+            if k not in checked:
+                # The first picture after an observation shows every blob of it.
+                self.assertEqual(sorted(pieces), sorted(blobs), f"observation {k}")
+                checked.add(k)
+            for i, m in pieces.items():
+                self.assertIn(i, blobs, f"observation {k}: a marker for no blob")
+                b = blobs[i]
+                d = np.linalg.norm(_xyz(m.pose.position) - _xyz(b.position))
+                self.assertLessEqual(d, POSE_TOLERANCE, f"blob {i}: marker {d * 1000:.1f} mm off")
+                self.assertEqual(m.header.frame_id, "world")
+                rgb = PUZZLE.rgb(b.colour)
+                self.assertTrue(np.allclose([m.color.r, m.color.g, m.color.b], rgb), (i, b.colour))
+        # Every round observes once at least: as many observations shown as pieces handled.
+        self.assertGreaterEqual(len(checked), self.end.pieces, (len(checked), self.end.pieces))
+
+    # ---- the sphere -----------------------------------------------------------------------------
+    def test_every_cavity_is_on_the_sphere_at_its_pose(self):
+        last = self.arrays[-1][1]
+        outlines = {m.id: m for m in last.markers if m.ns == "cavities"}
+        self.assertEqual(len(outlines), len(PUZZLE.cavities))
+        for i, (shape, cav) in enumerate(PUZZLE.cavities.items()):
+            m = outlines[i]
+            self.assertEqual(
+                (m.header.frame_id, m.frame_locked, m.text), (SPHERE_FRAME, True, shape)
+            )
+            self.assertLess(np.abs(_xyz(m.pose.position) - cav.position).max(), CAVITY_TOLERANCE)
+            q = m.pose.orientation
+            R = quat_to_matrix((q.x, q.y, q.z, q.w))
+            self.assertLess(np.abs(R - cav.rotation).max(), CAVITY_TOLERANCE)
+        # The sphere frame is where the catcher's forward kinematics puts its tool.
+        js = rospy.wait_for_message("joint_states", JointState, TF_WAIT)
+        q = [js.position[js.name.index(f"catcher_joint_{j}")] for j in range(1, 8)]
+        fk = WamKinematics().fk("catcher", q)
+        at, rot = self.tool("catcher", rospy.Time(0))
+        self.assertLess(np.linalg.norm(at - fk[:3, 3]), 0.001)
+        R = quat_to_matrix((rot.x, rot.y, rot.z, rot.w))
+        self.assertLess(np.abs(R - fk[:3, :3]).max(), 0.001)
+
+    # ---- the plan -------------------------------------------------------------------------------
+    def test_each_highlighted_path_starts_at_the_tool_and_ends_at_the_steps_goal(self):
+        steps = []  # (stamp, (k, n), {arm: points})
+        for _, arr in self.arrays:
+            status = [m for m in arr.markers if m.ns == "status"]
+            index = _step_index(status[0].text) if status else None
+            if index is None or (steps and steps[-1][1] == index):
+                continue
+            paths = {
+                ("picker", "catcher")[m.id]: np.array([_xyz(p) for p in m.points])
+                for m in arr.markers
+                if m.ns == "plan_current"
+            }
+            steps.append((status[0].header.stamp, index, paths))
+        starts = ends = 0
+        for j, (stamp, (k, n), paths) in enumerate(steps):
+            for arm, pts in paths.items():
+                at, _ = self.tool(arm, stamp)
+                d = np.linalg.norm(pts[0] - at)
+                self.assertLessEqual(d, START_TOLERANCE, f"step {k}/{n} {arm}: {d * 1000:.2f} mm")
+                starts += 1
+                # Its goal: where the tool is when the next step of the same plan starts.
+                if j + 1 < len(steps) and steps[j + 1][1] == (k + 1, n):
+                    at, _ = self.tool(arm, steps[j + 1][0])
+                    d = np.linalg.norm(pts[-1] - at)
+                    self.assertLessEqual(
+                        d, END_TOLERANCE, f"step {k}/{n} {arm} end: {d * 1000:.2f} mm"
+                    )
+                    ends += 1
+        self.assertGreaterEqual(starts, 5)
+        self.assertGreaterEqual(ends, 3)
+
+    # ---- insertions -----------------------------------------------------------------------------
+    def test_inserted_cavities_are_marked_inserted(self):
+        ws = Service("sim/world_state", WorldState, timeout=10.0)()
+        self.assertTrue(ws.success, ws.error)
+        inserted = {p.shape for p in ws.pieces if p.inserted}
+        self.assertEqual(len(inserted), self.end.inserted)
+        last = self.arrays[-1][1]
+        fills = {m.id: m for m in last.markers if m.ns == "cavity_fill"}
+        labels = {m.id: m for m in last.markers if m.ns == "cavity_labels"}
+        for i, shape in enumerate(PUZZLE.cavities):
+            rgba = [fills[i].color.r, fills[i].color.g, fills[i].color.b, fills[i].color.a]
+            if shape in inserted:
+                self.assertTrue(np.allclose(rgba[:3], PUZZLE.rgb(PUZZLE.shapes[shape].colour)))
+                self.assertEqual(labels[i].text, f"{shape} (in)")
+            else:
+                self.assertTrue(np.allclose(rgba, CAVITY_OPEN_RGBA), shape)
+                self.assertEqual(labels[i].text, shape)
+        status = [m for m in last.markers if m.ns == "status"][0].text
+        self.assertTrue(status.startswith("finished\ninserted "), status)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("dual_arm_htn", "test_markers", Markers, sys.argv)
