@@ -55,3 +55,5 @@ driver:
                                     # (then it is dropped; it may connect again)
   frame_delay: 0.03                 # wall s the robot stays at rest before its Kinect frame is
                                     # rendered (the next goal usually comes first: no frame needed)
+  realtime_factor: 0.0              # most simulated s per wall s while the robot moves: 0 = as fast
+                                    # as it can; 1 = real time, for a robot to be watched (demo-rviz)

@@ -12,7 +12,7 @@ where the tools were. At the end of the run it checks:
   catcher's forward kinematics does) at its pose from config/puzzle.yaml;
 - every highlighted step's tool path: it starts at the arm's tool pose (TF) when the step started,
   within :data:`START_TOLERANCE`, and ends where the arm's tool was when the next step of the same
-  plan started, within :data:`END_TOLERANCE`;
+  plan started (the step's goal, reached), within :data:`END_TOLERANCE`;
 - the cavities of the inserted pieces (sim/world_state, ground truth for tests) are filled in their
   colour and labelled inserted, the others open.
 """
@@ -39,10 +39,9 @@ from dual_arm_htn.viz.scene import CAVITY_OPEN_RGBA, SPHERE_FRAME
 
 POSE_TOLERANCE = 0.005  # m: a blob's marker at its estimated position
 START_TOLERANCE = 0.001  # m: a path's first point at the tool when its step starts
-# m: a path's last point at the tool when the next step starts: the driver stops a trajectory
-# within its arrival tolerance (config/sim.yaml control/arrival_tolerance, 0.01 rad a joint), which
-# is up to a few millimetres at the tool.
-END_TOLERANCE = 0.005
+# m: a path's last point at the tool when the next step starts (the driver follows a trajectory to
+# well within a millimetre at the tool: its arrival tolerance, 0.01 rad a joint, is a bound only).
+END_TOLERANCE = 0.001
 CAVITY_TOLERANCE = 1e-6  # m, rad: a cavity marker's pose is the puzzle's
 TF_WAIT = 5.0  # wall s for a transform at a stamp
 PUZZLE = load_puzzle()
@@ -69,6 +68,7 @@ class Markers(unittest.TestCase):
         cls.observations = []  # (wall time, ObserveResponse)
         cls.arrays = []  # (wall time, MarkerArray)
         cls.end = None
+        cls.catcher_joints = None
         cls.tf = tf2_ros.Buffer(cache_time=rospy.Duration(3600.0))
         cls.tf_listener = tf2_ros.TransformListener(cls.tf)
         timeout = float(rospy.get_param("~timeout", 260.0))
@@ -85,6 +85,10 @@ class Markers(unittest.TestCase):
             with cls.lock:
                 cls.arrays.append((time.monotonic(), msg))
 
+        def on_joints(msg):
+            if "catcher_joint_1" in msg.name:
+                cls.catcher_joints = msg
+
         def on_progress(msg):
             if msg.phase in ("finished", "stopped"):
                 cls.end = msg
@@ -92,6 +96,9 @@ class Markers(unittest.TestCase):
         cls.srv = rospy.Service("test_markers/observe", Observe, observe)
         rospy.Subscriber("viz/markers", MarkerArray, on_markers, queue_size=100)
         rospy.Subscriber("htn/progress", Progress, on_progress, queue_size=50)
+        # All 14 joints on joint_states (robot_state_publisher's input), or the catcher's own topic.
+        for topic in ("joint_states", "catcher/joint_states"):
+            rospy.Subscriber(topic, JointState, on_joints, queue_size=5)
         deadline = time.monotonic() + timeout
         while cls.end is None and time.monotonic() < deadline and not rospy.is_shutdown():
             time.sleep(0.1)
@@ -110,19 +117,27 @@ class Markers(unittest.TestCase):
 
     # ---- pieces ---------------------------------------------------------------------------------
     def test_every_observed_blob_has_a_marker_at_its_pose_in_its_colour(self):
-        checked = set()
+        first = {}  # observation index -> piece ids of the first picture of it
         for t, arr in self.arrays:
             pieces = {m.id: m for m in arr.markers if m.ns == "pieces"}
             if not pieces:
                 continue
-            before = [i for i, (to, _) in enumerate(self.observations) if to < t]
-            self.assertTrue(before, "pieces shown before any observation")
-            k = before[-1]
+            # The pieces are stamped with their image's time: the observation they show is the
+            # last one of that image before the picture.
+            stamps = {m.header.stamp.to_sec() for m in pieces.values()}
+            self.assertLess(max(stamps) - min(stamps), 1e-6, "pieces of several images at once")
+            seen = [
+                k
+                for k, (to, o) in enumerate(self.observations)
+                if to < t and abs(o.stamp - min(stamps)) < 1e-6
+            ]
+            self.assertTrue(seen, f"pieces of an image at {min(stamps)} s that nobody observed")
+            k = seen[-1]
             blobs = {b.id: b for b in self.observations[k][1].blobs}
-            if k not in checked:
+            if k not in first:
                 # The first picture after an observation shows every blob of it.
-                self.assertEqual(sorted(pieces), sorted(blobs), f"observation {k}")
-                checked.add(k)
+                first[k] = sorted(pieces)
+                self.assertEqual(first[k], sorted(blobs), f"observation {k}")
             for i, m in pieces.items():
                 self.assertIn(i, blobs, f"observation {k}: a marker for no blob")
                 b = blobs[i]
@@ -131,8 +146,8 @@ class Markers(unittest.TestCase):
                 self.assertEqual(m.header.frame_id, "world")
                 rgb = PUZZLE.rgb(b.colour)
                 self.assertTrue(np.allclose([m.color.r, m.color.g, m.color.b], rgb), (i, b.colour))
-        # Every round observes once at least: as many observations shown as pieces handled.
-        self.assertGreaterEqual(len(checked), self.end.pieces, (len(checked), self.end.pieces))
+        # Every round plans from one observation: as many observations shown as pieces at least.
+        self.assertGreaterEqual(len(first), self.end.pieces, (sorted(first), self.end.pieces))
 
     # ---- the sphere -----------------------------------------------------------------------------
     def test_every_cavity_is_on_the_sphere_at_its_pose(self):
@@ -141,15 +156,14 @@ class Markers(unittest.TestCase):
         self.assertEqual(len(outlines), len(PUZZLE.cavities))
         for i, (shape, cav) in enumerate(PUZZLE.cavities.items()):
             m = outlines[i]
-            self.assertEqual(
-                (m.header.frame_id, m.frame_locked, m.text), (SPHERE_FRAME, True, shape)
-            )
+            self.assertEqual((m.header.frame_id, m.frame_locked), (SPHERE_FRAME, True), shape)
             self.assertLess(np.abs(_xyz(m.pose.position) - cav.position).max(), CAVITY_TOLERANCE)
             q = m.pose.orientation
             R = quat_to_matrix((q.x, q.y, q.z, q.w))
             self.assertLess(np.abs(R - cav.rotation).max(), CAVITY_TOLERANCE)
         # The sphere frame is where the catcher's forward kinematics puts its tool.
-        js = rospy.wait_for_message("joint_states", JointState, TF_WAIT)
+        js = self.catcher_joints
+        self.assertIsNotNone(js, "no joint states of the catcher")
         q = [js.position[js.name.index(f"catcher_joint_{j}")] for j in range(1, 8)]
         fk = WamKinematics().fk("catcher", q)
         at, rot = self.tool("catcher", rospy.Time(0))
@@ -171,13 +185,13 @@ class Markers(unittest.TestCase):
                 if m.ns == "plan_current"
             }
             steps.append((status[0].header.stamp, index, paths))
-        starts = ends = 0
+        starts, ends = [], []  # distances (m)
         for j, (stamp, (k, n), paths) in enumerate(steps):
             for arm, pts in paths.items():
                 at, _ = self.tool(arm, stamp)
                 d = np.linalg.norm(pts[0] - at)
                 self.assertLessEqual(d, START_TOLERANCE, f"step {k}/{n} {arm}: {d * 1000:.2f} mm")
-                starts += 1
+                starts.append(d)
                 # Its goal: where the tool is when the next step of the same plan starts.
                 if j + 1 < len(steps) and steps[j + 1][1] == (k + 1, n):
                     at, _ = self.tool(arm, steps[j + 1][0])
@@ -185,9 +199,14 @@ class Markers(unittest.TestCase):
                     self.assertLessEqual(
                         d, END_TOLERANCE, f"step {k}/{n} {arm} end: {d * 1000:.2f} mm"
                     )
-                    ends += 1
-        self.assertGreaterEqual(starts, 5)
-        self.assertGreaterEqual(ends, 3)
+                    ends.append(d)
+        print(
+            f"paths: {len(starts)} starts (largest {max(starts, default=0) * 1000:.2f} mm off), "
+            f"{len(ends)} ends (largest {max(ends, default=0) * 1000:.2f} mm off)",
+            flush=True,
+        )
+        self.assertGreaterEqual(len(starts), 5)
+        self.assertGreaterEqual(len(ends), 3)
 
     # ---- insertions -----------------------------------------------------------------------------
     def test_inserted_cavities_are_marked_inserted(self):

@@ -22,7 +22,6 @@ def test_a_marker_keeps_its_frame_pose_colour_points_and_text():
         scale=(0.003, 0.0, 0.0),
         rgba=(0.1, 0.2, 0.3, 0.4),
         points=np.array([[0.0, 0.0, 0.0], [0.01, 0.02, 0.03]]),
-        text="hexagon",
         frame_locked=True,
         stamp=4.25,
     )
@@ -39,13 +38,15 @@ def test_a_marker_keeps_its_frame_pose_colour_points_and_text():
     assert (msg.pose.orientation.z, msg.pose.orientation.w) == (0.6, 0.8)
     assert (msg.color.r, msg.color.a) == pytest.approx((0.1, 0.4))
     assert [(p.x, p.y, p.z) for p in msg.points] == [(0, 0, 0), (0.01, 0.02, 0.03)]
-    assert msg.text == "hexagon" and msg.scale.x == 0.003
+    assert msg.text == "" and msg.scale.x == 0.003
     assert marker_msg(Marker("status", 0, "text")).header.stamp.to_sec() == 0.0  # latest TF
 
 
-def test_unknown_kinds_are_refused():
+def test_unknown_kinds_and_texts_on_shapes_are_refused():
     with pytest.raises(ValueError, match="marker kind"):
         Marker("x", 0, "teapot")
+    with pytest.raises(ValueError, match="only a text marker"):
+        Marker("x", 0, "line_strip", text="ignored by RViz")
 
 
 def test_the_array_starts_with_deleteall_and_reuses_unchanged_messages():

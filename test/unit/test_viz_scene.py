@@ -71,7 +71,7 @@ def test_every_blob_is_its_most_likely_footprint_at_its_pose_in_its_colour(run, 
         assert m.points[:, 2].max() == pytest.approx(PUZZLE.height)
         assert len(m.points) % 3 == 0
         p, h = state.belief.p(b["id"], best), state.belief.entropy(b["id"])
-        assert labels[int(b["id"])].text == f"{b['id']} {best} p={p:.2f} H={h:.2f}"
+        assert labels[int(b["id"])].text == f"{b['id']} {best}\np {p:.2f}  H {h:.2f}"
 
 
 def test_a_picked_piece_rides_in_the_gripper_and_an_inserted_one_fills_its_cavity(run, scene):
@@ -103,7 +103,7 @@ def test_examined_and_pushed_pieces_say_so(scene):
     scene.piece("1", "examined")
     scene.piece("1", "examined")
     label = by_ns(scene.markers(), "piece_labels")[1].text
-    assert label.splitlines()[1] == "pushed, examined"
+    assert label.splitlines()[2] == "pushed, examined"
     with pytest.raises(ValueError, match="piece event"):
         scene.piece("1", "thrown")
 
@@ -121,7 +121,6 @@ def test_every_cavity_is_on_the_sphere_at_its_pose(scene):
             # Back in the sphere frame every point is on the surface, lifted.
             pts = cav.position + m.points @ cav.rotation.T
             assert np.linalg.norm(pts, axis=1) == pytest.approx(R + lift, abs=1e-9)
-        assert outlines[i].text == shape
         # The outline is the footprint: seen along the normal, its farthest point is the radius.
         flat = np.linalg.norm(outlines[i].points[:, :2], axis=1).max()
         assert flat == pytest.approx(PUZZLE.shapes[shape].radius, rel=0.02)
@@ -176,7 +175,7 @@ def test_the_executing_step_is_highlighted_and_named_with_its_cost(run, scene):
     # A failed step abandons the plan: a re-plan; the final metrics have the last word.
     scene.step_finished(plan, 0, False)
     assert by_ns(scene.markers(), "status")[0].text.endswith("re-plans 1   mistakes -")
-    scene.finished({"completed": False, "inserted": 1, "replans": 2, "mistakes": None})
+    scene.finished({"inserted": 1, "pieces": 4, "replans": 2, "mistakes": None})
     ms = scene.markers()
     assert not by_ns(ms, "plan_current")
     assert by_ns(ms, "status")[0].text == "stopped\ninserted 1/4   re-plans 2   mistakes -"

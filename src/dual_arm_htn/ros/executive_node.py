@@ -223,6 +223,8 @@ def main() -> int:
     out, timeouts = params["out"], params["timeouts"]
     out.mkdir(parents=True, exist_ok=True)
     record = RunRecord(out)
+    # The observers first: the RViz markers show the sphere while the node waits for the others.
+    run_observers = observers(out)
     robot = RosRobot(params)
     perception = RosPerception(timeouts)
     record.perception = perception
@@ -242,7 +244,7 @@ def main() -> int:
         rospy.logfatal(f"executive: {e}")
         record.end(Metrics(scenario, strategy, seed, error=str(e)))
         return 2
-    ex = Executive(robot, perception, planner, realise, record.progress, observers=observers(out))
+    ex = Executive(robot, perception, planner, realise, record.progress, observers=run_observers)
     try:
         result = ex.run(scenario, strategy, seed, in_play, params["order"])
     except CallError as e:

@@ -124,6 +124,7 @@ class MarkerPublisher(RunObserver):
         :class:`~dual_arm_htn.kinematics.WamKinematics`).
     :param topic: the MarkerArray topic (relative: in the node's namespace).
     :param now: simulated seconds now (default: rospy's clock).
+    :param publish: called with each MarkerArray (default: a latched publisher on ``topic``).
     """
 
     def __init__(
@@ -131,12 +132,15 @@ class MarkerPublisher(RunObserver):
         fk: Optional[Callable] = None,
         topic: str = TOPIC,
         now: Optional[Callable[[], float]] = None,
+        publish: Optional[Callable[[MarkerArray], None]] = None,
     ):
         self.scene = RunScene(fk or WamKinematics().fk)
         self.costs = Costs()
         self._now = now or rospy.get_time
         self._convert = MarkerConverter()
-        self._pub = rospy.Publisher(topic, MarkerArray, queue_size=2, latch=True)
+        if publish is None:
+            publish = rospy.Publisher(topic, MarkerArray, queue_size=2, latch=True).publish
+        self._publish = publish
         self._events: deque = deque()
         self._cv = threading.Condition()
         self._idle = True
@@ -215,15 +219,19 @@ class MarkerPublisher(RunObserver):
                 batch = list(self._events)
                 self._events.clear()
             t0 = time.perf_counter()
+            version = self.scene.version
             for name, args in batch:
                 if name == "markers":
+                    version = None  # publish the picture as it is
                     continue
                 try:
                     getattr(self.scene, name)(*args)
                 except Exception:  # noqa: BLE001 - a drawing bug must not stop the robot
                     rospy.logerr(f"markers: {name} failed:\n{traceback.format_exc()}")
+            if self.scene.version == version:
+                continue  # nothing the picture shows changed (e.g. a step that went well)
             try:
-                self._pub.publish(self._convert(self.scene.markers()))
+                self._publish(self._convert(self.scene.markers()))
             except Exception:  # noqa: BLE001 - as above; the next event publishes again
                 rospy.logerr(f"markers: publishing failed:\n{traceback.format_exc()}")
             dt = time.perf_counter() - t0

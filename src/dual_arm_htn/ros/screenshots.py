@@ -3,15 +3,20 @@ run, recognised from what the run publishes (never from the clock).
 
 Moments (:data:`MOMENTS`), each taken once, into ``~out`` as ``rviz_<n>_<moment>.png``:
 
-- ``first_observation``: the first markers that show pieces (the run is planning);
-- ``dual_arm_move``: the step being executed moves both arms (``plan_current`` has both paths);
-- ``close_examination``: the step being executed is an ``examine`` (the picker holds the piece up
-  to the camera);
+- ``first_observation``: the first markers that show pieces (the run is about to plan);
+- ``dual_arm_move``: the step being executed is a ``move_j_both`` (the status marker says so);
+- ``close_examination``: the executive reports a close look (progress ``examine``, or a re-plan
+  because of one): the picker holds the piece up to the camera, whose view RViz shows;
 - ``end``: the executive's last progress (``finished`` or ``stopped``), or the executive is gone.
 
 A screenshot is the whole X screen (ImageMagick's ``import -window root``; RViz's window fills it),
-taken a moment after its trigger so that RViz has drawn what triggered it. The node ends after the
-last one (``make demo-rviz`` marks it required: the launch ends with it).
+taken in a thread of its own a moment after its trigger so that RViz has drawn what triggered it.
+
+The simulated robot runs many times faster than real time and the executive starts as soon as the
+system is up, which may be before RViz draws anything: the node therefore gates the start of the
+run. The executive's ``perception/observe`` is remapped to ``~observe`` (launch/demo_rviz.launch),
+which this node advertises only once RViz is up, and forwards to perception. The node ends after
+the last picture (the launch marks it required: the launch ends with it).
 """
 
 from __future__ import annotations
@@ -27,33 +32,37 @@ import rospy
 from visualization_msgs.msg import MarkerArray
 
 from dual_arm_htn.msg import Progress
+from dual_arm_htn.ros.calls import CallError, Service
+from dual_arm_htn.srv import Observe, ObserveResponse
 
 MOMENTS = ("first_observation", "dual_arm_move", "close_examination", "end")
-#: Wall seconds between a trigger and its picture: RViz draws a frame every ~30-100 ms with software
-#: OpenGL; what triggered a picture lasts longer than this (planning after an observation, the dwell
-#: of an examination) except a dual-arm move, taken at once.
-SETTLE = {"first_observation": 0.8, "dual_arm_move": 0.0, "close_examination": 0.4, "end": 0.8}
-#: Wall seconds allowed to ImageMagick for one picture, and to RViz to come up.
+#: Wall seconds between a trigger and its picture, for RViz to draw what triggered it (a frame
+#: every ~35 ms with software OpenGL): the moments are short, as the simulated robot is fast.
+SETTLE = {"first_observation": 0.1, "dual_arm_move": 0.0, "close_examination": 0.05, "end": 0.5}
+#: Wall seconds allowed to ImageMagick for one picture, to RViz to come up, and for RViz to load
+#: the robot and draw its first frames once it has subscribed (the first frames come late on a
+#: loaded machine: the whole system starts at once).
 IMPORT_TIMEOUT = 20.0
-RVIZ_TIMEOUT = 60.0
+RVIZ_TIMEOUT = 90.0
+RVIZ_WARM_UP = 3.0
 
 
 def moment_of_markers(msg: MarkerArray, taken) -> Optional[str]:
     """The moment a MarkerArray makes (None: none, or taken already)."""
-    current = {m.id for m in msg.markers if m.ns == "plan_current"}
-    status = [m.text for m in msg.markers if m.ns == "status"]
-    step = status[0].split(": ", 1)[-1] if status else ""
     if "first_observation" not in taken and any(m.ns == "pieces" for m in msg.markers):
         return "first_observation"
-    if "dual_arm_move" not in taken and current >= {0, 1}:
+    status = [m.text for m in msg.markers if m.ns == "status"]
+    step = status[0].split("\n")[0].split(": ", 1)[-1] if status else ""
+    if "dual_arm_move" not in taken and step.startswith("move_j_both("):
         return "dual_arm_move"
-    if "close_examination" not in taken and step.startswith("examine("):
-        return "close_examination"
     return None
 
 
 def moment_of_progress(msg: Progress, taken) -> Optional[str]:
-    """The moment a progress message makes (the run's end)."""
+    """The moment a progress message makes: a close look, or the run's end."""
+    look = msg.phase == "examine" or (msg.phase == "replan" and msg.message.startswith("examined"))
+    if "close_examination" not in taken and look:
+        return "close_examination"
     if "end" not in taken and msg.phase in ("finished", "stopped"):
         return "end"
     return None
@@ -73,14 +82,23 @@ class Screenshots:
         self.taken: List[str] = []
         self.files: List[Path] = []
         self._lock = threading.Lock()
+        self._threads: List[threading.Thread] = []
         self.done = threading.Event()
 
     def trigger(self, moment: Optional[str]) -> None:
-        """Take the picture of a moment unless it was taken (runs in the caller's thread)."""
+        """Take the picture of a moment unless it was taken; returns at once (a picture takes
+        ~0.1 s, during which the next moment may come)."""
         with self._lock:
             if moment is None or moment in self.taken:
                 return
             self.taken.append(moment)
+            t = threading.Thread(
+                target=self._take, args=(moment, time.monotonic(), rospy.get_time()), daemon=True
+            )
+            self._threads.append(t)
+        t.start()
+
+    def _take(self, moment: str, wall: float, sim: float) -> None:
         time.sleep(SETTLE[moment])
         path = self.out / f"rviz_{MOMENTS.index(moment) + 1}_{moment}.png"
         cmd = ["import", "-display", self.display, "-window", "root", str(path)]
@@ -89,9 +107,17 @@ class Screenshots:
         except (subprocess.CalledProcessError, subprocess.TimeoutExpired, OSError) as e:
             rospy.logerr(f"rviz_screenshots: {moment}: {' '.join(cmd)} failed: {e}")
         else:
-            self.files.append(path)
-            rospy.loginfo(f"rviz_screenshots: {moment}: {path}")
+            with self._lock:
+                self.files.append(path)
+            rospy.loginfo(
+                f"rviz_screenshots: {moment}: {path} (triggered at {sim:.2f} s simulated, "
+                f"written {time.monotonic() - wall:.2f} s later, at {rospy.get_time():.2f} s)"
+            )
         if moment == "end":
+            # The last picture: wait for the others still being written, then let main end.
+            for t in list(self._threads):
+                if t is not threading.current_thread():
+                    t.join(IMPORT_TIMEOUT)
             self.done.set()
 
 
@@ -118,30 +144,48 @@ def _published(topic: str) -> Optional[bool]:
     return None if state is None else any(t == topic and ns for t, ns in state[0])
 
 
+def _wait_for_rviz(topic: str) -> None:
+    """Until RViz subscribes to the markers and has had time to draw (bounded)."""
+    deadline = time.monotonic() + RVIZ_TIMEOUT
+    while not _subscribed(topic, "rviz") and time.monotonic() < deadline:
+        if rospy.is_shutdown():
+            return
+        time.sleep(0.1)
+    if not _subscribed(topic, "rviz"):
+        rospy.logerr(f"rviz_screenshots: RViz did not subscribe to {topic} in {RVIZ_TIMEOUT:.0f} s")
+        return
+    time.sleep(RVIZ_WARM_UP)
+
+
 def main() -> int:
-    """Parse ~out, take the pictures, exit 0 when every one was taken."""
+    """Parse ~out, open the gate, take the pictures; exit 0 when every one was taken."""
     rospy.init_node("rviz_screenshots")
     out = Path(rospy.get_param("~out", "out/demo-rviz"))
     shots = Screenshots(out)
     topic, progress = rospy.resolve_name("viz/markers"), rospy.resolve_name("htn/progress")
-    deadline = time.monotonic() + RVIZ_TIMEOUT
-    while not _subscribed(topic, "rviz") and time.monotonic() < deadline:
-        time.sleep(0.1)
-    if not _subscribed(topic, "rviz"):
-        rospy.logerr(f"rviz_screenshots: RViz did not subscribe to {topic} in {RVIZ_TIMEOUT:.0f} s")
-    # Callbacks run on rospy's threads, one per topic: a picture holds up only its own topic.
     rospy.Subscriber(
         "viz/markers",
         MarkerArray,
         lambda m: shots.trigger(moment_of_markers(m, shots.taken)),
-        queue_size=1,
+        queue_size=20,
     )
     rospy.Subscriber(
         "htn/progress",
         Progress,
         lambda m: shots.trigger(moment_of_progress(m, shots.taken)),
-        queue_size=10,
+        queue_size=20,
     )
+    _wait_for_rviz(topic)
+    perception = Service("perception/observe", Observe, timeout=60.0)
+
+    def observe(_req):
+        try:
+            r = perception()
+        except CallError as e:
+            return ObserveResponse(success=False, error=str(e))
+        return ObserveResponse(r.success, r.error, r.blobs, r.S, r.P, r.stamp)
+
+    rospy.Service("~observe", Observe, observe)  # the gate opens: the run starts
     # The executive may die without a last progress message: its publisher going away ends it too.
     seen = False
     while not rospy.is_shutdown() and not shots.done.is_set():

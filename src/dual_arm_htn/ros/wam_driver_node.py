@@ -125,6 +125,9 @@ class DriverParams:
         self.service_timeout = float(d["service_timeout"])
         self.send_timeout = float(d["send_timeout"])
         self.frame_delay = float(d["frame_delay"])
+        self.realtime_factor = float(d["realtime_factor"])
+        if not (math.isfinite(self.realtime_factor) and self.realtime_factor >= 0):
+            raise SimError(f"~driver/realtime_factor must be >= 0, got {self.realtime_factor}")
         for name in (
             "clock_period",
             "state_period",

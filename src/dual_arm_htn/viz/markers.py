@@ -66,6 +66,9 @@ class Marker:
     def __post_init__(self):
         if self.kind not in KINDS:
             raise ValueError(f"marker kind {self.kind!r}; known: {', '.join(KINDS)}")
+        if self.text and self.kind != "text":
+            # RViz flags the marker (its text is ignored): a display with a warning for nothing.
+            raise ValueError(f"marker {self.ns}/{self.id}: only a text marker has a text")
 
 
 def rgba(rgb: Sequence[float], alpha: float = 1.0) -> RGBA:

@@ -6,7 +6,8 @@ Namespaces (one per kind, each toggled on its own in RViz's MarkerArray display)
 - ``pieces``, ``piece_edges``, ``piece_labels``: every observed blob as its most likely footprint
   extruded, at its estimated pose (base centre, the yaw of that shape's alignment), in its colour,
   with its id, most likely shape, that shape's probability (P, the Sinkhorn scaling of S) and the
-  row's normalised entropy; below that what happened to it (examined, pushed, misfit).
+  row's normalised entropy; below that what happened to it (examined, pushed, misfit). They are
+  stamped with the observation's time (the image they come from).
 - ``held``: the piece in the picker's gripper, in the ``picker_tool`` frame (RViz moves it with the
   arm through TF).
 - ``cavities``, ``cavity_fill``, ``cavity_labels``: each cavity of the sphere at its pose from
@@ -46,15 +47,19 @@ PATH_WIDTH, CURRENT_WIDTH = 0.004, 0.012
 #: Trajectory points kept per segment for a drawn path (a line strip needs no more to look smooth).
 PATH_POINTS = 40
 TEXT_RGBA = (1.0, 1.0, 1.0, 1.0)
-LABEL_HEIGHT, STATUS_HEIGHT, CAVITY_LABEL_HEIGHT = 0.022, 0.035, 0.016
-#: Where the status text stands (world, m): above the far side of the table, in view of the
-#: default RViz camera (config/dual_arm_htn.rviz).
-STATUS_POSITION = (0.5, 0.0, 1.75)
+LABEL_HEIGHT, STATUS_HEIGHT, CAVITY_LABEL_HEIGHT = 0.028, 0.045, 0.02
+#: Where the status text stands (world, m): high above the catcher's side of the table, in view of
+#: the default RViz camera (config/dual_arm_htn.rviz) and clear of the close-look pose.
+STATUS_POSITION = (0.5, -0.45, 1.85)
+#: Heights of the piece labels above the piece tops (m), taken in turn along y, so that the labels
+#: of neighbouring pieces stand one above the other rather than on top of each other.
+LABEL_LEVELS = (0.04, 0.12, 0.2)
 CAVITY_OPEN_RGBA = (0.08, 0.08, 0.08, 0.9)
 #: How far outlines and fills stand off the sphere (m), so that RViz draws them over its surface.
 CAVITY_LIFT = 0.0015
-#: A joint moving less than this (rad) over a step does not make its arm's path.
-STILL = 1e-4
+#: An arm whose joints all move less than this (rad) over a step has no path in it (a held arm's
+#: joints in a two-arm trajectory; 1 mrad is under a millimetre at the tool).
+STILL = 1e-3
 
 Fk = Callable[[str, Sequence[float]], np.ndarray]
 
@@ -108,6 +113,7 @@ class RunScene:
         self.fk = fk
         self.blobs: Dict[str, dict] = {}
         self.belief: Optional[Belief] = None
+        self.observed_at = 0.0  # simulated s of the image the blobs come from
         self.held: Optional[str] = None
         self.hidden: set = set()  # blobs not on the table where the last observation saw them
         self.marks: Dict[str, List[str]] = {}
@@ -147,6 +153,7 @@ class RunScene:
                 "yaws": {str(s): float(y) for s, y in zip(shapes, yaws)},
             }
         self.belief = _belief(belief)
+        self.observed_at = float(_get(observation, "stamp", 0.0) or 0.0)
         if self.counters["pieces"] is None:
             self.counters["pieces"] = len(self.blobs)
         self.hidden = {b for b in self.inserted.values()} | ({self.held} if self.held else set())
@@ -206,7 +213,8 @@ class RunScene:
 
     def finished(self, metrics: Mapping) -> None:
         """The run ended with these metrics (their counters replace the ones counted here)."""
-        self.phase = "finished" if metrics.get("completed") else "stopped"
+        solved = metrics.get("inserted") == metrics.get("pieces", -1)
+        self.phase = "finished" if metrics.get("completed", solved) else "stopped"
         for k in self.counters:
             if k in metrics:
                 self.counters[k] = metrics[k]
@@ -235,6 +243,11 @@ class RunScene:
         return self.puzzle.shapes[shape].colour if shape in self.puzzle.shapes else ""
 
     # ---- the markers ----------------------------------------------------------------------------
+    @property
+    def version(self) -> int:
+        """A number that changes whenever the picture does."""
+        return sum(self._versions.values())
+
     def markers(self) -> List[Marker]:
         """Every marker of the picture now (unchanged sections: the same objects as last time)."""
         out: List[Marker] = []
@@ -284,24 +297,29 @@ class RunScene:
 
     def _label(self, blob: str, shape: str) -> str:
         _, p, h = self.best(blob)
-        head = f"{blob} {shape or '?'}"
+        lines = [f"{blob} {shape or '?'}"]
         if not math.isnan(p):
-            head += f" p={p:.2f} H={h:.2f}"
+            lines.append(f"p {p:.2f}  H {h:.2f}")
         marks = self.marks.get(blob, [])
-        return head + ("\n" + ", ".join(marks) if marks else "")
+        if marks:
+            lines.append(", ".join(marks))
+        return "\n".join(lines)
 
     def _pieces(self) -> List[Marker]:
         out: List[Marker] = []
-        for blob, b in sorted(self.blobs.items(), key=lambda kv: marker_id(kv[0])):
-            if blob in self.hidden:
-                continue
+        shown = [(blob, b) for blob, b in self.blobs.items() if blob not in self.hidden]
+        for k, (blob, b) in enumerate(sorted(shown, key=lambda kv: kv[1]["position"][1])):
             shape = self.best(blob)[0]
             if shape not in self.puzzle.shapes:
                 # No belief row: the best ceiling similarity of its colour, else its colour's first.
                 cands = [s for s in b["yaws"] if s in self.puzzle.shapes]
                 shape = cands[0] if cands else self.puzzle.shapes_of(b["colour"])[0]
             yaw = b["yaws"].get(shape, b["yaw"])
-            pose = dict(position=b["position"], orientation=tuple(float(v) for v in yaw_quat(yaw)))
+            pose = dict(
+                position=b["position"],
+                orientation=tuple(float(v) for v in yaw_quat(yaw)),
+                stamp=self.observed_at,
+            )
             mid = marker_id(blob)
             out += self._piece_markers(("pieces", "piece_edges"), mid, shape, b["colour"], **pose)
             x, y, z = b["position"]
@@ -310,10 +328,11 @@ class RunScene:
                     "piece_labels",
                     mid,
                     "text",
-                    position=(x, y, z + self.puzzle.height + 0.045),
+                    position=(x, y, z + self.puzzle.height + LABEL_LEVELS[k % len(LABEL_LEVELS)]),
                     scale=(0.0, 0.0, LABEL_HEIGHT),
                     rgba=TEXT_RGBA,
                     text=self._label(blob, shape),
+                    stamp=self.observed_at,
                 )
             )
         return out
@@ -382,11 +401,10 @@ class RunScene:
                     points=mk.drape(ring, cav, r, 2 * CAVITY_LIFT),
                     scale=(0.003, 0.0, 0.0),
                     rgba=mk.rgba(mk.shade(rgb, 1.3)),
-                    text=shape,
                     **pose,
                 )
             )
-            label = cav.position + cav.normal * 0.035
+            label = cav.position + cav.normal * 0.05
             out.append(
                 Marker(
                     "cavity_labels",
@@ -445,7 +463,6 @@ class RunScene:
                         points=pts,
                         scale=(PATH_WIDTH, 0.0, 0.0),
                         rgba=mk.rgba(ARM_RGB[arm], 0.55),
-                        text=f"{arm} {step.text()}",
                     )
                 )
         return out
@@ -468,7 +485,6 @@ class RunScene:
                 points=pts,
                 scale=(CURRENT_WIDTH, 0.0, 0.0),
                 rgba=mk.rgba(mk.shade(ARM_RGB[arm], 1.2)),
-                text=f"{arm} {self.current} {step.text()}",
                 stamp=self.current_stamp,
             )
             for arm, pts in sorted(self._path_of(step).items())
