@@ -5,7 +5,7 @@
        end, then ends the launch. The executive's observations go through rviz_screenshots, which
        serves them once RViz is up: the run starts when RViz can show it. -->
   <arg name="scenario" default="s1_five_pieces" doc="scenario in config/scenarios/, a file, or random"/>
-  <arg name="strategy" default="F" doc="A..F, the strategies of the paper's section VI"/>
+  <arg name="strategy" default="F" doc="A..F, the strategies of the paper's section VI: A always believe perception; B never believe perception; C examine when necessary; D lowest cost plan; E lowest cost plan with a longer horizon; F simple position-based heuristic"/>
   <arg name="seed" default="0" doc="seed of the camera noise, random layouts and strategies A/B's random order"/>
   <arg name="out" doc="folder for the screenshots and the run's metrics.json, plan.txt and pictures"/>
 
