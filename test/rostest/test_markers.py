@@ -43,7 +43,6 @@ START_TOLERANCE = 0.001  # m: a path's first point at the tool when its step sta
 # well within a millimetre at the tool: its arrival tolerance, 0.01 rad a joint, is a bound only).
 END_TOLERANCE = 0.001
 CAVITY_TOLERANCE = 1e-6  # m, rad: a cavity marker's pose is the puzzle's
-TF_WAIT = 5.0  # wall s for a transform at a stamp
 PUZZLE = load_puzzle()
 
 
@@ -110,10 +109,18 @@ class Markers(unittest.TestCase):
         self.assertEqual(self.end.phase, "finished", self.end.message)
 
     def tool(self, arm, stamp):
-        t = self.tf.lookup_transform(
-            "world", f"{arm}_tool", stamp, rospy.Duration(TF_WAIT)
-        ).transform
-        return _xyz(t.translation), t.rotation
+        """The arm's tool in the world at ``stamp`` from the TF recorded during the run (no wait:
+        simulated time stands still once the run is over). A stamp after the last transform is the
+        last one: the driver publishes joint states whenever simulated time advances and anything
+        moves, so the arm has not moved since."""
+        frame = f"{arm}_tool"
+        latest = self.tf.lookup_transform("world", frame, rospy.Time(0))
+        at = (
+            latest
+            if stamp > latest.header.stamp
+            else self.tf.lookup_transform("world", frame, stamp)
+        )
+        return _xyz(at.transform.translation), at.transform.rotation
 
     # ---- pieces ---------------------------------------------------------------------------------
     def test_every_observed_blob_has_a_marker_at_its_pose_in_its_colour(self):
