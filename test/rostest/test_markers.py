@@ -27,12 +27,13 @@ import rospy
 import rostest
 import tf2_ros
 from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 from dual_arm_htn.config import load_puzzle
 from dual_arm_htn.kinematics import WamKinematics
 from dual_arm_htn.msg import Progress
-from dual_arm_htn.ros.calls import Service
+from dual_arm_htn.ros.calls import Service, wait_until
 from dual_arm_htn.srv import Observe, ObserveResponse, WorldState
 from dual_arm_htn.transforms import quat_to_matrix
 from dual_arm_htn.viz.scene import CAVITY_OPEN_RGBA, SPHERE_FRAME
@@ -43,6 +44,8 @@ START_TOLERANCE = 0.001  # m: a path's first point at the tool when its step sta
 # well within a millimetre at the tool: its arrival tolerance, 0.01 rad a joint, is a bound only).
 END_TOLERANCE = 0.001
 CAVITY_TOLERANCE = 1e-6  # m, rad: a cavity marker's pose is the puzzle's
+STILL = 1e-4  # rad a joint: an arm that moved less is still (under 0.1 mm at the tool)
+CONNECT_WAIT = 60.0  # wall s for this node's subscriptions to connect
 PUZZLE = load_puzzle()
 
 
@@ -68,8 +71,11 @@ class Markers(unittest.TestCase):
         cls.arrays = []  # (wall time, MarkerArray)
         cls.end = None
         cls.catcher_joints = None
+        cls.joint_history = []  # every JointState, in order
+        cls.first_tf = None  # stamp of the first /tf message heard
+        # The buffer is fed here rather than by a TransformListener, so that the first transform
+        # it holds is the first this node heard.
         cls.tf = tf2_ros.Buffer(cache_time=rospy.Duration(3600.0))
-        cls.tf_listener = tf2_ros.TransformListener(cls.tf)
         timeout = float(rospy.get_param("~timeout", 260.0))
         perception = Service("perception/observe", Observe, timeout=60.0)
         perception.wait(60.0)
@@ -87,17 +93,35 @@ class Markers(unittest.TestCase):
         def on_joints(msg):
             if "catcher_joint_1" in msg.name:
                 cls.catcher_joints = msg
+            cls.joint_history.append(msg)
+
+        def on_tf(msg, static):
+            for t in msg.transforms:
+                if static:
+                    cls.tf.set_transform_static(t, "test_markers")
+                else:
+                    cls.tf.set_transform(t, "test_markers")
+            if not static and cls.first_tf is None and msg.transforms:
+                cls.first_tf = msg.transforms[0].header.stamp
 
         def on_progress(msg):
             if msg.phase in ("finished", "stopped"):
                 cls.end = msg
 
+        subs = [
+            rospy.Subscriber("viz/markers", MarkerArray, on_markers, queue_size=100),
+            rospy.Subscriber("htn/progress", Progress, on_progress, queue_size=50),
+            # All 14 joints (robot_state_publisher's input), latched.
+            rospy.Subscriber("joint_states", JointState, on_joints, queue_size=50),
+            rospy.Subscriber("/tf", TFMessage, on_tf, False, queue_size=100),
+            rospy.Subscriber("/tf_static", TFMessage, on_tf, True, queue_size=100),
+        ]
+        # The run starts with the first observation, served here once this node hears everything
+        # it records (the executive waits for its perception service).
+        assert wait_until(lambda: all(s.get_num_connections() > 0 for s in subs), CONNECT_WAIT), [
+            s.name for s in subs if not s.get_num_connections()
+        ]
         cls.srv = rospy.Service("test_markers/observe", Observe, observe)
-        rospy.Subscriber("viz/markers", MarkerArray, on_markers, queue_size=100)
-        rospy.Subscriber("htn/progress", Progress, on_progress, queue_size=50)
-        # All 14 joints on joint_states (robot_state_publisher's input), or the catcher's own topic.
-        for topic in ("joint_states", "catcher/joint_states"):
-            rospy.Subscriber(topic, JointState, on_joints, queue_size=5)
         deadline = time.monotonic() + timeout
         while cls.end is None and time.monotonic() < deadline and not rospy.is_shutdown():
             time.sleep(0.1)
@@ -112,15 +136,28 @@ class Markers(unittest.TestCase):
         """The arm's tool in the world at ``stamp`` from the TF recorded during the run (no wait:
         simulated time stands still once the run is over). A stamp after the last transform is the
         last one: the driver publishes joint states whenever simulated time advances and anything
-        moves, so the arm has not moved since."""
+        moves, so the arm has not moved since. A stamp before the first transform this node heard
+        (TF is not latched; the run may start first) is the first one, if the arm's joint states
+        (latched) moved less than :data:`STILL` in between."""
         frame = f"{arm}_tool"
         latest = self.tf.lookup_transform("world", frame, rospy.Time(0))
-        at = (
-            latest
-            if stamp > latest.header.stamp
-            else self.tf.lookup_transform("world", frame, stamp)
-        )
+        if stamp.is_zero() or stamp > latest.header.stamp:
+            at = latest
+        elif self.first_tf is not None and stamp < self.first_tf:
+            moved = np.subtract(self.joints_at(arm, stamp), self.joints_at(arm, self.first_tf))
+            self.assertLess(np.abs(moved).max(), STILL, f"{arm} moved before the first TF")
+            at = self.tf.lookup_transform("world", frame, self.first_tf)
+        else:
+            at = self.tf.lookup_transform("world", frame, stamp)
         return _xyz(at.transform.translation), at.transform.rotation
+
+    def joints_at(self, arm, stamp):
+        """The arm's joints of the last joint states at or before ``stamp``."""
+        names = [f"{arm}_joint_{j}" for j in range(1, 8)]
+        before = [m for m in self.joint_history if m.header.stamp <= stamp and names[0] in m.name]
+        self.assertTrue(before, f"no joint states of {arm} at {stamp.to_sec()} s")
+        m = before[-1]
+        return [m.position[m.name.index(n)] for n in names]
 
     # ---- pieces ---------------------------------------------------------------------------------
     def test_every_observed_blob_has_a_marker_at_its_pose_in_its_colour(self):
