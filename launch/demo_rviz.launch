@@ -28,7 +28,17 @@
       <arg name="required" value="false"/>
     </include>
   </group>
+  <!-- The simulator's side of the record (scene pictures, the mistakes in metrics.json). -->
+  <include file="$(find dual_arm_htn)/launch/inc/referee.launch.xml">
+    <arg name="scenario" value="$(arg scenario)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="strategy" value="$(arg strategy)"/>
+    <arg name="out" value="$(arg out)"/>
+    <arg name="required" value="false"/>
+  </include>
   <node pkg="dual_arm_htn" type="rviz_screenshots" name="rviz_screenshots" output="screen" required="true">
     <param name="out" value="$(arg out)"/>
+    <!-- After the last picture, wait for the referee to finish the record before ending. -->
+    <rosparam param="wait_for">[referee]</rosparam>
   </node>
 </launch>

@@ -16,7 +16,8 @@ The simulated robot runs many times faster than real time and the executive star
 system is up, which may be before RViz draws anything: the node therefore gates the start of the
 run. The executive's ``perception/observe`` is remapped to ``~observe`` (launch/demo_rviz.launch),
 which this node advertises only once RViz is up, and forwards to perception. The node ends after
-the last picture (the launch marks it required: the launch ends with it).
+the last picture and once the nodes of ``~wait_for`` (the referee, which completes the run's record)
+are gone: the launch marks it required, so the launch ends with it.
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ SETTLE = {"first_observation": 0.1, "dual_arm_move": 0.0, "close_examination": 0
 IMPORT_TIMEOUT = 20.0
 RVIZ_TIMEOUT = 90.0
 RVIZ_WARM_UP = 3.0
+#: Wall seconds to wait, after the last picture, for the nodes of ``~wait_for`` to end.
+WAIT_FOR_TIMEOUT = 60.0
 
 
 def moment_of_markers(msg: MarkerArray, taken) -> Optional[str]:
@@ -138,6 +141,14 @@ def _subscribed(topic: str, node_suffix: str) -> bool:
     )
 
 
+def _nodes() -> Optional[set]:
+    """The names of the nodes the master knows (None: it did not answer)."""
+    state = _system_state()
+    if state is None:
+        return None
+    return {n for kind in state for _, ns in kind for n in ns}
+
+
 def _published(topic: str) -> Optional[bool]:
     """Someone publishes ``topic`` (None: the master did not answer)."""
     state = _system_state()
@@ -194,6 +205,15 @@ def main() -> int:
         if seen and up is False:
             shots.trigger("end")
         shots.done.wait(1.0)
+    # Nodes that finish the run's record after its end (the referee): the launch ends with this
+    # node, so it waits for them (bounded).
+    others = {rospy.resolve_name(n) for n in rospy.get_param("~wait_for", [])}
+    deadline = time.monotonic() + WAIT_FOR_TIMEOUT
+    while not rospy.is_shutdown() and time.monotonic() < deadline:
+        nodes = _nodes()
+        if nodes is not None and not others & nodes:
+            break
+        time.sleep(0.2)
     missing = [m for m in MOMENTS if m not in shots.taken]
     if missing:
         rospy.logwarn(f"rviz_screenshots: no picture of {', '.join(missing)} (the run had none)")
