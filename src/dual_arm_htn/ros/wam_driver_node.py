@@ -179,6 +179,7 @@ class WamDriver:
         self._pace: Optional[tuple] = None  # (wall, sim) anchor while only waiting motions exist
         # The wall time at which the frame of the robot at rest is rendered, unless it moves first.
         self._frame_due: Optional[float] = None
+        self._watched: Optional[list] = None  # [wall, sim, last wall] anchor of a paced motion
         self.controllers = controllers(self.world, self.inbox.put, lambda: self.clock_offset)
         self.services = [
             rospy.Service("sim/reset", ResetSim, self._on_reset),
@@ -227,6 +228,8 @@ class WamDriver:
     def _on_tick(self) -> None:
         """After a physics step: clock, joint states, feedback and status at bounded wall rates."""
         wall = time.monotonic()
+        if self.params.realtime_factor > 0 and self.world.moving():
+            wall = self._keep_pace(wall)
         last = self._last
         if wall - last["clock"] >= self.params.clock_period:
             last["clock"] = wall
@@ -240,6 +243,20 @@ class WamDriver:
         if wall - last["status"] >= STATUS_PERIOD:
             last["status"] = wall
             self._publish_status()
+
+    def _keep_pace(self, wall: float) -> float:
+        """Hold a motion's simulated time to ``driver/realtime_factor`` times the wall clock (a
+        robot to be watched, e.g. in RViz); a tick after a pause starts a new anchor. Returns the
+        wall time after the wait."""
+        sim = self.world.sim_time
+        if self._watched is None or wall - self._watched[2] > 0.1:
+            self._watched = [wall, sim, wall]
+        ahead = (sim - self._watched[1]) / self.params.realtime_factor - (wall - self._watched[0])
+        if ahead > 0:
+            time.sleep(ahead)
+            wall = time.monotonic()
+        self._watched[2] = wall
+        return wall
 
     def _at_rest(self, render: bool = True, defer: bool = False) -> None:
         """The robot has come to rest (or a service changed the world): the final clock and
