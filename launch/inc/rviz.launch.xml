@@ -6,5 +6,8 @@
 <launch>
   <arg name="config" default="$(find dual_arm_htn)/config/dual_arm_htn.rviz" doc="RViz display configuration"/>
   <!-- Not required: closing the RViz window leaves the run going. -->
-  <node pkg="rviz" type="rviz" name="rviz" args="-d $(arg config)" output="log" required="false"/>
+  <node pkg="rviz" type="rviz" name="rviz" args="-d $(arg config)" output="log" required="false">
+    <!-- A roscpp node: its XML-RPC server stays on loopback, as every node's of the system. -->
+    <env name="LD_PRELOAD" value="libdual_arm_htn_loopback_bind.so $(optenv LD_PRELOAD)"/>
+  </node>
 </launch>

@@ -36,7 +36,7 @@ from dual_arm_htn.msg import Progress
 from dual_arm_htn.ros.calls import Service, wait_until
 from dual_arm_htn.srv import Observe, ObserveResponse, WorldState
 from dual_arm_htn.transforms import quat_to_matrix
-from dual_arm_htn.viz.scene import CAVITY_OPEN_RGBA, SPHERE_FRAME
+from dual_arm_htn.viz.cavities import CAVITY_OPEN_RGBA, SPHERE_FRAME
 
 POSE_TOLERANCE = 0.005  # m: a blob's marker at its estimated position
 START_TOLERANCE = 0.001  # m: a path's first point at the tool when its step starts
@@ -44,9 +44,9 @@ START_TOLERANCE = 0.001  # m: a path's first point at the tool when its step sta
 # well within a millimetre at the tool: its arrival tolerance, 0.01 rad a joint, is a bound only).
 END_TOLERANCE = 0.001
 CAVITY_TOLERANCE = 1e-6  # m, rad: a cavity marker's pose is the puzzle's
-STILL = 1e-4  # rad a joint: an arm that moved less is still (under 0.1 mm at the tool)
 CONNECT_WAIT = 60.0  # wall s for this node's subscriptions to connect
 PUZZLE = load_puzzle()
+KINEMATICS = WamKinematics()
 
 
 def _xyz(p):
@@ -133,23 +133,26 @@ class Markers(unittest.TestCase):
         self.assertEqual(self.end.phase, "finished", self.end.message)
 
     def tool(self, arm, stamp):
-        """The arm's tool in the world at ``stamp`` from the TF recorded during the run (no wait:
-        simulated time stands still once the run is over). A stamp after the last transform is the
-        last one: the driver publishes joint states whenever simulated time advances and anything
-        moves, so the arm has not moved since. A stamp before the first transform this node heard
-        (TF is not latched; the run may start first) is the first one, if the arm's joint states
-        (latched) moved less than :data:`STILL` in between."""
+        """The arm's tool in the world at ``stamp``: (position, rotation matrix).
+
+        From the TF recorded during the run (no wait: simulated time stands still once the run is
+        over). A stamp after the last transform is the last one: the driver publishes joint states
+        whenever simulated time advances and anything moves, so the arm has not moved since. A
+        stamp before the first transform this node heard (TF is not latched, and the run may be
+        well under way before the first one arrives) is the forward kinematics of the arm's joint
+        states at that stamp (latched, so heard from the start;
+        test_every_cavity_is_on_the_sphere_at_its_pose checks that TF and the kinematics agree)."""
         frame = f"{arm}_tool"
         latest = self.tf.lookup_transform("world", frame, rospy.Time(0))
         if stamp.is_zero() or stamp > latest.header.stamp:
             at = latest
-        elif self.first_tf is not None and stamp < self.first_tf:
-            moved = np.subtract(self.joints_at(arm, stamp), self.joints_at(arm, self.first_tf))
-            self.assertLess(np.abs(moved).max(), STILL, f"{arm} moved before the first TF")
-            at = self.tf.lookup_transform("world", frame, self.first_tf)
+        elif self.first_tf is None or stamp < self.first_tf:
+            fk = KINEMATICS.fk(arm, self.joints_at(arm, stamp))
+            return fk[:3, 3], fk[:3, :3]
         else:
             at = self.tf.lookup_transform("world", frame, stamp)
-        return _xyz(at.transform.translation), at.transform.rotation
+        q = at.transform.rotation
+        return _xyz(at.transform.translation), quat_to_matrix((q.x, q.y, q.z, q.w))
 
     def joints_at(self, arm, stamp):
         """The arm's joints of the last joint states at or before ``stamp``."""
@@ -209,10 +212,9 @@ class Markers(unittest.TestCase):
         js = self.catcher_joints
         self.assertIsNotNone(js, "no joint states of the catcher")
         q = [js.position[js.name.index(f"catcher_joint_{j}")] for j in range(1, 8)]
-        fk = WamKinematics().fk("catcher", q)
-        at, rot = self.tool("catcher", rospy.Time(0))
+        fk = KINEMATICS.fk("catcher", q)
+        at, R = self.tool("catcher", rospy.Time(0))
         self.assertLess(np.linalg.norm(at - fk[:3, 3]), 0.001)
-        R = quat_to_matrix((rot.x, rot.y, rot.z, rot.w))
         self.assertLess(np.abs(R - fk[:3, :3]).max(), 0.001)
 
     # ---- the plan -------------------------------------------------------------------------------

@@ -4,9 +4,10 @@ poses, the DELETEALL first, and reuse of the messages of unchanged markers."""
 import numpy as np
 import pytest
 from visualization_msgs.msg import Marker as MarkerMsg
+from visualization_msgs.msg import MarkerArray
 
 from dual_arm_htn.kinematics import WamKinematics
-from dual_arm_htn.ros.markers import MarkerConverter, marker_msg
+from dual_arm_htn.ros.markers import MarkerConverter, marker_msg, wire_bytes
 from dual_arm_htn.viz.markers import Marker
 from dual_arm_htn.viz.scene import RunScene
 
@@ -69,3 +70,19 @@ def test_the_array_starts_with_deleteall_and_reuses_unchanged_messages():
     assert new[("piece_labels", 7)].text.endswith("\nexamined")
     # A rebuilt piece body shares the converted points of its shape's mesh.
     assert new[("pieces", 7)].points is old[("pieces", 7)].points
+
+
+def test_the_array_goes_on_the_wire_as_a_plain_marker_array_of_its_markers():
+    scene = RunScene(WamKinematics().fk)
+    blobs = [dict(id="7", colour="green", position=(0.5, 0.1, 0.7), yaw=0.3)]
+    scene.observed(dict(blobs=blobs), (["7"], ["hexagon"], np.array([[1.0]])))
+    convert = MarkerConverter()
+    convert(scene.markers())
+    scene.piece("7", "examined")  # the second array: most markers' bytes from the cache
+    arr = convert(scene.markers())
+    plain = MarkerArray(markers=list(arr.markers))
+    assert wire_bytes(arr) == wire_bytes(plain)
+    back = MarkerArray().deserialize(wire_bytes(arr))
+    assert [(m.ns, m.id, m.text, len(m.points)) for m in back.markers] == [
+        (m.ns, m.id, m.text, len(m.points)) for m in arr.markers
+    ]

@@ -12,7 +12,8 @@ from dual_arm_htn.htn.local_geometry import LocalGeometry
 from dual_arm_htn.kinematics import WamKinematics
 from dual_arm_htn.transforms import quat_to_matrix, yaw_of_quat
 from dual_arm_htn.viz import markers as mk
-from dual_arm_htn.viz.scene import CAVITY_LIFT, PICKER_TOOL, SPHERE_FRAME, RunScene
+from dual_arm_htn.viz.cavities import CAVITY_LIFT, SPHERE_FRAME
+from dual_arm_htn.viz.scene import PICKER_TOOL, RunScene
 
 KIN = WamKinematics()
 

@@ -106,9 +106,9 @@ def main(argv=None) -> int:
         "steps": len(per_step),
         "executive_us_per_step_mean": round(statistics.mean(per_step) * 1e6, 1),
         "executive_us_per_step_max": round(max(per_step) * 1e6, 1),
-        "marker_thread_ms_per_publish_mean": round(c.worker_s / max(1, c.publishes) * 1e3, 2),
-        "marker_thread_ms_per_publish_max": round(c.worker_max_s * 1e3, 2),
-        "marker_thread_ms_per_step": round(c.worker_s / max(1, len(per_step)) * 1e3, 2),
+        "marker_thread_cpu_ms_per_publish_mean": round(c.worker_s / max(1, c.publishes) * 1e3, 2),
+        "marker_thread_cpu_ms_per_publish_max": round(c.worker_max_s * 1e3, 2),
+        "marker_thread_cpu_ms_per_step": round(c.worker_s / max(1, len(per_step)) * 1e3, 2),
         "publishes": c.publishes,
         "array_kib_max": round(max(sizes) / 1024, 1),
     }

@@ -4,12 +4,15 @@
 executive's thread and only queue what happened (a few microseconds); a worker thread applies the
 events to a :class:`~dual_arm_htn.viz.scene.RunScene`, converts the markers and publishes the whole
 picture (a DELETEALL, then every marker), so that a late subscriber gets all of it from the latched
-message. Markers that did not change keep their converted message, so that a step costs the worker
-the conversion of the few markers it changed plus one serialisation.
+message. Markers that did not change keep their converted message and its wire bytes, so that a
+step costs the worker the conversion and serialisation of the few markers it changed (the sphere's
+cavities and the plan's paths, thousands of points, are serialised once).
 """
 
 from __future__ import annotations
 
+import io
+import struct
 import threading
 import time
 import traceback
@@ -41,7 +44,7 @@ TYPES = {
 
 def points_msg(points: np.ndarray) -> List[Point]:
     """(N, 3) points as geometry_msgs/Point."""
-    return [Point(float(x), float(y), float(z)) for x, y, z in np.asarray(points, float)]
+    return [Point(x, y, z) for x, y, z in np.asarray(points, float).tolist()]
 
 
 def marker_msg(m: Marker, points: Optional[List[Point]] = None) -> MarkerMsg:
@@ -63,8 +66,9 @@ def marker_msg(m: Marker, points: Optional[List[Point]] = None) -> MarkerMsg:
 
 @dataclass
 class Costs:
-    """Wall seconds the markers cost: on the executive's thread (queueing the callbacks) and on the
-    worker (applying the events, building and converting the markers, publishing)."""
+    """What the markers cost: wall seconds on the executive's thread (queueing the callbacks) and
+    CPU seconds of the worker thread (applying the events, building, converting and publishing the
+    markers: its own time, not the time it waits for the interpreter lock or a core)."""
 
     callbacks: int = 0
     callback_s: float = 0.0
@@ -80,35 +84,64 @@ class Costs:
         return (
             f"markers: {self.callbacks} observer calls, {cb * 1e6:.0f} us mean "
             f"({self.callback_max_s * 1e6:.0f} us max) on the executive's thread; "
-            f"{self.publishes} publishes, {wk * 1e3:.1f} ms mean ({self.worker_max_s * 1e3:.1f} ms "
-            "max) on the marker thread"
+            f"{self.publishes} publishes, {wk * 1e3:.1f} ms CPU mean ({self.worker_max_s * 1e3:.1f} "
+            "ms max) on the marker thread"
         )
 
 
+def wire_bytes(msg) -> bytes:
+    """A message as it goes on the wire."""
+    buf = io.BytesIO()
+    msg.serialize(buf)
+    return buf.getvalue()
+
+
+class WireMarkerArray(MarkerArray):
+    """A MarkerArray that goes on the wire as its markers' bytes serialised before (genpy packs a
+    marker's points one by one: a few milliseconds for the sphere's cavities). Publishers and
+    subscribers see a plain visualization_msgs/MarkerArray."""
+
+    def __init__(self, markers: List[MarkerMsg], wire: List[bytes]):
+        super().__init__()
+        self.markers = markers
+        self._wire = wire
+
+    def serialize(self, buff) -> None:
+        """Write the array as MarkerArray.serialize would, from the markers' cached bytes."""
+        buff.write(struct.pack("<I", len(self._wire)))
+        for b in self._wire:
+            buff.write(b)
+
+
 class MarkerConverter:
-    """Turns the scene's markers into messages, reusing the message of a marker seen before (the
-    scene hands back the same objects for what did not change) and the points of an array seen
-    before (a shape's mesh is shared by every piece of that shape)."""
+    """Turns the scene's markers into messages, reusing the message and wire bytes of a marker seen
+    before (the scene hands back the same objects for what did not change) and the points of an
+    array seen before (a shape's mesh is shared by every piece of that shape)."""
+
+    _DELETEALL = MarkerMsg(action=MarkerMsg.DELETEALL)
 
     def __init__(self):
-        self._msgs: Dict[Tuple[str, int], Tuple[Marker, MarkerMsg]] = {}
+        self._msgs: Dict[Tuple[str, int], Tuple[Marker, MarkerMsg, bytes]] = {}
         self._points: Dict[int, Tuple[np.ndarray, List[Point]]] = {}
+        self._deleteall = wire_bytes(self._DELETEALL)
 
-    def __call__(self, markers: List[Marker]) -> MarkerArray:
+    def __call__(self, markers: List[Marker]) -> WireMarkerArray:
         """A MarkerArray: DELETEALL, then every marker."""
-        out = [MarkerMsg(action=MarkerMsg.DELETEALL)]
+        out, wire = [self._DELETEALL], [self._deleteall]
         seen = {}
         for m in markers:
             key = (m.ns, m.id)
             old = self._msgs.get(key)
             if old is None or old[0] is not m:
-                old = (m, marker_msg(m, self._points_of(m.points)))
+                msg = marker_msg(m, self._points_of(m.points))
+                old = (m, msg, wire_bytes(msg))
             seen[key] = old
             out.append(old[1])
+            wire.append(old[2])
         self._msgs = seen
         live = {id(m.points) for m in markers}
         self._points = {k: v for k, v in self._points.items() if k in live}
-        return MarkerArray(markers=out)
+        return WireMarkerArray(out, wire)
 
     def _points_of(self, points: np.ndarray) -> List[Point]:
         hit = self._points.get(id(points))
@@ -218,7 +251,7 @@ class MarkerPublisher(RunObserver):
                     return
                 batch = list(self._events)
                 self._events.clear()
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             version = self.scene.version
             for name, args in batch:
                 if name == "markers":
@@ -234,7 +267,7 @@ class MarkerPublisher(RunObserver):
                 self._publish(self._convert(self.scene.markers()))
             except Exception:  # noqa: BLE001 - as above; the next event publishes again
                 rospy.logerr(f"markers: publishing failed:\n{traceback.format_exc()}")
-            dt = time.perf_counter() - t0
+            dt = time.thread_time() - t0
             self.costs.publishes += 1
             self.costs.worker_s += dt
             self.costs.worker_max_s = max(self.costs.worker_max_s, dt)

@@ -24,6 +24,7 @@ from dual_arm_htn.sim.geometry import prism_mesh
 
 #: The fixed frame of every marker that does not ride on a link.
 WORLD = "world"
+TEXT_RGBA = (1.0, 1.0, 1.0, 1.0)
 #: Marker kinds, as visualization_msgs/Marker types.
 KINDS = ("triangles", "line_strip", "line_list", "text", "sphere")
 

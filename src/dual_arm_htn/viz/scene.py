@@ -34,29 +34,23 @@ from dual_arm_htn.config import ARMS, Puzzle, load_puzzle
 from dual_arm_htn.executive.observer import PIECE_EVENTS
 from dual_arm_htn.htn.registry import STRATEGIES
 from dual_arm_htn.perception.belief import Belief, ScalingError
-from dual_arm_htn.transforms import quat_tuple, yaw_quat
+from dual_arm_htn.transforms import yaw_quat
 from dual_arm_htn.viz import markers as mk
-from dual_arm_htn.viz.markers import WORLD, Marker
+from dual_arm_htn.viz.cavities import CavityMarkers
+from dual_arm_htn.viz.labels import label_levels
+from dual_arm_htn.viz.markers import TEXT_RGBA, WORLD, Marker
 
-#: Frames of the links things ride on (config/world.yaml's tool frames, the URDF's link names).
+#: The frame the held piece rides in (the picker's tool frame, the URDF's link name).
 PICKER_TOOL = "picker_tool"
-SPHERE_FRAME = "catcher_tool"
 #: Path colours per arm, and the line widths (m).
 ARM_RGB = {"picker": (0.15, 0.55, 1.0), "catcher": (1.0, 0.25, 0.75)}
 PATH_WIDTH, CURRENT_WIDTH = 0.004, 0.012
 #: Trajectory points kept per segment for a drawn path (a line strip needs no more to look smooth).
-PATH_POINTS = 40
-TEXT_RGBA = (1.0, 1.0, 1.0, 1.0)
-LABEL_HEIGHT, STATUS_HEIGHT, CAVITY_LABEL_HEIGHT = 0.028, 0.045, 0.02
+PATH_POINTS = 20
+LABEL_HEIGHT, STATUS_HEIGHT = 0.025, 0.045
 #: Where the status text stands (world, m): high above the catcher's side of the table, in view of
 #: the default RViz camera (config/dual_arm_htn.rviz) and clear of the close-look pose.
 STATUS_POSITION = (0.5, -0.45, 1.85)
-#: Heights of the piece labels above the piece tops (m), taken in turn along y, so that the labels
-#: of neighbouring pieces stand one above the other rather than on top of each other.
-LABEL_LEVELS = (0.04, 0.12, 0.2)
-CAVITY_OPEN_RGBA = (0.08, 0.08, 0.08, 0.9)
-#: How far outlines and fills stand off the sphere (m), so that RViz draws them over its surface.
-CAVITY_LIFT = 0.0015
 #: An arm whose joints all move less than this (rad) over a step has no path in it (a held arm's
 #: joints in a two-arm trajectory; 1 mrad is under a millimetre at the tool).
 STILL = 1e-3
@@ -135,6 +129,7 @@ class RunScene:
         self._versions: Dict[str, int] = {}
         self._built: Dict[str, Tuple[int, List[Marker]]] = {}
         self._shape_mesh: Dict[str, Tuple[np.ndarray, np.ndarray]] = {}
+        self._cavity_markers = CavityMarkers(self.puzzle)
 
     # ---- what happens -----------------------------------------------------------------------------
     def _touch(self, *sections: str) -> None:
@@ -308,7 +303,8 @@ class RunScene:
     def _pieces(self) -> List[Marker]:
         out: List[Marker] = []
         shown = [(blob, b) for blob, b in self.blobs.items() if blob not in self.hidden]
-        for k, (blob, b) in enumerate(sorted(shown, key=lambda kv: kv[1]["position"][1])):
+        labels = []  # (id, top centre, text)
+        for blob, b in shown:
             shape = self.best(blob)[0]
             if shape not in self.puzzle.shapes:
                 # No belief row: the best ceiling similarity of its colour, else its colour's first.
@@ -323,15 +319,18 @@ class RunScene:
             mid = marker_id(blob)
             out += self._piece_markers(("pieces", "piece_edges"), mid, shape, b["colour"], **pose)
             x, y, z = b["position"]
+            labels.append((mid, (x, y, z + self.puzzle.height), self._label(blob, shape)))
+        levels = label_levels([t for _, t, _ in labels], [s for _, _, s in labels], LABEL_HEIGHT)
+        for (mid, (x, y, top), text), level in zip(labels, levels):
             out.append(
                 Marker(
                     "piece_labels",
                     mid,
                     "text",
-                    position=(x, y, z + self.puzzle.height + LABEL_LEVELS[k % len(LABEL_LEVELS)]),
+                    position=(x, y, top + level),
                     scale=(0.0, 0.0, LABEL_HEIGHT),
                     rgba=TEXT_RGBA,
-                    text=self._label(blob, shape),
+                    text=text,
                     stamp=self.observed_at,
                 )
             )
@@ -369,56 +368,7 @@ class RunScene:
         return out
 
     def _cavities(self) -> List[Marker]:
-        out: List[Marker] = []
-        r = self.puzzle.sphere_radius
-        for i, (shape, cav) in enumerate(self.puzzle.cavities.items()):
-            poly = self.puzzle.shapes[shape].polygon
-            rgb = self.puzzle.rgb(self.puzzle.shapes[shape].colour)
-            pose = dict(
-                frame=SPHERE_FRAME,
-                position=tuple(float(v) for v in cav.position),
-                orientation=quat_tuple(cav.rotation),
-                frame_locked=True,
-            )
-            fill = mk.fan_triangles(poly, mk.cavity_subdivisions(poly, r))
-            filled = shape in self.inserted
-            out.append(
-                Marker(
-                    "cavity_fill",
-                    i,
-                    "triangles",
-                    points=mk.drape(fill, cav, r, CAVITY_LIFT),
-                    rgba=mk.rgba(rgb) if filled else CAVITY_OPEN_RGBA,
-                    **pose,
-                )
-            )
-            ring = np.vstack([poly, poly[:1]])
-            out.append(
-                Marker(
-                    "cavities",
-                    i,
-                    "line_strip",
-                    points=mk.drape(ring, cav, r, 2 * CAVITY_LIFT),
-                    scale=(0.003, 0.0, 0.0),
-                    rgba=mk.rgba(mk.shade(rgb, 1.3)),
-                    **pose,
-                )
-            )
-            label = cav.position + cav.normal * 0.05
-            out.append(
-                Marker(
-                    "cavity_labels",
-                    i,
-                    "text",
-                    frame=SPHERE_FRAME,
-                    position=tuple(float(v) for v in label),
-                    scale=(0.0, 0.0, CAVITY_LABEL_HEIGHT),
-                    rgba=TEXT_RGBA,
-                    text=shape + (" (in)" if filled else ""),
-                    frame_locked=True,
-                )
-            )
-        return out
+        return self._cavity_markers(set(self.inserted))
 
     def _path_of(self, step) -> Dict[str, np.ndarray]:
         """arm -> (N, 3) tool positions through the step's trajectories (arms that move only)."""
