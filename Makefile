@@ -36,7 +36,7 @@ RUN := source $(WS)/devel/setup.bash && $(LOOPBACK) export PATH=$(VENV)/bin:$$PA
 CATKIN_MAKE := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_LIBRARY_PATH \
        -u PKG_CONFIG_PATH catkin_make -j$(JOBS)
 
-.PHONY: all setup build lint format test test-unit test-gtest test-rostest test-system demo demo-rviz demo-world bench-sim bench-motion \
+.PHONY: all setup build lint format test test-unit test-gtest test-rostest test-system demo demo-rviz demo-world bench-sim bench-markers bench-motion \
         bench-perception bench-plan bench bench-table bench-worker urdf clean
 
 all: build
@@ -115,6 +115,10 @@ demo-world: build
 
 bench-sim: build
 	$(RUN) python3 -m dual_arm_htn.benchmark.sim --out $(OUT)/bench
+
+# What the RViz markers cost a step of the executive (a run's observer calls replayed, no ROS).
+bench-markers: build
+	$(RUN) python3 -m dual_arm_htn.benchmark.markers --scenario s1_five_pieces
 
 bench-motion: build
 	@# TRAC-IK (PyPI pytracik) is the benchmark's reference only, never needed by the tests.

@@ -12,9 +12,8 @@ Moments (:data:`MOMENTS`), each taken once, into ``~out`` as ``rviz_<n>_<moment>
 A screenshot is the whole X screen (ImageMagick's ``import -window root``; RViz's window fills it),
 taken in a thread of its own a moment after its trigger so that RViz has drawn what triggered it.
 
-The simulated robot runs many times faster than real time and the executive starts as soon as the
-system is up, which may be before RViz draws anything: the node therefore gates the start of the
-run. The executive's ``perception/observe`` is remapped to ``~observe`` (launch/demo_rviz.launch),
+The executive starts as soon as the system is up, which may be before RViz draws anything: the
+node therefore gates the start of the run. The executive's ``perception/observe`` is remapped to ``~observe`` (launch/demo_rviz.launch),
 which this node advertises only once RViz is up, and forwards to perception. The node ends after
 the last picture and once the nodes of ``~wait_for`` (the referee, which completes the run's record)
 are gone: the launch marks it required, so the launch ends with it.
@@ -38,8 +37,9 @@ from dual_arm_htn.srv import Observe, ObserveResponse
 
 MOMENTS = ("first_observation", "dual_arm_move", "close_examination", "end")
 #: Wall seconds between a trigger and its picture, for RViz to draw what triggered it (a frame
-#: every ~35 ms with software OpenGL): the moments are short, as the simulated robot is fast.
-SETTLE = {"first_observation": 0.1, "dual_arm_move": 0.0, "close_examination": 0.05, "end": 0.5}
+#: every ~35 ms with software OpenGL) and, for a move, for the arms to be under way (the robot of
+#: demo-rviz moves in real time: a dual-arm move takes seconds, a close look about two).
+SETTLE = {"first_observation": 0.3, "dual_arm_move": 1.0, "close_examination": 0.3, "end": 0.5}
 #: Wall seconds allowed to ImageMagick for one picture, to RViz to come up, and for RViz to load
 #: the robot and draw its first frames once it has subscribed (the first frames come late on a
 #: loaded machine: the whole system starts at once).
