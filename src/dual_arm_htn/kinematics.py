@@ -112,6 +112,19 @@ class WamKinematics:
         """4x4 world transform of the arm's tool frame."""
         return self.frames(arm, q)[-1]
 
+    def tool_positions(self, arm: str, qs: np.ndarray) -> np.ndarray:
+        """(N, 3) world positions of the tool frame at N configurations (N x 7): :meth:`fk`'s chain
+        for many configurations at once (a drawn path through a trajectory's points)."""
+        qs = np.asarray(qs, dtype=float).reshape(-1, N_JOINTS)
+        rz = np.zeros((len(qs), N_JOINTS, 4, 4))
+        c, s = np.cos(qs), np.sin(qs)
+        rz[..., 0, 0], rz[..., 0, 1], rz[..., 1, 0], rz[..., 1, 1] = c, -s, s, c
+        rz[..., 2, 2] = rz[..., 3, 3] = 1.0
+        t = np.broadcast_to(self._base[arm], (len(qs), 4, 4))
+        for i in range(N_JOINTS):
+            t = t @ self._origins[i] @ rz[:, i]
+        return t[:, :3, 3] + t[:, :3, 2] * self._tool[arm]
+
     @staticmethod
     def jacobian(frames: Sequence[np.ndarray]) -> np.ndarray:
         """Geometric Jacobian (6 x 7: linear over angular velocity, world frame) at the tool frame,

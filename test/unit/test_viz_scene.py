@@ -197,3 +197,21 @@ def test_thin_indices_keep_the_ends():
     idx = mk.thin_indices(1000, 40)
     assert idx[0] == 0 and idx[-1] == 999 and len(idx) <= 40
     assert math.isclose(np.diff(idx).mean(), 999 / (len(idx) - 1))
+
+
+def test_the_batched_tool_positions_are_the_forward_kinematics_of_each_configuration(run):
+    rng = np.random.default_rng(3)
+    qs = rng.uniform(-1.5, 1.5, size=(9, 7))
+    for arm in ("picker", "catcher"):
+        want = np.array([KIN.fk(arm, q)[:3, 3] for q in qs])
+        assert np.abs(KIN.tool_positions(arm, qs) - want).max() < 1e-12
+    # The scene draws the same paths with either.
+    _, obs, belief, plan = run
+    one, many = RunScene(KIN.fk), RunScene(KIN.fk, tool_positions=KIN.tool_positions)
+    for s in (one, many):
+        s.observed(obs, belief)
+        s.planned(plan)
+    a, b = by_ns(one.markers(), "plan"), by_ns(many.markers(), "plan")
+    assert sorted(a) == sorted(b) and a
+    for i in a:
+        assert np.abs(a[i].points - b[i].points).max() < 1e-12

@@ -167,7 +167,11 @@ class MarkerPublisher(RunObserver):
         now: Optional[Callable[[], float]] = None,
         publish: Optional[Callable[[MarkerArray], None]] = None,
     ):
-        self.scene = RunScene(fk or WamKinematics().fk)
+        if fk is None:
+            kin = WamKinematics()
+            self.scene = RunScene(kin.fk, tool_positions=kin.tool_positions)
+        else:
+            self.scene = RunScene(fk)
         self.costs = Costs()
         self._now = now or rospy.get_time
         self._convert = MarkerConverter()

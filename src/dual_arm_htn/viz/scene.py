@@ -100,11 +100,21 @@ class RunScene:
 
     :param puzzle: config/puzzle.yaml (default: loaded).
     :param fk: ``fk(arm, q) -> 4x4`` world transform of the arm's tool frame.
+    :param tool_positions: ``tool_positions(arm, qs) -> (N, 3)``: the tool's positions at N
+        configurations at once (the tool paths; default: ``fk`` of each).
     """
 
-    def __init__(self, fk: Fk, puzzle: Optional[Puzzle] = None):
+    def __init__(
+        self,
+        fk: Fk,
+        puzzle: Optional[Puzzle] = None,
+        tool_positions: Optional[Callable[[str, np.ndarray], np.ndarray]] = None,
+    ):
         self.puzzle = puzzle or load_puzzle()
         self.fk = fk
+        self.tool_positions = tool_positions or (
+            lambda arm, qs: np.asarray([fk(arm, q)[:3, 3] for q in qs], dtype=float)
+        )
         self.blobs: Dict[str, dict] = {}
         self.belief: Optional[Belief] = None
         self.observed_at = 0.0  # simulated s of the image the blobs come from
@@ -392,9 +402,7 @@ class RunScene:
                 if len(cols) == 7 and np.ptp(q[:, cols], axis=0).max() > STILL:
                     qs[arm].extend(q[keep][:, cols])
         paths = {
-            arm: np.asarray([self.fk(arm, v)[:3, 3] for v in q], dtype=float)
-            for arm, q in qs.items()
-            if q
+            arm: self.tool_positions(arm, np.asarray(q, dtype=float)) for arm, q in qs.items() if q
         }
         self._paths[key] = paths
         return paths
