@@ -99,6 +99,24 @@ def test_a_picked_piece_rides_in_the_gripper_and_an_inserted_one_fills_its_cavit
     assert all(m.rgba[:3] != pytest.approx(colour) for m in others)
 
 
+def test_a_piece_seen_on_the_table_again_empties_the_cavity_it_was_taken_to_fill(run, scene):
+    _, obs, belief, plan = run
+    scene.planned(plan)
+    blob = plan.order[0]
+    i = list(PUZZLE.cavities).index(plan.shapes[blob])
+    scene.piece(blob, "picked")
+    scene.piece(blob, "released")
+    scene.piece(blob, "inserted")  # its spot was hidden: taken as in
+    assert scene.counters["inserted"] == 1
+    scene.observed(obs, belief)  # ... and the next look sees it on the table
+    scene.piece(blob, "misfit")
+    ms = scene.markers()
+    assert by_ns(ms, "cavity_labels")[i].text == plan.shapes[blob]
+    assert scene.counters["inserted"] == 0
+    assert int(blob) in by_ns(ms, "pieces")
+    assert by_ns(ms, "piece_labels")[int(blob)].text.endswith("misfit")
+
+
 def test_examined_and_pushed_pieces_say_so(scene):
     scene.piece("1", "pushed")
     scene.piece("1", "examined")

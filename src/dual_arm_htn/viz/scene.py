@@ -47,10 +47,11 @@ ARM_RGB = {"picker": (0.15, 0.55, 1.0), "catcher": (1.0, 0.25, 0.75)}
 PATH_WIDTH, CURRENT_WIDTH = 0.004, 0.012
 #: Trajectory points kept per segment for a drawn path (a line strip needs no more to look smooth).
 PATH_POINTS = 20
-LABEL_HEIGHT, STATUS_HEIGHT = 0.025, 0.045
-#: Where the status text stands (world, m): high above the catcher's side of the table, in view of
-#: the default RViz camera (config/dual_arm_htn.rviz) and clear of the close-look pose.
-STATUS_POSITION = (0.5, -0.45, 1.85)
+LABEL_HEIGHT, STATUS_HEIGHT = 0.025, 0.04
+#: Where the status text stands (world, m): high above the table, left of the middle of the default
+#: RViz view (config/dual_arm_htn.rviz) so that the longest step (a move_j_both) fits in it, and
+#: below-left of the close-look pose.
+STATUS_POSITION = (0.41, -0.16, 1.85)
 #: An arm whose joints all move less than this (rad) over a step has no path in it (a held arm's
 #: joints in a two-arm trajectory; 1 mrad is under a millimetre at the tool).
 STILL = 1e-3
@@ -205,7 +206,16 @@ class RunScene:
         elif event in ("released", "inserted", "misfit"):
             if self.held == blob:
                 self.held = None
-            self.hidden.add(blob)  # where it lands is seen by the next observation
+            if event == "misfit" and blob in self.blobs:
+                self.hidden.discard(blob)  # the observation that told it shows it on the table
+            else:
+                self.hidden.add(blob)  # where it lands is seen by the next observation
+        if event == "misfit":
+            # Seen on the table again after it was taken as inserted (its spot was hidden then).
+            for shape in [s for s, b in self.inserted.items() if b == blob]:
+                del self.inserted[shape]
+                self.counters["inserted"] -= 1
+                self._touch("cavities")
         if event == "inserted":
             shape = self._shape_of(blob)
             if shape:
