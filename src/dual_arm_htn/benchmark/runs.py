@@ -210,6 +210,7 @@ def run_system(
     on_line: Optional[Callable[[str], None]] = None,
     launch: str = "system.launch",
     args: Sequence[Tuple[str, str]] = (),
+    to_the_end: bool = False,
 ) -> dict:
     """One run of ``roslaunch dual_arm_htn <launch>`` (:class:`Launch`); returns its final record.
 
@@ -221,6 +222,8 @@ def run_system(
     :param on_line: called with every progress line and metrics line printed.
     :param launch: the launch file of the package.
     :param args: further launch arguments, (name, value) pairs.
+    :param to_the_end: let the launch end by itself (a required node of its own ends it, e.g.
+        demo_rviz.launch's last screenshot) rather than stop it at the final record.
     :raises RunFailed: no final record within the time limit (the message says why).
     """
     out = Path(out).resolve()
@@ -245,7 +248,7 @@ def run_system(
                         on_line(s)
                     m = _metrics_line(s)
                     final = m is not None and (not sim or m.get("mistakes") is not None)
-                    if final and read_final(metrics_file, sim) is not None:
+                    if final and not to_the_end and read_final(metrics_file, sim) is not None:
                         break
             finally:
                 timer.cancel()

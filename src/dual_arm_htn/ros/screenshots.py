@@ -50,6 +50,11 @@ RVIZ_WARM_UP = 3.0
 WAIT_FOR_TIMEOUT = 60.0
 
 
+def picture_name(moment: str) -> str:
+    """The file a moment's picture goes to: ``rviz_<n>_<moment>.png``."""
+    return f"rviz_{MOMENTS.index(moment) + 1}_{moment}.png"
+
+
 def moment_of_markers(msg: MarkerArray, taken) -> Optional[str]:
     """The moment a MarkerArray makes (None: none, or taken already)."""
     if "first_observation" not in taken and any(m.ns == "pieces" for m in msg.markers):
@@ -103,7 +108,7 @@ class Screenshots:
 
     def _take(self, moment: str, wall: float, sim: float) -> None:
         time.sleep(SETTLE[moment])
-        path = self.out / f"rviz_{MOMENTS.index(moment) + 1}_{moment}.png"
+        path = self.out / picture_name(moment)
         cmd = ["import", "-display", self.display, "-window", "root", str(path)]
         try:
             subprocess.run(cmd, check=True, timeout=IMPORT_TIMEOUT, capture_output=True)
