@@ -141,6 +141,7 @@ class RunScene:
         self._built: Dict[str, Tuple[int, List[Marker]]] = {}
         self._shape_mesh: Dict[str, Tuple[np.ndarray, np.ndarray]] = {}
         self._cavity_markers = CavityMarkers(self.puzzle)
+        self._kept_pieces: Dict[tuple, List[Marker]] = {}
 
     # ---- what happens -----------------------------------------------------------------------------
     def _touch(self, *sections: str) -> None:
@@ -322,6 +323,9 @@ class RunScene:
 
     def _pieces(self) -> List[Marker]:
         out: List[Marker] = []
+        # A piece whose shape, colour and pose did not change keeps its body's marker objects (a
+        # converter reuses what it made of them): a piece event redraws only what it is about.
+        kept: Dict[tuple, List[Marker]] = {}
         shown = [(blob, b) for blob, b in self.blobs.items() if blob not in self.hidden]
         labels = []  # (id, top centre, text)
         for blob, b in shown:
@@ -337,7 +341,11 @@ class RunScene:
                 stamp=self.observed_at,
             )
             mid = marker_id(blob)
-            out += self._piece_markers(("pieces", "piece_edges"), mid, shape, b["colour"], **pose)
+            key = (mid, shape, b["colour"]) + tuple(pose.values())
+            kept[key] = self._kept_pieces.get(key) or self._piece_markers(
+                ("pieces", "piece_edges"), mid, shape, b["colour"], **pose
+            )
+            out += kept[key]
             x, y, z = b["position"]
             labels.append((mid, (x, y, z + self.puzzle.height), self._label(blob, shape)))
         levels = label_levels([t for _, t, _ in labels], [s for _, _, s in labels], LABEL_HEIGHT)
@@ -354,6 +362,7 @@ class RunScene:
                     stamp=self.observed_at,
                 )
             )
+        self._kept_pieces = kept
         return out
 
     def _held(self) -> List[Marker]:
