@@ -23,7 +23,6 @@ from typing import Callable, Dict, List, Optional, Tuple
 import numpy as np
 import rospy
 from geometry_msgs.msg import Point
-from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker as MarkerMsg
 from visualization_msgs.msg import MarkerArray
 
@@ -57,7 +56,8 @@ def marker_msg(m: Marker, points: Optional[List[Point]] = None) -> MarkerMsg:
     p.x, p.y, p.z = (float(v) for v in m.position)
     q.x, q.y, q.z, q.w = (float(v) for v in m.orientation)
     msg.scale.x, msg.scale.y, msg.scale.z = (float(v) for v in m.scale)
-    msg.color = ColorRGBA(*(float(v) for v in m.rgba))
+    c = msg.color
+    c.r, c.g, c.b, c.a = (float(v) for v in m.rgba)
     msg.points = points if points is not None else points_msg(m.points)
     msg.text = m.text
     msg.frame_locked = m.frame_locked
