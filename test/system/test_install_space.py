@@ -162,7 +162,9 @@ def test_s1_strategy_F_runs_to_completion_from_the_install_space(install):
     assert metrics["mistakes"] == 0, metrics
     # The nodes ran from the install space: roslaunch's own log names each node's program.
     programs = {}
-    for f in (Path(env["ROS_HOME"]) / "log").glob("*/roslaunch-*.log"):
+    # The run's ROS_HOME is its own folder (benchmark/runs.py's Launch), or the caller's.
+    logs = [Path(env["ROS_HOME"]) / "log", out / "ros_home" / "log"]
+    for f in (g for d in logs for g in d.glob("*/roslaunch-*.log")):
         for node, program in re.findall(
             r"process\[([a-z_]+)-\d+\]: args\[\['([^']+)'", f.read_text()
         ):
