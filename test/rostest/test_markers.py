@@ -3,15 +3,16 @@
 
 The executive's ``perception/observe`` is remapped to this node, which forwards every call to the
 perception node and records the answer: the test knows exactly what the executive observed. It
-records every ``viz/markers`` MarkerArray and, through TF (robot_state_publisher's, from the URDF),
-where the tools were. At the end of the run it checks:
+records every ``viz/markers`` MarkerArray, the joint states and TF (robot_state_publisher's, from
+the URDF). At the end of the run it checks:
 
 - every MarkerArray's pieces against the observation before it: one marker per blob, within
   :data:`POSE_TOLERANCE` of the blob's estimated position, in its colour of config/puzzle.yaml;
 - every cavity: a marker on the sphere (the ``catcher_tool`` frame, which TF puts where the
   catcher's forward kinematics does) at its pose from config/puzzle.yaml;
-- every highlighted step's tool path: it starts at the arm's tool pose (TF) when the step started,
-  within :data:`START_TOLERANCE`, and ends where the arm's tool was when the next step of the same
+- every highlighted step's tool path: it starts at the arm's tool (the forward kinematics of its
+  joint states, which TF agrees with) at rest when the step started, within
+  :data:`START_TOLERANCE`, and ends where the arm's tool was at rest when the next step of the same
   plan started (the step's goal, reached), within :data:`END_TOLERANCE`;
 - the cavities of the inserted pieces (sim/world_state, ground truth for tests) are filled in their
   colour and labelled inserted, the others open.
@@ -44,6 +45,8 @@ START_TOLERANCE = 0.001  # m: a path's first point at the tool when its step sta
 # well within a millimetre at the tool: its arrival tolerance, 0.01 rad a joint, is a bound only).
 END_TOLERANCE = 0.001
 CAVITY_TOLERANCE = 1e-6  # m, rad: a cavity marker's pose is the puzzle's
+#: rad/s a joint: an arm whose joints all turn slower is at rest (a motion's end state)
+REST = 0.02
 CONNECT_WAIT = 60.0  # wall s for this node's subscriptions to connect
 PUZZLE = load_puzzle()
 KINEMATICS = WamKinematics()
@@ -162,6 +165,22 @@ class Markers(unittest.TestCase):
         m = before[-1]
         return [m.position[m.name.index(n)] for n in names]
 
+    def tool_at_rest(self, arm, stamp):
+        """The arm's tool (forward kinematics of its joint states) at ``stamp``, or at its next rest
+        if it was moving then: a step starts from rest, and the executive's clock (its /clock
+        subscription) may lag the driver's by a few physics steps when the step starts, so that
+        its stamp falls in the last moments of the step before."""
+        names = [f"{arm}_joint_{j}" for j in range(1, 8)]
+        states = [m for m in self.joint_history if names[0] in m.name]
+        self.assertTrue(states, f"no joint states of {arm}")
+        i = max([k for k, m in enumerate(states) if m.header.stamp <= stamp], default=0)
+        for m in states[i:]:
+            v = [m.velocity[m.name.index(n)] for n in names] if m.velocity else [0.0] * 7
+            if np.abs(v).max() < REST:
+                break
+        q = [m.position[m.name.index(n)] for n in names]
+        return KINEMATICS.fk(arm, q)[:3, 3]
+
     # ---- pieces ---------------------------------------------------------------------------------
     def test_every_observed_blob_has_a_marker_at_its_pose_in_its_colour(self):
         first = {}  # observation index -> piece ids of the first picture of it
@@ -234,13 +253,13 @@ class Markers(unittest.TestCase):
         starts, ends = [], []  # distances (m)
         for j, (stamp, (k, n), paths) in enumerate(steps):
             for arm, pts in paths.items():
-                at, _ = self.tool(arm, stamp)
+                at = self.tool_at_rest(arm, stamp)
                 d = np.linalg.norm(pts[0] - at)
                 self.assertLessEqual(d, START_TOLERANCE, f"step {k}/{n} {arm}: {d * 1000:.2f} mm")
                 starts.append(d)
                 # Its goal: where the tool is when the next step of the same plan starts.
                 if j + 1 < len(steps) and steps[j + 1][1] == (k + 1, n):
-                    at, _ = self.tool(arm, steps[j + 1][0])
+                    at = self.tool_at_rest(arm, steps[j + 1][0])
                     d = np.linalg.norm(pts[-1] - at)
                     self.assertLessEqual(
                         d, END_TOLERANCE, f"step {k}/{n} {arm} end: {d * 1000:.2f} mm"
