@@ -76,6 +76,7 @@ class Costs:
     publishes: int = 0
     worker_s: float = 0.0
     worker_max_s: float = 0.0
+    steps: int = 0  # plan steps started
 
     def line(self) -> str:
         """The costs as one line of text."""
@@ -85,7 +86,8 @@ class Costs:
             f"markers: {self.callbacks} observer calls, {cb * 1e6:.0f} us mean "
             f"({self.callback_max_s * 1e6:.0f} us max) on the executive's thread; "
             f"{self.publishes} publishes, {wk * 1e3:.1f} ms CPU mean ({self.worker_max_s * 1e3:.1f} "
-            "ms max) on the marker thread"
+            f"ms max) on the marker thread; {self.steps} steps, "
+            f"{self.worker_s / max(1, self.steps) * 1e3:.1f} ms CPU a step on the marker thread"
         )
 
 
@@ -197,6 +199,7 @@ class MarkerPublisher(RunObserver):
 
     def step_started(self, plan, index: int) -> None:
         """See :meth:`RunScene.step_started` (stamped with the simulated time now)."""
+        self.costs.steps += 1
         self._post("step_started", plan, index, self._now())
 
     def step_finished(self, plan, index: int, ok: bool) -> None:
