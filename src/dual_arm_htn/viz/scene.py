@@ -142,6 +142,7 @@ class RunScene:
         self._shape_mesh: Dict[str, Tuple[np.ndarray, np.ndarray]] = {}
         self._cavity_markers = CavityMarkers(self.puzzle)
         self._kept_pieces: Dict[tuple, List[Marker]] = {}
+        self._kept_held: Tuple[tuple, List[Marker]] = ((), [])
 
     # ---- what happens -----------------------------------------------------------------------------
     def _touch(self, *sections: str) -> None:
@@ -366,11 +367,13 @@ class RunScene:
         return out
 
     def _held(self) -> List[Marker]:
-        if self.held is None:
-            return []
-        shape = self._shape_of(self.held)
+        shape = self._shape_of(self.held) if self.held is not None else ""
         if shape not in self.puzzle.shapes:
             return []
+        colour = self._colour_of(self.held, shape)
+        key = (self.held, shape, colour)
+        if self._kept_held[0] == key:
+            return self._kept_held[1]  # the same objects: nothing to convert again
         # As the planner models the grasp: base centre half the piece height beyond the tool centre
         # point, the piece's axis against the tool's z (htn/domain.py sync_scene).
         pose = dict(
@@ -379,7 +382,6 @@ class RunScene:
             orientation=(1.0, 0.0, 0.0, 0.0),
             frame_locked=True,
         )
-        colour = self._colour_of(self.held, shape)
         out = self._piece_markers(("held", "held_edges"), 0, shape, colour, **pose)
         out.append(
             Marker(
@@ -394,6 +396,7 @@ class RunScene:
                 frame_locked=True,
             )
         )
+        self._kept_held = (key, out)
         return out
 
     def _cavities(self) -> List[Marker]:
