@@ -108,7 +108,7 @@ def remote_run(spec: RunSpec, timeout: float) -> Dict[str, object]:
                 wanted = p.name in RETURNED or p.suffix in RETURNED_SUFFIXES
                 if wanted and p.is_file() and p.stat().st_size <= MAX_RETURNED_BYTES:
                     files[p.name] = p.read_bytes()
-        return {"record": record, "files": files}
+        return {"record": record, "files": files, "folder": str(folder)}
     finally:
         shutil.rmtree(root, ignore_errors=True)
 
@@ -213,7 +213,10 @@ class Sweep:
                 try:
                     answer = fut.result()
                     _store(self.root, specs[i], answer["files"])
-                    record = answer["record"]
+                    record = dict(answer["record"])
+                    # The worker's folder is gone; its files are in the run's folder here.
+                    here = str((self.root / specs[i].name).resolve())
+                    record["error"] = str(record.get("error") or "").replace(answer["folder"], here)
                 except Exception as e:  # noqa: BLE001  (a worker lost, a run's error: recorded)
                     record = failed_record(specs[i], f"cluster: {type(e).__name__}: {e}")
                 done[i] = self._record(specs[i], record)
