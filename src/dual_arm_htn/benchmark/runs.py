@@ -21,7 +21,7 @@ import threading
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable, Dict, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 from dual_arm_htn.ros.launching import free_port, ros_env, stop_launch
 
@@ -163,6 +163,7 @@ class Launch:
         self.cmd += [f"{k}:={v}" for k, v in args]
         self.proc: Optional[subprocess.Popen] = None
         self._log = None
+        self._drained: Optional[threading.Thread] = None
 
     def __enter__(self) -> "Launch":
         self._log = open(self.log_path, "w")
@@ -186,6 +187,7 @@ class Launch:
         """Copy the output to the log in a thread (when nobody reads :meth:`lines`)."""
         t = threading.Thread(target=lambda: all(True for _ in self.lines()), daemon=True)
         t.start()
+        self._drained = t
         return t
 
     def interrupt(self) -> None:
@@ -198,7 +200,35 @@ class Launch:
 
     def __exit__(self, *exc) -> None:
         stop_launch(self.proc, STOP_GRACE)
+        if self._drained is not None:
+            self._drained.join(STOP_GRACE)  # the output's end (the process is gone) is in the log
         self._log.close()
+
+
+#: Launches being stopped in the background (:func:`stop_later`).
+_STOPPING: List[threading.Thread] = []
+_STOPPING_LOCK = threading.Lock()
+
+
+def stop_later(system: "Launch") -> None:
+    """Stop a launch whose record is final in a thread of its own: its shutdown (roslaunch's SIGINT
+    to every node, their exits, the master's) takes about 2 s of mostly waiting, which the next run
+    of a sweep need not wait for. :func:`wait_stopped` waits for every such stop."""
+    t = threading.Thread(target=lambda: (system.drain(), system.__exit__(None, None, None)))
+    with _STOPPING_LOCK:
+        _STOPPING[:] = [x for x in _STOPPING if x.is_alive()]
+        _STOPPING.append(t)
+    t.start()
+
+
+def wait_stopped(timeout: float = 3 * STOP_GRACE + 10.0) -> bool:
+    """Wait until every launch :func:`stop_later` is stopping has ended; False if one is left."""
+    deadline = time.monotonic() + timeout
+    with _STOPPING_LOCK:
+        threads = list(_STOPPING)
+    for t in threads:
+        t.join(max(0.0, deadline - time.monotonic()))
+    return not any(t.is_alive() for t in threads)
 
 
 def run_system(
@@ -235,23 +265,28 @@ def run_system(
     t0 = time.monotonic()
     for _attempt in (0, 1):
         system = Launch(out, launch, base + list(args))
-        busy = False
-        with system:
-            timer = threading.Timer(max(0.0, t0 + timeout - time.monotonic()), system.interrupt)
-            timer.daemon = True
-            timer.start()
-            try:
-                for s in system.lines():
-                    if "Address already in use" in s:
-                        busy = True
-                    if on_line and (s.startswith("[progress]") or s.startswith('{"scenario"')):
-                        on_line(s)
-                    m = _metrics_line(s)
-                    final = m is not None and (not sim or m.get("mistakes") is not None)
-                    if final and not to_the_end and read_final(metrics_file, sim) is not None:
-                        break
-            finally:
-                timer.cancel()
+        busy = done = False
+        system.__enter__()
+        timer = threading.Timer(max(0.0, t0 + timeout - time.monotonic()), system.interrupt)
+        timer.daemon = True
+        timer.start()
+        try:
+            for s in system.lines():
+                if "Address already in use" in s:
+                    busy = True
+                if on_line and (s.startswith("[progress]") or s.startswith('{"scenario"')):
+                    on_line(s)
+                m = _metrics_line(s)
+                final = m is not None and (not sim or m.get("mistakes") is not None)
+                if final and not to_the_end and read_final(metrics_file, sim) is not None:
+                    done = True
+                    break
+        finally:
+            timer.cancel()
+            if done:
+                stop_later(system)
+            else:
+                system.__exit__(None, None, None)
         # Another process took the port between choosing it and the master's bind: once more.
         if not (busy and read_final(metrics_file, sim) is None):
             break
@@ -267,8 +302,8 @@ def run_system(
 
 def run(spec: RunSpec, root: Path, timeout: float = 900.0) -> dict:
     """One run of a sweep, in ``<root>/<spec.name>``; its record, never an exception: a run that
-    produced no record gets :func:`failed_record`. ``run_s`` is the run's whole wall time
-    (start-up and shutdown included)."""
+    produced no record gets :func:`failed_record`. ``run_s`` is the run's wall time from its
+    start to its final record (start-up included; the shutdown goes on in the background)."""
     t0 = time.monotonic()
     try:
         record = run_system(

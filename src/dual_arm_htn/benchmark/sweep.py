@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Callable, Dict, Iterable, List, Optional, Sequence, TextIO
 
 from dual_arm_htn.benchmark import orders
-from dual_arm_htn.benchmark.runs import RunSpec, failed_record, run, solved
+from dual_arm_htn.benchmark.runs import RunSpec, failed_record, run, solved, wait_stopped
 
 #: Files of a run folder a worker sends back (the launch's own logs stay on the worker).
 RETURNED = ("metrics.json", "plan.txt", "replans.json", "roslaunch.log", "orders.json")
@@ -101,6 +101,7 @@ def remote_run(spec: RunSpec, timeout: float) -> Dict[str, object]:
     root = Path(tempfile.mkdtemp(prefix="dual_arm_htn_run_"))
     try:
         record = perform(spec, root, timeout)
+        wait_stopped()  # the launch's last log lines are in its folder, which goes with this call
         folder = root / spec.name
         files: Dict[str, bytes] = {}
         if folder.is_dir():
@@ -178,6 +179,7 @@ class Sweep:
             done = self._on_cluster(specs)
         else:
             done = self._here(specs)
+            wait_stopped()  # nothing a sweep started outlives it
         return [done[i] for i in range(len(specs))]
 
     def _here(self, specs: Sequence[RunSpec]) -> Dict[int, dict]:

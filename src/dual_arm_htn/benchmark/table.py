@@ -186,7 +186,9 @@ def _rule(head: str) -> str:
 def chart_groups(records: Sequence[dict]) -> Dict[str, tuple]:
     """Chart data: ``"s1 F" -> (our mean total_s, the paper's)`` for every cell."""
     groups = {}
-    for scenario, by in cells(records).items():
+    by_scenario = cells(records)
+    for scenario in EXPERIMENT:  # the paper's order, whichever run ended first
+        by = by_scenario.get(scenario, {})
         for s in EXPERIMENT[scenario]:
             if s not in by:
                 continue
