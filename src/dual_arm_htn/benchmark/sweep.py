@@ -26,7 +26,14 @@ from dual_arm_htn.benchmark import orders
 from dual_arm_htn.benchmark.runs import RunSpec, failed_record, run, solved, wait_stopped
 
 #: Files of a run folder a worker sends back (the launch's own logs stay on the worker).
-RETURNED = ("metrics.json", "plan.txt", "replans.json", "roslaunch.log", "orders.json")
+RETURNED = (
+    "metrics.json",
+    "plan.txt",
+    "replans.json",
+    "steps.jsonl",
+    "roslaunch.log",
+    "orders.json",
+)
 #: ... and every picture the run drew.
 RETURNED_SUFFIXES = (".png",)
 #: Larger files stay on the worker (a log of a run gone wrong can be big).
