@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import rospy
 import tf2_ros
-from actionlib import SimpleActionClient
+from actionlib import ActionClient, ClientGoalHandle, CommState
 from actionlib_msgs.msg import GoalStatus
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -42,8 +42,6 @@ from dual_arm_htn.wam import joint_names
 
 #: Wall seconds to wait for the depth image of an observation (rendered with its colour image).
 DEPTH_WAIT_S = 2.0
-#: Wall seconds to wait for an action's result message after its terminal status.
-RESULT_WAIT_S = 2.0
 #: Joint states may lag the clock by up to this (s): the driver publishes them every 0.04 wall s.
 JOINT_STATE_LAG = 0.05
 #: An arm whose joints move less than this (rad) in a two-arm trajectory needs no goal.
@@ -95,18 +93,61 @@ def _stands_still(trajectory: Trajectory) -> bool:
     return all(np.allclose(p.positions, q0, atol=STILL_RAD, rtol=0.0) for p in trajectory.points)
 
 
-def _ended(client: SimpleActionClient) -> bool:
-    return client.get_state() not in (
-        GoalStatus.PENDING,
-        GoalStatus.ACTIVE,
-        GoalStatus.RECALLING,
-        GoalStatus.PREEMPTING,
-    )
+class Action:
+    """One action client and its last goal, every wait against a wall-clock deadline.
 
+    actionlib's plain ActionClient: SimpleActionClient stores a goal's handle only after sending it,
+    so a status that arrives first is dropped with an error in the log.
 
-def _gone(client: SimpleActionClient) -> bool:
-    """The action server no longer listens to the goals (its node died)."""
-    return client.action_client.pub_goal.get_num_connections() == 0
+    :param name: the action's name (``picker/arm_controller/follow_joint_trajectory``).
+    :param action_type: its action message class.
+    """
+
+    def __init__(self, name: str, action_type):
+        self.name = rospy.resolve_name(name)
+        self.client = ActionClient(name, action_type)
+        self.goal: Optional[ClientGoalHandle] = None
+
+    def wait(self, timeout: float) -> None:
+        """Wait for the action server (wall seconds); :raises CallError: not there in time."""
+        # wait_for_server counts simulated time, which stands still while idle: poll it instead.
+        if not wait_until(lambda: self.client.wait_for_server(rospy.Duration(0.01)), timeout):
+            raise CallError(f"{self.name}: no action server within {timeout:.0f} s")
+
+    def send(self, goal) -> None:
+        """Send a goal (it replaces the last one here; the server decides what happens to that)."""
+        self.goal = self.client.send_goal(goal)
+
+    def ended(self) -> bool:
+        """The last goal has its result (or there is none)."""
+        return self.goal is None or self.goal.get_comm_state() in (CommState.DONE, CommState.LOST)
+
+    def gone(self) -> bool:
+        """The action server no longer listens to the goals (its node died)."""
+        return self.client.pub_goal.get_num_connections() == 0
+
+    def wait_result(self, timeout: float):
+        """Wait up to ``timeout`` wall seconds for the last goal's result: (state, result), or None
+        when it did not come (the goal is cancelled then).
+
+        :raises CallError: the server went away (without the robot the run cannot go on).
+        """
+        if not wait_until(lambda: self.ended() or self.gone(), timeout):
+            self.cancel()
+            return None
+        if not self.ended():
+            raise CallError(f"{self.name}: the action server is gone (its node died?)")
+        return self.goal.get_goal_status(), self.goal.get_result()
+
+    def status_text(self, state: int) -> str:
+        """The goal's terminal state and the server's text, for an error message."""
+        text = self.goal.get_goal_status_text() if self.goal is not None else ""
+        return f"{self.name}: {GoalStatus.to_string(state)} {text}".strip()
+
+    def cancel(self) -> None:
+        """Cancel the last goal if it is still under way (the arm stops where it is)."""
+        if not self.ended():
+            self.goal.cancel()
 
 
 #: FollowJointTrajectory error codes by value, for the error strings.
@@ -123,56 +164,32 @@ FJT_ERRORS = {
 }
 
 
-class ArmController:
+class ArmController(Action):
     """One arm's ``control_msgs/FollowJointTrajectory`` action client.
 
     :param namespace: the controller's namespace (``picker/arm_controller``).
     """
 
     def __init__(self, namespace: str):
-        self.name = rospy.resolve_name(f"{namespace}/follow_joint_trajectory")
-        self.client = SimpleActionClient(self.name, FollowJointTrajectoryAction)
-        self._sent = False
+        super().__init__(f"{namespace}/follow_joint_trajectory", FollowJointTrajectoryAction)
 
-    def wait(self, timeout: float) -> None:
-        """Wait for the action server (wall seconds); :raises CallError: not there in time."""
-        # wait_for_server counts simulated time, which stands still while idle: poll it instead.
-        if not wait_until(lambda: self.client.wait_for_server(rospy.Duration(0.01)), timeout):
-            raise CallError(f"{self.name}: no action server within {timeout:.0f} s")
-
-    def send(self, trajectory: Trajectory, stamp: rospy.Time) -> None:
+    def send_trajectory(self, trajectory: Trajectory, stamp: rospy.Time) -> None:
         """Send the goal: start at ``stamp`` (0: on arrival)."""
         goal = FollowJointTrajectoryGoal(trajectory=trajectory_msg(trajectory))
         goal.trajectory.header.stamp = stamp
-        self.client.send_goal(goal)
-        self._sent = True
+        self.send(goal)
 
     def result(self, deadline: float) -> str:
         """Wait for the goal's end until the wall-clock ``deadline`` (time.monotonic()): "" when it
         succeeded, else what failed (the controller named)."""
-        left = max(0.0, deadline - time.monotonic())
-        if not wait_until(lambda: _ended(self.client) or _gone(self.client), left):
-            self.cancel()
+        got = self.wait_result(max(0.0, deadline - time.monotonic()))
+        if got is None:
             return f"{self.name}: no result in time"
-        if _gone(self.client) and not _ended(self.client):
-            # The controller is the robot: without it the run cannot go on.
-            raise CallError(f"{self.name}: the action server is gone (its node died?)")
-        # The terminal status can arrive before the result message: wait for the result too.
-        wait_until(lambda: self.client.get_result() is not None, RESULT_WAIT_S)
-        self._sent = False
-        state, res = self.client.get_state(), self.client.get_result()
+        state, res = got
         if res is not None and res.error_code != FollowJointTrajectoryResult.SUCCESSFUL:
             code = FJT_ERRORS.get(res.error_code, str(res.error_code))
             return f"{self.name}: {code}: {res.error_string}"
-        if state != GoalStatus.SUCCEEDED:
-            text = self.client.get_goal_status_text()
-            return f"{self.name}: {GoalStatus.to_string(state)} {text}".strip()
-        return ""
-
-    def cancel(self) -> None:
-        """Stop the arm where it is (nothing when no goal runs)."""
-        if self._sent and not _ended(self.client):
-            self.client.cancel_goal()
+        return "" if state == GoalStatus.SUCCEEDED else self.status_text(state)
 
 
 class RosRobot:
@@ -194,9 +211,7 @@ class RosRobot:
         self._lock = threading.Lock()
         self._sub = rospy.Subscriber("joint_states", JointState, self._on_joints, queue_size=5)
         self.controllers = {arm: ArmController(params["controllers"][arm]) for arm in ARMS}
-        name = self.gripper_params["action"]
-        self.gripper_client = SimpleActionClient(name, GripperCommandAction)
-        self._gripper_name = rospy.resolve_name(name)
+        self.gripper_action = Action(self.gripper_params["action"], GripperCommandAction)
 
     def _on_joints(self, msg: JointState) -> None:
         pos = dict(zip(msg.name, msg.position))
@@ -217,12 +232,8 @@ class RosRobot:
             raise CallError(
                 f"joint_states: no {' or '.join(missing)} joints within {timeout:.0f} s"
             )
-        for c in self.controllers.values():
-            c.wait(timeout)
-        # wait_for_server counts simulated time, which stands still while idle: poll it instead.
-        ok = wait_until(lambda: self.gripper_client.wait_for_server(rospy.Duration(0.01)), timeout)
-        if not ok:
-            raise CallError(f"{self._gripper_name}: no action server within {timeout:.0f} s")
+        for action in (*self.controllers.values(), self.gripper_action):
+            action.wait(timeout)
 
     def now(self) -> float:
         """The robot's clock (/clock in simulation), s."""
@@ -245,7 +256,7 @@ class RosRobot:
         if len(parts) > 1:
             stamp = rospy.Time.from_sec(self.now() + self.start_delay)
         for arm, part in parts.items():
-            self.controllers[arm].send(part, stamp)
+            self.controllers[arm].send_trajectory(part, stamp)
         limit = (
             self.timeouts["trajectory_base"]
             + self.timeouts["trajectory_factor"] * trajectory.duration
@@ -278,21 +289,15 @@ class RosRobot:
         goal = GripperCommandGoal()
         goal.command.position = float(g["open_position"]) if command == "open" else 0.0
         goal.command.max_effort = float(g["max_effort"])
-        self.gripper_client.send_goal(goal)
+        action = self.gripper_action
+        action.send(goal)
         limit = self.timeouts["gripper"]
-        done = wait_until(lambda: _ended(self.gripper_client) or _gone(self.gripper_client), limit)
-        if _gone(self.gripper_client) and not _ended(self.gripper_client):
-            raise CallError(f"{self._gripper_name}: the action server is gone (its node died?)")
-        if not done:
-            self.gripper_client.cancel_goal()
-            return GripperOutcome(False, f"{self._gripper_name}: no result within {limit:.0f} s")
-        wait_until(lambda: self.gripper_client.get_result() is not None, RESULT_WAIT_S)
-        state, res = self.gripper_client.get_state(), self.gripper_client.get_result()
+        got = action.wait_result(limit)
+        if got is None:
+            return GripperOutcome(False, f"{action.name}: no result within {limit:.0f} s")
+        state, res = got
         if state != GoalStatus.SUCCEEDED or res is None:
-            text = self.gripper_client.get_goal_status_text()
-            return GripperOutcome(
-                False, f"{self._gripper_name}: {GoalStatus.to_string(state)} {text}".strip()
-            )
+            return GripperOutcome(False, action.status_text(state))
         return GripperOutcome(True, holding=command == "close" and res.stalled and res.position > 0)
 
 
