@@ -173,11 +173,10 @@ class ArmController(Action):
     def __init__(self, namespace: str):
         super().__init__(f"{namespace}/follow_joint_trajectory", FollowJointTrajectoryAction)
 
-    def send_trajectory(self, trajectory: Trajectory, stamp: rospy.Time) -> None:
-        """Send the goal: start at ``stamp`` (0: on arrival)."""
-        goal = FollowJointTrajectoryGoal(trajectory=trajectory_msg(trajectory))
-        goal.trajectory.header.stamp = stamp
-        self.send(goal)
+    @staticmethod
+    def goal_of(trajectory: Trajectory) -> FollowJointTrajectoryGoal:
+        """The goal of a trajectory, its stamp 0 (start on arrival) until the sender sets it."""
+        return FollowJointTrajectoryGoal(trajectory=trajectory_msg(trajectory))
 
     def result(self, deadline: float) -> str:
         """Wait for the goal's end until the wall-clock ``deadline`` (time.monotonic()): "" when it
@@ -252,11 +251,16 @@ class RosRobot:
             return False, str(e)
         if not parts:
             return False, f"trajectory names no arm's joints: {list(trajectory.joint_names)}"
-        stamp = rospy.Time(0)
-        if len(parts) > 1:
+        # Every goal is built before the stamp is taken and the first is sent: from the first goal
+        # on, simulated time runs, and a goal that arrives after its stamp starts where its arm
+        # should be by then (a jump), so the goals leave back to back.
+        goals = {arm: ArmController.goal_of(part) for arm, part in parts.items()}
+        if len(goals) > 1:
             stamp = rospy.Time.from_sec(self.now() + self.start_delay)
-        for arm, part in parts.items():
-            self.controllers[arm].send_trajectory(part, stamp)
+            for goal in goals.values():
+                goal.trajectory.header.stamp = stamp
+        for arm, goal in goals.items():
+            self.controllers[arm].send(goal)
         limit = (
             self.timeouts["trajectory_base"]
             + self.timeouts["trajectory_factor"] * trajectory.duration
