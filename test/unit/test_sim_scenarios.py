@@ -136,3 +136,10 @@ def test_generate_scenario_script(tmp_path):
     assert len(s.pieces) == 7 and s.seed == 4
     bad = subprocess.run(cmd[:-2] + ["--pieces", "0"], capture_output=True, timeout=60)
     assert bad.returncode != 0 and b"pieces" in bad.stderr
+
+
+@pytest.mark.parametrize("spec", ["x" * 100_000, "s1_five_pieces\x00", "/etc", "/etc/passwd"])
+def test_hostile_scenario_names_are_scenario_errors(spec):
+    with pytest.raises(sc.ScenarioError) as e:
+        sc.load(spec)
+    assert len(str(e.value)) < 2000  # a huge name is cut in the message

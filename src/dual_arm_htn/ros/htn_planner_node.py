@@ -157,13 +157,19 @@ class HtnPlannerNode:
             except ValueError as e:
                 resp.success, resp.error = False, f"observation: {e}"
                 return resp
-            unknown = [p for p in req.pieces if p not in state.pieces()]
+            known = set(state.pieces())
+            unknown = sorted({p for p in req.pieces if p not in known})
             if unknown:
                 resp.success = False
                 resp.error = (
-                    f"unknown piece(s) {', '.join(unknown)}: the observed blobs are "
+                    f"unknown piece(s) {', '.join(p[:20] for p in unknown[:10])}"
+                    f"{' ...' if len(unknown) > 10 else ''}: the observed blobs are "
                     f"{', '.join(state.pieces()) or 'none'}"
                 )
+                return resp
+            if len(set(req.pieces)) < len(req.pieces):
+                resp.success = False
+                resp.error = "a piece is named more than once in pieces"
                 return resp
             plan: Plan = self.planner.plan_sequence(
                 state, strategy, list(req.pieces) or None, in_order=req.in_order

@@ -214,6 +214,11 @@ def to_yaml(sc: Scenario) -> str:
     return "\n".join(head) + "\n" + text + "\n".join(lines) + "\n"
 
 
+def _cut(text: str, n: int = 80) -> str:
+    """``text`` for an error message, a huge one cut to its first ``n`` characters."""
+    return text if len(text) <= n else text[:n] + "..."
+
+
 def load(spec: str, seed: int = 0, puzzle: Optional[Puzzle] = None) -> Scenario:
     """Load a scenario by name (``config/scenarios/<name>.yaml``), by file path, or ``"random"``
     (the seeded generator, 5 tidy pieces).
@@ -226,15 +231,21 @@ def load(spec: str, seed: int = 0, puzzle: Optional[Puzzle] = None) -> Scenario:
     path = Path(spec)
     if not path.suffix:
         path = SCENARIO_DIR / f"{spec}.yaml"
-    if not path.is_file():
+    try:
+        is_file = path.is_file()
+    except (OSError, ValueError):  # a name too long for the file system, a NUL in it
+        is_file = False
+    if not is_file:
         known = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
         raise ScenarioError(
-            f"unknown scenario {spec!r}: not a file; known names: {known} or 'random'"
+            f"unknown scenario {_cut(spec)!r}: not a file; known names: {known} or 'random'"
         )
     try:
         doc = yaml.safe_load(path.read_text())
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError(f"scenario {_cut(spec)!r}: unreadable: {e}") from None
     except yaml.YAMLError as e:
-        raise ScenarioError(f"scenario {spec!r}: bad YAML: {e}") from None
+        raise ScenarioError(f"scenario {_cut(spec)!r}: bad YAML: {e}") from None
     sc = from_dict(doc, path.stem)
     problems = validate(sc, puzzle)
     if problems:
