@@ -25,9 +25,13 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from control_msgs.msg import (
     FollowJointTrajectoryAction,
+    FollowJointTrajectoryActionGoal,
+    FollowJointTrajectoryActionResult,
     FollowJointTrajectoryGoal,
     FollowJointTrajectoryResult,
     GripperCommandAction,
+    GripperCommandActionGoal,
+    GripperCommandActionResult,
     GripperCommandGoal,
 )
 from dual_arm_htn.kinematics import WamKinematics
@@ -103,6 +107,38 @@ class Bad:
         else:
             pose.orientation = Quaternion(*(self.pick([[0, 0, 0, 0], [NAN, 0, 0, 1]])))
         return pose
+
+
+class RawAction:
+    """An action's goal and result topics used directly: each goal has its own id and its result is
+    awaited on a wall-clock deadline (a client library's state machine, and simulated time that
+    stands still while the robot is idle, stay out of what is measured)."""
+
+    def __init__(self, ns, goal_type, result_type):
+        self.results = {}
+        self.pub = rospy.Publisher(f"{ns}/goal", goal_type, queue_size=10)
+        self.sub = rospy.Subscriber(f"{ns}/result", result_type, self._on_result, queue_size=50)
+        self.goal_type = goal_type
+        self.count = 0
+        deadline = time.monotonic() + 10.0
+        while self.pub.get_num_connections() == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)  # the result subscription connected too
+
+    def _on_result(self, msg):
+        self.results[msg.status.goal_id.id] = msg
+
+    def send(self, goal, timeout):
+        """The result message of ``goal`` (the action's goal message), or None after ``timeout``."""
+        self.count += 1
+        gid = f"fuzz-{self.count}-{time.monotonic()}"
+        msg = self.goal_type(goal=goal)
+        msg.goal_id.id = gid
+        self.pub.publish(msg)
+        deadline = time.monotonic() + timeout
+        while gid not in self.results and time.monotonic() < deadline:
+            time.sleep(0.002)
+        return self.results.get(gid)
 
 
 class Fuzz(unittest.TestCase):
@@ -394,14 +430,18 @@ class Fuzz(unittest.TestCase):
                 tr.points = [point(q, 0.001)]
             return FollowJointTrajectoryGoal(trajectory=tr)
 
+        raw = RawAction(
+            "picker/arm_controller/follow_joint_trajectory",
+            FollowJointTrajectoryActionGoal,
+            FollowJointTrajectoryActionResult,
+        )
         for _ in range(self.n):
             goal = make()
-            client.send_goal(goal)
-            self.assertTrue(client.wait_for_result(rospy.Duration(ANSWER_S)), _short(goal))
-            state, res = client.get_state(), client.get_result()
-            self.assertNotEqual(state, GoalStatus.SUCCEEDED, _short(goal.trajectory.points))
-            self.assertNotEqual(res.error_code, FollowJointTrajectoryResult.SUCCESSFUL)
-            self.assertTrue(res.error_string)
+            msg = raw.send(goal, ANSWER_S)
+            self.assertIsNotNone(msg, f"no result within {ANSWER_S} s: {_short(goal)}")
+            self.assertNotEqual(msg.status.status, GoalStatus.SUCCEEDED, _short(goal))
+            self.assertNotEqual(msg.result.error_code, FollowJointTrajectoryResult.SUCCESSFUL)
+            self.assertTrue(msg.result.error_string)
         self.assertNodesAlive()
         q = self.q("picker")
         goal = list(q)
@@ -419,14 +459,19 @@ class Fuzz(unittest.TestCase):
             "picker/gripper_controller/gripper_cmd", GripperCommandAction
         )
         self.assertTrue(client.wait_for_server(rospy.Duration(10.0)))
+        raw = RawAction(
+            "picker/gripper_controller/gripper_cmd",
+            GripperCommandActionGoal,
+            GripperCommandActionResult,
+        )
         for _ in range(self.n):
             goal = GripperCommandGoal()
             goal.command.position = b.pick([NAN, -0.01, -INF, -1e308])
             goal.command.max_effort = b.pick([0.0, 10.0, NAN])
-            client.send_goal(goal)
-            self.assertTrue(client.wait_for_result(rospy.Duration(ANSWER_S)))
-            self.assertNotEqual(client.get_state(), GoalStatus.SUCCEEDED, goal)
-            self.assertTrue(client.get_goal_status_text(), goal)
+            msg = raw.send(goal, ANSWER_S)
+            self.assertIsNotNone(msg, f"no result within {ANSWER_S} s: {goal}")
+            self.assertNotEqual(msg.status.status, GoalStatus.SUCCEEDED, goal)
+            self.assertTrue(msg.status.text, goal)
         self.assertNodesAlive()
         goal = GripperCommandGoal()
         goal.command.position = 0.08
