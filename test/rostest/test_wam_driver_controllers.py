@@ -233,7 +233,9 @@ class TestWamDriverControllers(unittest.TestCase):
     # --- preemption, cancel, feedback ----------------------------------------------------------------
     def slow(self, arm, delta=0.8):
         q0 = self.q(arm)
-        return ref.joint_move(q0, q0 + np.eye(7)[0] * delta, vmax=0.05, amax=0.5)  # ~16 s
+        # ~80 s of simulated time: the driver runs as fast as it can (~50x the wall rate), and the
+        # goal must still be under way a second of wall time later, when the next one arrives
+        return ref.joint_move(q0, q0 + np.eye(7)[0] * delta, vmax=0.01, amax=0.5)
 
     def test_a_new_goal_preempts_the_running_one(self):
         fb = []
