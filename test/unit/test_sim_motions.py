@@ -6,22 +6,9 @@ import pytest
 
 from dual_arm_htn.sim import reference as ref
 from dual_arm_htn.sim import trajectory as tr
-from dual_arm_htn.sim.world import SimError, World
+from dual_arm_htn.sim.world import SimError
 
 STILL = 1e-6  # rad: an arm that holds still moves less than this
-
-
-@pytest.fixture(scope="module")
-def world():
-    w = World("s1_five_pieces", seed=0)
-    yield w
-    w.close()
-
-
-@pytest.fixture
-def fresh(world):
-    world.reset("s1_five_pieces", 0)
-    return world
 
 
 def run(w, limit=20000):

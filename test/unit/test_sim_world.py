@@ -14,19 +14,6 @@ ARRIVAL_TOLERANCE = 0.01  # rad
 DURATION_TOLERANCE = 0.05  # relative
 
 
-@pytest.fixture(scope="module")
-def world():
-    w = World("s1_five_pieces", seed=0)
-    yield w
-    w.close()
-
-
-@pytest.fixture
-def fresh(world):
-    world.reset("s1_five_pieces", 0)
-    return world
-
-
 def test_trajectory_arrives_on_time(fresh):
     w = fresh
     q0 = w.joint_positions("picker")
