@@ -25,7 +25,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 from dual_arm_htn.ros.launching import free_port, ros_env, stop_launch
 
-# The keys of a run's metrics line (DESIGN.md, "Metrics of a run"), in its order: the referee's.
+# The keys of a run's metrics line (metrics.json, as the referee finishes it), in its order.
 from dual_arm_htn.sim.referee import KEYS as METRIC_KEYS
 
 #: How long a stopped launch may take to end by itself before it is killed (wall seconds): the
