@@ -3,9 +3,10 @@
 How the executive calls it (no ROS needed here; the node and the executive share this library)::
 
     from dual_arm_htn.htn import HtnConfig, Planner, State, realise
-    from dual_arm_htn.ros.geometry_client import RosGeometry  # or htn.local_geometry's in tests
 
-    planner = Planner(HtnConfig.load(), RosGeometry())            # once; thread-safe, keeps a memo
+    # geometry: any htn.geometry.Geometry -- the node layer passes its ROS client of the motion
+    # planner, the unit tests htn.local_geometry.LocalGeometry (this library imports neither)
+    planner = Planner(HtnConfig.load(), geometry)                 # once; thread-safe, keeps a memo
     # 1. build the state from perception/observe (blobs, S) and the joint states
     state = State.from_observation(obs.blobs, obs.S, {"picker": qp, "catcher": qc})
     # 2. plan the NEXT piece (E decides by pairs); plan.success / plan.error / plan.tree
