@@ -70,6 +70,9 @@ class Methods:
         iso = state.objects[blob].isolation
         if iso >= self.cfg.isolation_min:
             return []
+        if not self.poses.push_helps(state, blob):
+            # Every push would end it nearer another piece (or sweep into one): grasp it as it lies.
+            return []
         return f"isolation {iso:.3f} m < {self.cfg.isolation_min} m"
 
     def m5(self, state: State, blob: str):

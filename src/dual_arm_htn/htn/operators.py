@@ -126,6 +126,8 @@ class Operators:
         if state.holding is not None:
             return f"holding {state.holding}"
         stages, direction, dist = self.poses.push_plan(state, blob)
+        if dist <= 0.0:
+            return "no push of it sweeps past the other pieces"
 
         def effect(s: State):
             obj = s.objects[blob]

@@ -43,6 +43,17 @@ def wrap(a: float) -> float:
 #: Distance from the TCP to the outer face of a finger along the tool x axis (m): the open fingers
 #: of urdf/dual_arm_setup.urdf stand at +-0.046 m and are 0.012 m thick.
 FINGER_REACH = 0.052
+#: The fingers' centres along the tool x axis (m) and the clearance kept from a piece's outline
+#: (half a finger's 12 mm thickness and a few millimetres of the outline's uncertainty).
+FINGER_OFFSET = 0.046
+FINGER_CLEARANCE = 0.012
+
+
+def _segment_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+    """Distance from the point ``c`` to the segment ``a``-``b`` (xy)."""
+    ab = b - a
+    t = float(np.clip(np.dot(c - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(a + t * ab - c))
 
 
 def tool_down(p: Sequence[float], yaw: float) -> Pose:
@@ -149,8 +160,10 @@ class Poses:
             side = np.array([-away[1], away[0]])
             (cx, cy), (sx, sy) = self.world["table"]["center"], self.world["table"]["size"]
 
-            def room(u: np.ndarray) -> float:
-                end = p + u * dist
+            def room(u: np.ndarray, d: float = dist) -> float:
+                """Room at the push's end: the piece's outline to the nearest other outline or
+                to the table's edge (m)."""
+                end = p + u * d
                 edge = min(
                     end[0] - (cx - sx / 2),
                     (cx + sx / 2) - end[0],
@@ -160,9 +173,15 @@ class Poses:
                 clear = min(
                     np.linalg.norm(np.array(o.position[:2]) - end) - o.radius for o in others
                 )
-                return min(edge, clear)
+                return min(edge, clear - obj.radius)
 
             direction = max((side, -side), key=room)
+            if room(direction) < self.isolation_min:
+                # Both sideways pushes end beside another piece (a crowded row: the push would
+                # make a piece that is not isolated, or two that touch and look like one blob):
+                # the direction and distance whose end has the most room, with the fingers and
+                # the piece clear of every other piece all the way.
+                direction, dist = self._roomiest_push(obj, others, room)
         z = self._base_z(obj) + self.h / 2
         yaw = math.atan2(direction[1], direction[0])
         # The leading finger's front is FINGER_REACH ahead of the TCP along tool x.
@@ -175,6 +194,48 @@ class Poses:
             tool_down((*ahead, z + self.approach), yaw),
         ]
         return stages, direction, dist
+
+    def push_helps(self, state: State, blob: str) -> bool:
+        """Whether a push (:meth:`push_plan`) can give the piece more room than it has."""
+        return self.push_plan(state, blob)[2] > 0.0
+
+    def _roomiest_push(self, obj: Obj, others: List[Obj], room) -> Tuple[np.ndarray, float]:
+        """Of pushes every 15 degrees over 3..16 cm, the one whose end has the most room (up to
+        ``isolation_min`` plus ``push_margin``; then the shortest), among those whose fingers
+        (at the TCP +- the finger offset along the push) and piece sweep past every other piece;
+        distance 0 when there is none (no push can help: the piece is to be grasped as it lies).
+        """
+        p = np.array(obj.position[:2])
+        want = self.isolation_min + self.push_margin
+        best, best_key = (np.array([1.0, 0.0]), 0.0), None
+        for k in range(24):
+            a = 2 * math.pi * k / 24
+            u = np.array([math.cos(a), math.sin(a)])
+            start = p - u * (obj.radius + FINGER_REACH + 0.015)
+            for d in np.arange(0.03, 0.165, 0.01):
+                if not self._push_clear(obj, others, u, start, float(d)):
+                    break  # a longer push of this direction sweeps into the same piece
+                key = (min(room(u, float(d)), want), -float(d))
+                if best_key is None or key > best_key:
+                    best, best_key = (u, float(d)), key
+        if best_key is None or best_key[0] <= min(room(best[0], 0.0), want) + 1e-3:
+            return np.array([1.0, 0.0]), 0.0
+        return best
+
+    @staticmethod
+    def _push_clear(obj: Obj, others: List[Obj], u: np.ndarray, start, d: float) -> bool:
+        """Whether a push of ``obj`` along ``u`` by ``d`` with the TCP from ``start`` keeps both
+        fingers (at +-``FINGER_OFFSET`` along ``u``) and the piece clear of every other piece."""
+        p = np.array(obj.position[:2])
+        for o in others:
+            c, r = np.array(o.position[:2]), o.radius + FINGER_CLEARANCE
+            for off in (-FINGER_OFFSET, FINGER_OFFSET):
+                a = start + u * off
+                if _segment_distance(a, a + u * (d + 0.015), c) < r:
+                    return False
+            if _segment_distance(p, p + u * d, c) < r + obj.radius - FINGER_CLEARANCE:
+                return False
+        return True
 
     def find_location(self, state: State) -> Tuple[float, float]:
         """A free spot of the table on the picker's half: the grid point farthest from every other

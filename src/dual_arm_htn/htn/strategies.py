@@ -363,7 +363,11 @@ class Planner:
             go("picker", HOME)
             if state.tool_status != "open":
                 seq.append(("open_tool",))
-            if state.objects[blob].isolation < self.cfg.isolation_min:
+            # A piece no push can give more room is grasped as it lies (a push into a crowd can
+            # leave two pieces touching, one blob to the camera, that no grasp can hold).
+            if state.objects[blob].isolation < self.cfg.isolation_min and dom.poses.push_helps(
+                state, blob
+            ):
                 go("picker", ("push-stage", blob, 0))
                 seq.append(("push", blob))
                 at["picker"] = ("push-stage", blob, 3)
