@@ -37,7 +37,7 @@ CATKIN_MAKE := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_
        -u PKG_CONFIG_PATH catkin_make -j$(JOBS)
 
 .PHONY: all setup build lint format test test-unit test-gtest test-rostest test-system demo demo-rviz demo-world bench-sim bench-markers bench-motion \
-        bench-perception bench-plan bench bench-table bench-worker urdf clean
+        bench-perception bench-plan bench bench-table bench-worker soak urdf clean
 
 all: build
 
@@ -139,6 +139,13 @@ bench: build
 	  $(if $(SCHEDULER),--scheduler $(SCHEDULER))
 
 bench-table: bench
+
+# The soak: SOAK_RUNS (D=20,F=50) seeded random cluttered 10-piece layouts from seed 1000, JOBS at
+# once: out/soak/results.jsonl, one JSON line last (runs, completed, mistakes, collisions,
+# limit_violations, crashes, median_total_s). Not part of make test.
+SOAK_RUNS ?= D=20,F=50
+soak: build
+	$(RUN) python3 -m dual_arm_htn.benchmark.soak --out $(OUT)/soak --jobs $(JOBS) --runs $(SOAK_RUNS)
 
 # One Dask worker on this machine for make bench SCHEDULER=...: JOBS runs at once, each run in its
 # own ROS master on loopback here. Needs this repository built here; the scheduler: dask scheduler.

@@ -143,3 +143,15 @@ def test_hostile_scenario_names_are_scenario_errors(spec):
     with pytest.raises(sc.ScenarioError) as e:
         sc.load(spec)
     assert len(str(e.value)) < 2000  # a huge name is cut in the message
+
+
+def test_generated_layouts_by_name(puzzle):
+    """``random[-N][-clutter]`` names the generator (the soak's layouts are asked for by name)."""
+    assert sc.to_yaml(sc.load("random", 7, puzzle)) == sc.to_yaml(sc.generate(7, 5, False, puzzle))
+    ten = sc.load("random-10-clutter", 1000, puzzle)
+    assert sc.to_yaml(ten) == sc.to_yaml(sc.generate(1000, 10, True, puzzle))
+    assert len(sc.load("random-3", 1, puzzle).pieces) == 3
+    with pytest.raises(sc.ScenarioError, match="1..10"):
+        sc.load("random-11", 1, puzzle)
+    with pytest.raises(sc.ScenarioError, match="unknown scenario"):
+        sc.load("random-ten", 1, puzzle)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 import textwrap
 from dataclasses import dataclass, field
@@ -37,6 +38,8 @@ FINGER_HALF_WIDTH = 0.010
 FINGER_MARGIN = 0.003
 #: Smallest outline gap of a tidy (non-cluttered) layout (m).
 TIDY_GAP = 0.015
+#: A generated layout's name: ``random``, ``random-10``, ``random-10-clutter``, ``random-clutter``.
+RANDOM_SPEC = re.compile(r"random(?:-(\d+))?(-clutter)?")
 
 
 class ScenarioError(ValueError):
@@ -220,14 +223,17 @@ def _cut(text: str, n: int = 80) -> str:
 
 
 def load(spec: str, seed: int = 0, puzzle: Optional[Puzzle] = None) -> Scenario:
-    """Load a scenario by name (``config/scenarios/<name>.yaml``), by file path, or ``"random"``
-    (the seeded generator, 5 tidy pieces).
+    """Load a scenario by name (``config/scenarios/<name>.yaml``), by file path, or
+    ``"random[-N][-clutter]"`` (the seeded generator: N pieces, 5 by default, tidy unless
+    ``-clutter``; e.g. ``random-10-clutter``).
 
     :raises ScenarioError: unknown name, unreadable file or invalid layout.
     """
     puzzle = puzzle or load_puzzle()
-    if spec == "random":
-        return generate(seed, 5, False, puzzle)
+    generated = RANDOM_SPEC.fullmatch(spec)
+    if generated:
+        n = int(generated.group(1) or 5)
+        return generate(seed, n, bool(generated.group(2)), puzzle)
     path = Path(spec)
     if not path.suffix:
         path = SCENARIO_DIR / f"{spec}.yaml"
@@ -238,7 +244,8 @@ def load(spec: str, seed: int = 0, puzzle: Optional[Puzzle] = None) -> Scenario:
     if not is_file:
         known = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
         raise ScenarioError(
-            f"unknown scenario {_cut(spec)!r}: not a file; known names: {known} or 'random'"
+            f"unknown scenario {_cut(spec)!r}: not a file; known names: {known} or"
+            " 'random[-N][-clutter]'"
         )
     try:
         doc = yaml.safe_load(path.read_text())

@@ -42,7 +42,7 @@ URDF_PATH = share_dir() / "urdf" / "dual_arm_setup.urdf"
 class World:
     """The PyBullet world of the set-up.
 
-    :param scenario: a scenario name of ``config/scenarios``, a file path or ``"random"``.
+    :param scenario: a scenario name of ``config/scenarios``, a file path or ``"random[-N][-clutter]"``.
     :param seed: seed of the random generator (for ``"random"``) and of the camera noise.
     :param urdf: the set-up's URDF as text (the ``robot_description`` parameter); default: the
         committed ``urdf/dual_arm_setup.urdf``.
