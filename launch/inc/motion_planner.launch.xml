@@ -8,10 +8,13 @@
   <arg name="extra_params" default="$(find dual_arm_htn)/config/motion_planner.yaml"
        doc="a second parameter file loaded after params (overrides, e.g. a test's time limit)"/>
   <arg name="output" default="log" doc="screen or log"/>
+  <arg name="launch_prefix" default=""
+       doc="a command the node is started under (a debugger, or a delay in the start-up tests); empty: none"/>
   <arg name="seed" default="0"
        doc="the run's seed (>= 0): with the query, it seeds every random source of a query, so the same query gets the same answer"/>
 
-  <node pkg="dual_arm_htn" type="motion_planner" name="motion_planner" output="$(arg output)" required="true">
+  <node pkg="dual_arm_htn" type="motion_planner" name="motion_planner" output="$(arg output)" required="true"
+        launch-prefix="$(arg launch_prefix)">
     <!-- roscpp's XML-RPC server listens on every interface whatever ROS_IP says: this library keeps
          it on the loopback interface while ROS_IP is a loopback address (src/loopback_bind). -->
     <env name="LD_PRELOAD" value="libdual_arm_htn_loopback_bind.so $(optenv LD_PRELOAD)"/>

@@ -11,8 +11,11 @@
   <arg name="extra_params" default="$(find dual_arm_htn)/config/sim.yaml"
        doc="a second parameter file loaded after params (overrides, e.g. a test's camera noise)"/>
   <arg name="output" default="log" doc="screen or log"/>
+  <arg name="launch_prefix" default=""
+       doc="a command the node is started under (a debugger, or a delay in the start-up tests); empty: none"/>
 
-  <node pkg="dual_arm_htn" type="wam_driver" name="wam_driver" output="$(arg output)" required="true">
+  <node pkg="dual_arm_htn" type="wam_driver" name="wam_driver" output="$(arg output)" required="true"
+        launch-prefix="$(arg launch_prefix)">
     <rosparam command="load" file="$(arg params)"/>
     <rosparam command="load" file="$(arg extra_params)"/>
     <param name="scenario" value="$(arg scenario)"/>
