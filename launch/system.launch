@@ -38,6 +38,8 @@
   <include if="$(arg sim)" file="$(find dual_arm_htn)/launch/inc/wam_driver.launch.xml">
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="seed" value="$(arg seed)"/>
+    <!-- With a run, its death ends the run: the executive and the referee write why, then end it. -->
+    <arg name="required" value="$(eval not executive)"/>
   </include>
   <include file="$(find dual_arm_htn)/launch/inc/motion_planner.launch.xml">
     <arg name="seed" value="$(arg seed)"/>

@@ -10,11 +10,13 @@
        doc="simulation parameter file (physics, control, gripper, insertion, camera noise, driver)"/>
   <arg name="extra_params" default="$(find dual_arm_htn)/config/sim.yaml"
        doc="a second parameter file loaded after params (overrides, e.g. a test's camera noise)"/>
+  <arg name="required" default="true"
+       doc="the driver's death ends the launch at once; false when an executive and the referee end the run with its record (the driver is the robot: it is never respawned)"/>
   <arg name="output" default="log" doc="screen or log"/>
   <arg name="launch_prefix" default=""
        doc="a command the node is started under (a debugger, or a delay in the start-up tests); empty: none"/>
 
-  <node pkg="dual_arm_htn" type="wam_driver" name="wam_driver" output="$(arg output)" required="true"
+  <node pkg="dual_arm_htn" type="wam_driver" name="wam_driver" output="$(arg output)" required="$(arg required)"
         launch-prefix="$(arg launch_prefix)">
     <rosparam command="load" file="$(arg params)"/>
     <rosparam command="load" file="$(arg extra_params)"/>

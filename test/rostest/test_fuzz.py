@@ -15,7 +15,6 @@ import time
 import unittest
 
 import actionlib
-import rosgraph
 import rospy
 import rostest
 from actionlib_msgs.msg import GoalStatus
@@ -35,7 +34,8 @@ from control_msgs.msg import (
     GripperCommandGoal,
 )
 from dual_arm_htn.kinematics import WamKinematics
-from dual_arm_htn.msg import SceneObject
+from dual_arm_htn.msg import Blob, SceneObject
+from dual_arm_htn.ros.liveness import node_pid
 from dual_arm_htn.srv import (
     CheckState,
     ComputeIK,
@@ -45,6 +45,7 @@ from dual_arm_htn.srv import (
     PlanCartesian,
     PlanMotion,
     ResetSim,
+    RestoreTracks,
     UpdateScene,
 )
 from dual_arm_htn.transforms import matrix_to_quat
@@ -171,6 +172,8 @@ class Fuzz(unittest.TestCase):
         deadline = time.monotonic() + 30.0
         while cls.joints is None and time.monotonic() < deadline:
             time.sleep(0.05)
+        # Their processes now: a node that dies is respawned, so "alive" means the same process.
+        cls.pids = {node: node_pid(node, "/test_fuzz") for node in NODES}
 
     # ------------------------------------------------------------------ helpers
     def q(self, arm):
@@ -204,13 +207,10 @@ class Fuzz(unittest.TestCase):
         return res
 
     def assertNodesAlive(self):
-        master = rosgraph.Master("/test_fuzz")
         for node in NODES:
-            uri = master.lookupNode(node)
-            import xmlrpc.client  # noqa: PLC0415 (only here)
-
-            code, _, _ = xmlrpc.client.ServerProxy(uri).getPid("/test_fuzz")
-            self.assertEqual(code, 1, f"{node} does not answer")
+            pid = node_pid(node, "/test_fuzz")
+            self.assertIsNotNone(pid, f"{node} does not answer")
+            self.assertEqual(pid, self.pids[node], f"{node} died (and was started again)")
 
     def several(self, make):
         return [make() for _ in range(self.n)]
@@ -363,6 +363,26 @@ class Fuzz(unittest.TestCase):
             return dict(strategy="D", pieces=["0"] * b.pick([2, HUGE // 10]))  # repeated ids
 
         self.hammer("htn/plan", HtnPlan, self.several(make), dict(strategy="F", observe=True))
+
+    def test_restore_tracks(self):
+        b = self.bad
+
+        def blob(i=0, colour="green", xyz=(0.5, 0.0, 0.8)):
+            return Blob(id=i, colour=colour, position=Point(*xyz), isolation=0.1)
+
+        def make():
+            kind = b.r.randrange(4)
+            if kind == 0:
+                return dict(blobs=[blob(colour=b.pick(["purple", "", "x" * HUGE, "green\x00"]))])
+            if kind == 1:
+                return dict(blobs=[blob(3), blob(3, "red")])  # an id twice
+            if kind == 2:
+                return dict(blobs=[blob(xyz=b.pick([(NAN, 0, 0), (0, INF, 0), (0, 0, -INF)]))])
+            return dict(blobs=[blob(i, "purple") for i in range(HUGE // 10)])
+
+        # The valid request: no track (a new run); an observation after it still succeeds.
+        self.hammer("perception/restore_tracks", RestoreTracks, self.several(make), dict(blobs=[]))
+        self.assertTrue(rospy.ServiceProxy("perception/observe", Observe)().success)
 
     # ------------------------------------------------------------------ the simulator
     def test_reset(self):

@@ -388,6 +388,45 @@ class Perceiver:
         out.view_yaw = close_view_yaw(out, self.puzzle)
         return out
 
+    def restore(self, blobs: Sequence[Tuple[int, str, Sequence[float], float]]) -> None:
+        """Take back the tracks of a run this perceiver did not see (its node was restarted): each
+        blob's (id, colour, base position in the world (m), isolation (m)) as the last sighting on
+        the table. The next views give blobs near one its id; :meth:`examine` finds a held one.
+
+        :raises PerceptionError: an unknown colour, a position not finite or an id given twice
+            (nothing is changed).
+        """
+        restored = {}
+        for bid, colour, position, isolation in blobs:
+            shapes = tuple(self.puzzle.shapes_of(colour)) if colour in self.puzzle.colours else ()
+            if not shapes:
+                raise PerceptionError(f"restore: unknown colour {colour[:40]!r} of blob {bid}")
+            if int(bid) in restored:
+                raise PerceptionError(f"restore: blob {bid} given twice")
+            pos = np.asarray(position, dtype=float)
+            if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+                raise PerceptionError(f"restore: blob {bid}: position {position} is not a point")
+            flat = np.full(len(shapes), 1.0 / len(shapes))
+            restored[int(bid)] = BlobObservation(
+                int(bid),
+                colour,
+                pos,
+                0.0,
+                0.0,
+                float(isolation),
+                shapes,
+                flat,
+                {},
+                np.zeros(2),
+                np.zeros((0, 2)),
+                0.0,
+            )
+        self.reset()
+        self.last = None
+        for bid, b in restored.items():
+            self.tracker.tracks[bid] = (b.colour, b.position)
+        self.seen.update(restored)
+
     def reset(self) -> None:
         """Forget the run: blob ids restart, no blob was seen (a new run: a reset world)."""
         self.tracker.reset()

@@ -1,8 +1,13 @@
-"""rospy client calls with wall-clock timeouts.
+"""rospy client calls with wall-clock timeouts, that survive a server's restart.
 
 rospy's ``ServiceProxy.__call__`` has no timeout and actionlib's waits count *simulated* time (which
 stands still while the robot is idle), so every client call here runs against a wall-clock deadline and
 fails with a :class:`CallError` that names the service and the reason.
+
+A node that roslaunch respawns comes back with a new server address and none of the state its clients
+gave it. A :class:`Service` with ``reconnect`` > 0 notices the dead connection, waits (wall clock) for
+the service to be offered again, tells its owner through ``on_connect`` (which re-sends what the
+restarted node lost) and calls again.
 """
 
 from __future__ import annotations
@@ -11,8 +16,9 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
+import rosgraph
 import rospy
 
 
@@ -21,22 +27,45 @@ class CallError(RuntimeError):
 
 
 class Service:
-    """A service client with a wall-clock timeout, optionally persistent (reconnects on failure).
+    """A service client with a wall-clock timeout, optionally persistent, reconnecting when its
+    server restarts.
 
     :param name: service name (resolved in the node's namespace).
     :param srv_type: the generated service class.
     :param timeout: default wall seconds per call.
-    :param persistent: keep the TCP connection (0.3 ms instead of 1.8 ms a call); it is re-opened
-        when the server restarts.
+    :param persistent: keep the TCP connection (0.3 ms instead of 1.8 ms a call); a dead one is
+        noticed at the next call.
+    :param reconnect: wall seconds to wait for a server that went away to be offered again (a
+        respawned node) before the failed call is made again; 0: a dead server fails the call.
+    :param retries: how many times a call is made again after its server went away.
+    :param on_connect: called with the server's address (``rosrpc://host:port``) whenever a new
+        connection is made, before the call: its owner compares it with the last one it saw and
+        re-sends to a new server what the old one knew. It may call other services.
     """
 
     _pool = ThreadPoolExecutor(max_workers=4, thread_name_prefix="rosclient")
 
-    def __init__(self, name: str, srv_type: Any, timeout: float = 10.0, persistent: bool = False):
+    def __init__(
+        self,
+        name: str,
+        srv_type: Any,
+        timeout: float = 10.0,
+        persistent: bool = False,
+        reconnect: float = 0.0,
+        retries: int = 2,
+        on_connect: Optional[Callable[[str], None]] = None,
+    ):
         self.name = rospy.resolve_name(name)
         self.srv_type = srv_type
         self.timeout = timeout
         self.persistent = persistent
+        self.reconnect = reconnect
+        self.retries = retries
+        self.on_connect = on_connect
+        #: The address of the server of the current connection ("" before the first).
+        self.server = ""
+        #: How many times a failed call was made again (its server gone, then offered again).
+        self.reconnections = 0
         self._proxy: Optional[rospy.ServiceProxy] = None
         self._lock = threading.Lock()
 
@@ -50,13 +79,25 @@ class Service:
         except rospy.ROSException:
             raise CallError(f"{self.name}: not available after {timeout:.0f} s") from None
 
+    def lookup(self) -> str:
+        """The server's address as the master has it now ("" when none offers the service)."""
+        try:
+            return str(rosgraph.Master(rospy.get_name()).lookupService(self.name))
+        except (rosgraph.MasterError, OSError):
+            return ""
+
     def _get(self) -> rospy.ServiceProxy:
         with self._lock:
-            if self._proxy is None:
-                self._proxy = rospy.ServiceProxy(
+            proxy, fresh = self._proxy, self._proxy is None
+            if fresh:
+                proxy = self._proxy = rospy.ServiceProxy(
                     self.name, self.srv_type, persistent=self.persistent
                 )
-            return self._proxy
+        if fresh:
+            self.server = self.lookup()
+            if self.on_connect is not None and self.server:
+                self.on_connect(self.server)
+        return proxy
 
     def _drop(self) -> None:
         with self._lock:
@@ -68,22 +109,52 @@ class Service:
         """Call the service with the request's fields (all of them passed on, so a field named
         ``timeout`` is the request's, not the call's: the wall deadline is ``self.timeout``).
 
-        :raises CallError: on time-out, a dead server or a transport error.
+        :raises CallError: on time-out, a dead server that did not come back, or a transport error.
         """
         limit = self.timeout
-        for attempt in (0, 1):
+        attempt = 0
+        while True:
             proxy = self._get()
+            server = self.server
             fut = self._pool.submit(proxy, *args, **kwargs)
             try:
                 return fut.result(timeout=limit)
             except FutureTimeout:
                 self._drop()
                 raise CallError(f"{self.name}: no answer within {limit:.1f} s") from None
-            except (rospy.ServiceException, OSError) as e:
-                self._drop()  # the server may have restarted: reconnect once
-                if attempt == 1 or not self.persistent:
-                    raise CallError(f"{self.name}: {e}") from None
-        raise CallError(f"{self.name}: unreachable")  # not reached
+            except (rospy.ServiceException, rospy.exceptions.TransportException, OSError) as e:
+                self._drop()
+                error = f"{self.name}: {e}"
+            attempt += 1
+            if self.reconnect <= 0:
+                # A persistent connection is re-opened once: the server may have restarted.
+                if attempt > 1 or not self.persistent:
+                    raise CallError(error) from None
+                continue
+            if attempt > self.retries:
+                raise CallError(error) from None
+            if not self._server_back():
+                raise CallError(f"{error}; not offered again within {self.reconnect:.0f} s")
+            if self.lookup() == server and attempt > 1:
+                # The same server refused twice: the request's fault, not a restart.
+                raise CallError(error) from None
+            self.reconnections += 1
+
+    def _server_back(self) -> bool:
+        """Wait (wall clock, ``reconnect`` s) until the service is offered and reachable again."""
+        deadline = time.monotonic() + self.reconnect
+        while not rospy.is_shutdown():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            try:
+                # Connects to the address the master has: a killed node's stays until its new
+                # instance registers, and refuses the connection meanwhile.
+                rospy.wait_for_service(self.name, timeout=min(left, 1.0))
+                return True
+            except rospy.ROSException:
+                continue
+        return False
 
 
 def wait_until(predicate, timeout: float, period: float = 0.002) -> bool:

@@ -2,6 +2,8 @@
 :class:`~dual_arm_htn.executive.runner.Executive` drives through its small interfaces).
 
 Every wait runs against a wall-clock deadline (simulated time stands still while the robot is idle).
+The perception client survives a respawned perception node (it gives the new one the run's blob
+tracks).
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from dual_arm_htn.perception.camera import Camera, camera_from_world_yaml
 from dual_arm_htn.perception.occlusion import Occlusion
 from dual_arm_htn.ros.calls import CallError, Service, wait_until
 from dual_arm_htn.ros.perception_node import WORLD_FRAME, image_to_depth
-from dual_arm_htn.srv import Examine, Observe
+from dual_arm_htn.srv import Examine, Observe, RestoreTracks
 from dual_arm_htn.transforms import quat_to_matrix
 from dual_arm_htn.wam import joint_names
 
@@ -310,8 +312,29 @@ class RosPerception:
     camera_info (whether a view shows the table at a spot)."""
 
     def __init__(self, timeouts: Dict[str, float]):
-        self.observe_srv = Service("perception/observe", Observe, timeouts["perception"])
-        self.examine_srv = Service("perception/examine", Examine, timeouts["perception"])
+        # A respawned perception node is waited for as long as at start-up, then given the run's
+        # blob tracks (_connected) before the call that found the old one gone is made again.
+        def service(name, srv_type):
+            return Service(
+                name,
+                srv_type,
+                timeouts["perception"],
+                persistent=True,
+                reconnect=timeouts["startup"],
+                on_connect=self._connected,
+            )
+
+        self.observe_srv = service("perception/observe", Observe)
+        self.examine_srv = service("perception/examine", Examine)
+        self.restore_srv = Service(
+            "perception/restore_tracks", RestoreTracks, timeouts["perception"]
+        )
+        #: The perception node's address, and the last sighting of every blob it reported (by id).
+        self._server = ""
+        self._tracks: Dict[int, object] = {}
+        self._restore_lock = threading.RLock()
+        #: How many times a new perception node was given the run's tracks.
+        self.restores = 0
         self.last_image = None
         self._cond = threading.Condition()
         self._depth: Optional[Image] = None
@@ -343,11 +366,38 @@ class RosPerception:
         self.observe_srv.wait(timeout)
         self.examine_srv.wait(timeout)
 
+    def _connected(self, server: str) -> None:
+        """A connection to ``server``: when another perception node than the one that reported the
+        blobs (it was respawned), give it the run's tracks and one table view (an examination needs
+        a view first), so that ids stay those of the run."""
+        with self._restore_lock:
+            old, self._server = self._server, server
+            if not old or old == server or not self._tracks:
+                return
+            rospy.logwarn(f"perception restarted ({server}): restoring {len(self._tracks)} tracks")
+            try:
+                r = self.restore_srv(blobs=list(self._tracks.values()))
+                if not r.success:
+                    raise CallError(r.error)
+                view = self.observe_srv()
+            except CallError as e:
+                rospy.logerr(f"perception: the blob tracks could not be restored: {e}")
+                self._server = ""  # the next connection tries again
+                return
+            if view.success:
+                self._remember(view.blobs)
+            self.restores += 1
+
+    def _remember(self, blobs) -> None:
+        with self._restore_lock:
+            self._tracks.update((int(b.id), b) for b in blobs)
+
     def observe(self) -> Observation:
         """perception/observe; :raises CallError: when it fails."""
         r = self.observe_srv()
         if not r.success:
             raise CallError(f"perception/observe: {r.error}")
+        self._remember(r.blobs)
         n, m = len(r.S.rows), len(r.S.cols)
         S = np.array(r.S.data, dtype=float).reshape(n, m) if n and m else np.zeros((n, m))
         self._stamp = float(r.stamp)

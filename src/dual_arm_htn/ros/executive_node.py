@@ -7,6 +7,11 @@ values, ``controllers`` (each arm's FollowJointTrajectory namespace), ``gripper`
 GripperCommand action, open gap, effort), ``start_delay`` and ``timeouts`` (wall seconds).
 Publishes ``htn/progress`` (dual_arm_htn/Progress); prints one ``[progress]`` line per event and the
 metrics JSON as its last line; exits when the run is over with the status :func:`main` documents.
+
+The motion planner and perception may die and be respawned during a run: their clients reconnect and
+the run goes on. The robot's own node (the driver) cannot be replaced: a thread watches it
+(:class:`~dual_arm_htn.ros.executive_clients.RobotWatch`) and, when it dies, ends the run at once with
+its record (``completed: false``, the error naming the node) and exit status 4.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import threading
 import time
 from pathlib import Path
 from typing import List
@@ -32,12 +38,17 @@ from dual_arm_htn.ros.calls import CallError
 from dual_arm_htn.ros.executive_clients import RosPerception, RosRobot, save_image
 from dual_arm_htn.ros.geometry_client import RosGeometry
 from dual_arm_htn.ros.kit import read_kit
+from dual_arm_htn.ros.liveness import RobotWatch
 from dual_arm_htn.ros.markers import MarkerPublisher
 
 #: Wall seconds the node lives on after its last progress message (for its subscribers to get it).
 LAST_WORD_S = 0.5
 #: The node's timeouts (config/executive.yaml ``timeouts``, wall seconds), every one required.
 TIMEOUT_KEYS = ("startup", "gripper", "perception", "trajectory_base", "trajectory_factor")
+#: Wall seconds between two questions to the robot's node whether it lives.
+WATCH_PERIOD_S = 0.25
+#: Exit status of a run that a part's failure ended (main's docstring).
+EXIT_FAILED = 4
 #: The gripper's parameters (config/executive.yaml ``gripper``).
 GRIPPER_KEYS = ("action", "open_position", "max_effort")
 
@@ -141,6 +152,9 @@ class RunRecord:
         self.pub = rospy.Publisher("htn/progress", Progress, queue_size=20, latch=True)
         self.perception: "RosPerception | None" = None
         self._shown = False
+        # The run ends once: the main thread and the robot's watch may both try.
+        self._end_lock = threading.Lock()
+        self.ended = False
 
     def progress(self, phase: str, piece: str, message: str, m: Metrics) -> None:
         """One event: a ``[progress]`` line and an htn/progress message."""
@@ -174,8 +188,17 @@ class RunRecord:
             return False
         return save_image(self.perception.last_image, self.out / "perception.png")
 
-    def end(self, m: Metrics, result=None) -> None:
-        """Write metrics.json (and plan.txt, replans.json of a run), publish the last progress."""
+    def end(self, m: Metrics, result=None) -> bool:
+        """Write metrics.json (and plan.txt, replans.json of a run), publish the last progress; only
+        the first call of a run does (a later one waits for it and returns False)."""
+        with self._end_lock:
+            if self.ended:
+                return False
+            self._end(m, result)
+            self.ended = True
+            return True
+
+    def _end(self, m: Metrics, result) -> None:
         if result is not None:
             if not self._shown:
                 self.save_perception()
@@ -245,15 +268,44 @@ def main() -> int:
         record.end(Metrics(scenario, strategy, seed, error=str(e)))
         return 2
     ex = Executive(robot, perception, planner, realise, record.progress, observers=run_observers)
+    watch = RobotWatch(robot)
+
+    def stopped(error: str) -> bool:
+        """The record of a run a failure ended (the robot's death named when it is the cause);
+        False when the run had already ended."""
+        if record.ended:
+            return False
+        error = watch.dead() or error
+        m = ex.metrics or Metrics(scenario, strategy, seed)
+        m.completed, m.error = False, error
+        m.wall_s = time.perf_counter() - wall0
+        if ex.start_time is not None:
+            m.exec_s = robot.now() - ex.start_time
+        if not record.end(m):
+            return False
+        rospy.logfatal(f"executive: {error}")
+        return True
+
+    wall0 = time.perf_counter()
+    threading.Thread(target=_watch_robot, args=(watch, stopped), daemon=True).start()
     try:
         result = ex.run(scenario, strategy, seed, in_play, params["order"])
     except CallError as e:
-        rospy.logfatal(f"executive: {e}")
-        m = ex.metrics
-        m.completed, m.error = False, str(e)
-        if ex.start_time is not None:
-            m.exec_s = robot.now() - ex.start_time
-        record.end(m)
-        return 4
+        stopped(str(e))
+        return EXIT_FAILED
     record.end(result.metrics, result)
     return 0 if result.solved else 1
+
+
+def _watch_robot(watch: RobotWatch, stopped) -> None:
+    """Ask the robot's nodes whether they live until one does not: then end the run at once (the
+    main thread may be waiting on the dead robot for a long wall timeout) and the process with it.
+    """
+    while not rospy.is_shutdown():
+        why = watch.dead()
+        if why:
+            if stopped(why):
+                # rospy's shutdown would wait for the main thread: the record is written, end now.
+                os._exit(EXIT_FAILED)
+            return
+        time.sleep(WATCH_PERIOD_S)

@@ -1,13 +1,17 @@
 """The HTN's geometry interface over the ``motion_planner`` node's services.
 
-Persistent service connections (re-opened when the server restarts, see
-:class:`dual_arm_htn.ros.calls.Service`), a wall-clock timeout on every call. A call that cannot reach
-the server answers ``success=False`` with an error starting with ``"transport"`` (never memoised by
+Persistent service connections, a wall-clock timeout on every call. When the motion planner dies and
+roslaunch respawns it, a call that found it gone waits for the new one (``reconnect`` wall seconds),
+and the first connection to the new server re-sends the planning scene the old one had (the pieces,
+the held piece) before any query: a query asked again gets the same answer (the planner's seed
+depends on the query, not on its history). A call that cannot reach a server answers
+``success=False`` with an error starting with ``"transport"`` (never memoised by
 :class:`~dual_arm_htn.htn.memo.CachedGeometry`).
 """
 
 from __future__ import annotations
 
+import threading
 from typing import Optional
 
 import rospy
@@ -63,21 +67,68 @@ class RosGeometry(Geometry):
     :param timeout: wall seconds per call.
     :param time_limit: planning time limit passed to motion/plan (0 = the node's default).
     :param wait: wall seconds to wait for the services at construction (0: do not wait).
+    :param reconnect: wall seconds a call waits for a motion planner that went away to be back
+        (respawned) before it is made again; 0: the call fails.
     :raises CallError: the services did not appear within ``wait``.
     """
 
     def __init__(
-        self, ns: str = "motion", timeout: float = 10.0, time_limit: float = 0.0, wait: float = 30.0
+        self,
+        ns: str = "motion",
+        timeout: float = 10.0,
+        time_limit: float = 0.0,
+        wait: float = 30.0,
+        reconnect: float = 30.0,
     ):
         self.time_limit = time_limit
-        self._ik = Service(f"{ns}/compute_ik", ComputeIK, timeout, persistent=True)
-        self._plan = Service(f"{ns}/plan", PlanMotion, timeout, persistent=True)
-        self._cart = Service(f"{ns}/plan_cartesian", PlanCartesian, timeout, persistent=True)
-        self._check = Service(f"{ns}/check_state", CheckState, timeout, persistent=True)
-        self._scene = Service(f"{ns}/update_scene", UpdateScene, timeout, persistent=True)
+        #: The motion planner's address the scene was last sent to, and that scene's request.
+        self._server = ""
+        self._last_scene: Optional[dict] = None
+        self._scene_lock = threading.RLock()
+        #: How many times a new motion planner was given the last scene.
+        self.scenes_resent = 0
+
+        def service(name, srv_type):
+            return Service(
+                f"{ns}/{name}",
+                srv_type,
+                timeout,
+                persistent=True,
+                reconnect=reconnect,
+                on_connect=self._connected,
+            )
+
+        self._ik = service("compute_ik", ComputeIK)
+        self._plan = service("plan", PlanMotion)
+        self._cart = service("plan_cartesian", PlanCartesian)
+        self._check = service("check_state", CheckState)
+        self._scene = service("update_scene", UpdateScene)
         if wait > 0:
             for s in (self._ik, self._plan, self._cart, self._check, self._scene):
                 s.wait(wait)
+
+    def _connected(self, server: str) -> None:
+        """A connection to ``server`` was made: when it is another motion planner than the one the
+        scene went to (it was respawned), give it the last scene (all its services are one node's,
+        behind one address)."""
+        with self._scene_lock:
+            old, self._server = self._server, server
+            if not old or old == server:
+                return
+            if self._last_scene is None:
+                rospy.logwarn(f"motion planner restarted ({server}): no scene to send it yet")
+                return
+            rospy.logwarn(f"motion planner restarted ({server}): sending it the planning scene")
+            try:
+                r = self._scene(**self._last_scene)
+            except CallError as e:
+                rospy.logerr(f"motion planner: the scene could not be re-sent: {e}")
+                self._server = ""  # the next connection tries again
+                return
+            if r.success:
+                self.scenes_resent += 1
+            else:
+                rospy.logerr(f"motion planner: the re-sent scene was refused: {r.error}")
 
     def ik(self, arm, pose, seed=None, other_joints=None):
         """See :meth:`Geometry.ik`."""
@@ -153,16 +204,20 @@ class RosGeometry(Geometry):
             SceneObject(id=p.id, shape=p.shape, colour=p.colour, pose=pose_msg(p.pose))
             for p in pieces
         ]
-        try:
-            r = self._scene(
-                pieces=objs,
-                held=held,
-                held_shape=held_shape,
-                held_colour=held_colour,
-                held_pose_in_tool=pose_msg(held_pose_in_tool or Pose((0.0, 0.0, 0.0))),
-            )
-        except CallError:
-            return -1
+        request = dict(
+            pieces=objs,
+            held=held,
+            held_shape=held_shape,
+            held_colour=held_colour,
+            held_pose_in_tool=pose_msg(held_pose_in_tool or Pose((0.0, 0.0, 0.0))),
+        )
+        with self._scene_lock:
+            # Kept before the call: if it finds a new server, the connection hook sends it this one.
+            self._last_scene = request
+            try:
+                r = self._scene(**request)
+            except CallError:
+                return -1
         return r.scene_version if r.success else -1
 
 

@@ -6,7 +6,8 @@ or 16UC1 mm) and ``kinect/rgb/camera_info``, the names a Kinect driver publishes
 camera pose from TF (``world`` -> the colour image's frame_id, ``kinect_rgb_optical_frame`` when it
 names none) or, if TF has none, from config/world.yaml. Provides ``perception/observe``
 (Observe.srv), ``perception/examine`` (Examine.srv, its ``yaw`` the perception's own reading of the
-close view) and publishes ``perception/debug_image`` (rgb8, latched).
+close view), ``perception/restore_tracks`` (RestoreTracks.srv: a client gives a restarted node the
+blob ids of the run) and publishes ``perception/debug_image`` (rgb8, latched).
 
 Every request waits (wall-clock timeout ``~image_timeout``) for an RGB and a depth image stamped at or
 after the sim time of the request, so that an observation never describes the world before the last
@@ -31,7 +32,14 @@ from dual_arm_htn.perception.belief import Belief, ScalingError
 from dual_arm_htn.perception.camera import Camera, camera_from_world_yaml
 from dual_arm_htn.perception.debug import draw_debug
 from dual_arm_htn.perception.perceiver import Perceiver, PerceptionError, PerceptionParams
-from dual_arm_htn.srv import Examine, ExamineResponse, Observe, ObserveResponse
+from dual_arm_htn.srv import (
+    Examine,
+    ExamineResponse,
+    Observe,
+    ObserveResponse,
+    RestoreTracks,
+    RestoreTracksResponse,
+)
 from dual_arm_htn.transforms import quat_to_matrix
 
 WORLD_FRAME = "world"
@@ -117,6 +125,9 @@ class PerceptionNode:
         rospy.Subscriber("kinect/rgb/camera_info", CameraInfo, self._on_info, queue_size=1)
         self.observe_srv = rospy.Service("perception/observe", Observe, self.observe)
         self.examine_srv = rospy.Service("perception/examine", Examine, self.examine)
+        self.restore_srv = rospy.Service(
+            "perception/restore_tracks", RestoreTracks, self.restore_tracks
+        )
         rospy.loginfo("perception: ready (services perception/observe, perception/examine)")
 
     # --------------------------------------------------------------- inputs
@@ -273,6 +284,24 @@ class PerceptionNode:
             )
         except (ImageError, PerceptionError, ScalingError, ValueError, KeyError) as e:
             res.error = f"examine: {e}"
+            rospy.logwarn(f"perception: {res.error}")
+        return res
+
+    def restore_tracks(self, req) -> RestoreTracksResponse:
+        """perception/restore_tracks: the run's blob tracks from a client (after a restart)."""
+        res = RestoreTracksResponse(success=False)
+        try:
+            with self._busy:
+                self.perceiver.restore(
+                    [
+                        (b.id, b.colour, (b.position.x, b.position.y, b.position.z), b.isolation)
+                        for b in req.blobs
+                    ]
+                )
+            res.success = True
+            rospy.loginfo(f"perception: {len(req.blobs)} blob tracks restored")
+        except (PerceptionError, ValueError) as e:
+            res.error = str(e)
             rospy.logwarn(f"perception: {res.error}")
         return res
 

@@ -6,6 +6,10 @@ or when the executive died, it draws ``scene_after.png``, sets ``mistakes`` in `
 simulator's count (``completed: false, error: "executive died"`` when it died), prints the metrics
 line and exits (0 when every piece went in). In simulation the launch ends with it.
 
+The driver may die (the robot is gone; the executive then ends the run, naming it): the referee reads
+the ground truth after every progress message of the run, so that the record still gets the
+simulator's last known count of mistakes (and says so in its ``error``) and the launch still ends.
+
 It also checks the run's safety invariants (:mod:`dual_arm_htn.sim.safety`) on every joint state
 the driver published and every result of the arms' controllers, and writes its verdict into the
 record (``safety``: ``ok``, ``collisions``, ``limit_violations``, ...).
@@ -19,16 +23,13 @@ from __future__ import annotations
 
 import json
 import math
-import socket
 import threading
 import time
-import xmlrpc.client
 from collections import deque
 from pathlib import Path
 from typing import Dict, Optional
 
 import numpy as np
-import rosgraph
 import rospy
 from sensor_msgs.msg import JointState
 
@@ -36,6 +37,7 @@ from control_msgs.msg import FollowJointTrajectoryActionResult, FollowJointTraje
 from dual_arm_htn.config import ARMS
 from dual_arm_htn.msg import Progress
 from dual_arm_htn.ros.calls import CallError, Service, wait_until
+from dual_arm_htn.ros.liveness import node_alive
 from dual_arm_htn.ros.sim_conversions import piece_states
 from dual_arm_htn.sim import referee, safety
 from dual_arm_htn.sim.world import World
@@ -82,6 +84,11 @@ class Referee:
         self._lock = threading.Lock()
         self._joints: Dict[str, np.ndarray] = {}
         self._final: Optional[Progress] = None
+        #: Progress messages heard, and how many of them the last ground truth read is after.
+        self._heard = 0
+        self._read_at = 0
+        #: The last ground truth read (sim/world_state), for a record after the driver died.
+        self._last_truth = None
         self._seen_executive = False
         self._t0 = time.monotonic()
         self.world_state = Service("sim/world_state", WorldState, timeout=params.startup_timeout)
@@ -135,15 +142,30 @@ class Referee:
             self.monitor.sample(*state)
 
     def _on_progress(self, msg: Progress) -> None:
-        if msg.phase in referee.FINAL_PHASES:
-            with self._lock:
+        with self._lock:
+            self._heard += 1
+            if msg.phase in referee.FINAL_PHASES:
                 self._final = msg
+
+    def read_truth(self) -> None:
+        """Read the ground truth once after each new progress message (between the run's steps),
+        so that a driver that dies leaves its last count behind."""
+        with self._lock:
+            heard = self._heard
+        if heard == self._read_at:
+            return
+        self._read_at = heard
+        try:
+            self._state()
+        except CallError as e:
+            rospy.logwarn("referee: %s", e)
 
     def _state(self):
         """(joints, pieces, ground truth) now."""
         st = self.world_state()
         if not st.success:
             raise CallError(f"sim/world_state: {st.error}")
+        self._last_truth = st
         with self._lock:
             joints = dict(self._joints)
         pieces = piece_states(st.pieces)
@@ -158,25 +180,20 @@ class Referee:
     def executive_alive(self) -> bool:
         """The executive's node answers (its XML-RPC server: a node killed stays registered); one
         not registered within ``startup_timeout`` counts as dead."""
-        try:
-            uri = rosgraph.Master(rospy.get_name()).lookupNode(self.params.executive)
-        except (rosgraph.MasterError, OSError):
+        alive = node_alive(self.params.executive)
+        if alive is None:
             if self._seen_executive:
                 return False
             return time.monotonic() - self._t0 < self.params.startup_timeout
         self._seen_executive = True
-        try:
-            with _socket_timeout(2.0):
-                code, _, _ = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
-            return code == 1
-        except (OSError, xmlrpc.client.Error):
-            return False
+        return alive
 
     def wait_for_the_end(self) -> bool:
         """Until the executive's last progress or its death (True: it died), a wall deadline."""
         deadline = time.monotonic() + self.params.run_timeout
         while not rospy.is_shutdown() and time.monotonic() < deadline:
             self.check_states()
+            self.read_truth()
             with self._lock:
                 if self._final is not None:
                     return False
@@ -192,8 +209,17 @@ class Referee:
         """scene_after.png, the record with the simulator's mistakes and the safety verdict,
         written atomically."""
         self.check_states()
-        self.draw("scene_after.png")
-        _, _, st = self._state()
+        gone = ""
+        try:
+            self.draw("scene_after.png")
+            _, _, st = self._state()
+        except CallError as e:
+            if self._last_truth is None:
+                raise
+            # The driver died: what it said last is all the ground truth there is.
+            st = self._last_truth
+            gone = f"the simulator did not answer at the end ({e}): mistakes as last read"
+            rospy.logerr("referee: %s", gone)
         path = self.params.out / "metrics.json"
         if not died:
             wait_until(lambda: referee.read_metrics(path) is not None, self.params.metrics_wait)
@@ -210,26 +236,15 @@ class Referee:
             "pieces": len(st.pieces),
         }
         record = referee.final_record(metrics, st.mistakes, run, died)
+        if gone:
+            record["completed"] = False
+            record["error"] = "; ".join(e for e in (record.get("error", ""), gone) if e)
         with self._lock:
             record["safety"] = self.monitor.verdict(self.params.strategy, st.mistakes)
         if not record["safety"]["ok"]:
             rospy.logerr("referee: safety: %s", "; ".join(record["safety"]["violations"]))
         referee.write_json_atomic(path, record)
         return record
-
-
-class _socket_timeout:
-    """A default socket timeout for the duration of a block (xmlrpc.client has no timeout)."""
-
-    def __init__(self, seconds: float):
-        self.seconds = seconds
-
-    def __enter__(self):
-        self.old = socket.getdefaulttimeout()
-        socket.setdefaulttimeout(self.seconds)
-
-    def __exit__(self, *exc):
-        socket.setdefaulttimeout(self.old)
 
 
 def main() -> int:
