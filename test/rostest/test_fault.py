@@ -147,6 +147,7 @@ class Fault(unittest.TestCase):
             if not _poll(moving, timeout, 0.005):
                 return None
         pid = _poll(lambda: node_pid(f"/{cls.victim}"), 10.0)
+        cls.executive_pid = node_pid("/executive")
         if pid is None:
             return None
         with cls.lock:
@@ -254,32 +255,29 @@ class Fault(unittest.TestCase):
             left = END_WITHIN_S - (time.monotonic() - self.t["kill"])
             gone = _poll(lambda n=node: node_alive(n) is not True, max(left, 0.1))
             self.assertTrue(gone, f"{node} still runs {END_WITHIN_S} s after the kill")
-        code = _exit_code("executive", END_WITHIN_S)
+        code = _exit_code("executive", self.executive_pid, END_WITHIN_S)
         self.assertIsNotNone(code, "no exit status of the executive in the launch's log")
-        self.assertNotEqual(code, 0)
+        self.assertNotEqual(code, 0)  # roslaunch logs a clean exit as "finished cleanly"
 
 
-def _exit_code(node: str, timeout: float):
-    """The exit code roslaunch logged for ``node``'s process within ``timeout`` wall s (None when no
-    log says): rostest's log is the launch's ``ROS_LOG_FILENAME``, roslaunch's in the run's folder.
-    """
+def _exit_code(node: str, pid, timeout: float):
+    """The exit code roslaunch logged for ``node``'s process ``pid`` within ``timeout`` wall s (None
+    when no log says): rostest's log (the newest ``rostest-*.log`` of the log folder, or the
+    launch's ``ROS_LOG_FILENAME``), or roslaunch's in the run's folder."""
+    root = Path(rospkg.get_log_dir())
     logs = [Path(os.environ["ROS_LOG_FILENAME"])] if "ROS_LOG_FILENAME" in os.environ else []
-    folder = Path(rospkg.get_log_dir()) / str(rospy.get_param("/run_id", ""))
-    logs += sorted(folder.glob("roslaunch-*.log"))
-    pattern = re.compile(rf"\[{node}-\d+\] process has died \[pid \d+, exit code (-?\d+)")
-    finished = re.compile(rf"\[{node}-\d+\] process has finished cleanly")
+    logs += sorted(root.glob("rostest-*.log"), key=lambda p: p.stat().st_mtime)[-1:]
+    logs += sorted((root / str(rospy.get_param("/run_id", ""))).glob("roslaunch-*.log"))
+    died = re.compile(rf"\[{node}-\d+\] process has died \[pid {pid}, exit code (-?\d+)")
 
     def found():
         for log in logs:
             try:
-                text = log.read_text(errors="replace")
+                codes = died.findall(log.read_text(errors="replace"))
             except OSError:
                 continue
-            codes = pattern.findall(text)
             if codes:
                 return ("code", int(codes[-1]))
-            if finished.search(text):
-                return ("code", 0)
         return None
 
     got = _poll(found, timeout, 0.1)
