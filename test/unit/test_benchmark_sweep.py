@@ -150,3 +150,35 @@ def test_bench_runs_the_papers_experiment():
     assert fixed[0].tag == "order_3-0-1-2-4"
     ordered = sweep.longest_first(specs, bench.expected_wall)
     assert ordered[0].scenario == "s2_ten_pieces"
+
+
+def test_a_run_is_told_its_kit_and_caches_its_bytecode(tmp_path, monkeypatch):
+    # A simulated run's launch gets the scenario's kit as an argument (roslaunch need not start
+    # scripts/scenario_kit for it) and its Python processes one bytecode cache beside the runs.
+    from dual_arm_htn.benchmark import runs
+    from dual_arm_htn.sim import scenarios
+
+    monkeypatch.setenv("PYTHONDONTWRITEBYTECODE", "1")
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def enter(self):
+        seen["cmd"], seen["env"] = self.cmd, self.env
+        raise Stop
+
+    monkeypatch.setattr(runs.Launch, "__enter__", enter)
+    with pytest.raises(Stop):
+        runs.run_system("s2_ten_pieces", "F", 0, tmp_path / "run")
+    kit = scenarios.kit_text(scenarios.load("s2_ten_pieces", 0))
+    assert f"kit:={kit}" in seen["cmd"] and len(kit.split(",")) == 10
+    assert "PYTHONDONTWRITEBYTECODE" not in seen["env"]
+    assert seen["env"]["PYTHONPYCACHEPREFIX"] == str(tmp_path / ".pycache")
+    # A kit the user gives, or a real cell, is left alone.
+    with pytest.raises(Stop):
+        runs.run_system("s1_five_pieces", "F", 0, tmp_path / "run", args=[("kit", "circle")])
+    assert [a for a in seen["cmd"] if a.startswith("kit:=")] == ["kit:=circle"]
+    with pytest.raises(Stop):
+        runs.run_system("s1_five_pieces", "F", 0, tmp_path / "run", args=[("sim", "false")])
+    assert not [a for a in seen["cmd"] if a.startswith("kit:=")]

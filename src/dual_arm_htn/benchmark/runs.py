@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 from dual_arm_htn.ros.launching import free_port, ros_env, stop_launch
+from dual_arm_htn.sim import scenarios
 
 # The keys of a run's metrics line (metrics.json, as the referee finishes it), in its order.
 from dual_arm_htn.sim.referee import KEYS as METRIC_KEYS
@@ -159,6 +160,13 @@ class Launch:
         self.env = ros_env(self.port)
         self.env["ROS_HOME"] = str(self.out / "ros_home")
         self.env.pop("ROS_LOG_DIR", None)
+        # Every Python process of a run (roslaunch, five nodes) would otherwise compile the
+        # package's modules afresh at each start (PYTHONDONTWRITEBYTECODE keeps the source tree
+        # free of __pycache__; a quarter of a CPU second a node): their bytecode goes to one cache
+        # beside the runs instead, so a sweep compiles them once (Python writes each file
+        # atomically: runs side by side may share it).
+        self.env.pop("PYTHONDONTWRITEBYTECODE", None)
+        self.env.setdefault("PYTHONPYCACHEPREFIX", str(self.out.parent / ".pycache"))
         self.cmd = ["roslaunch", "-p", str(self.port), "--screen", "dual_arm_htn", launch]
         self.cmd += [f"{k}:={v}" for k, v in args]
         self.proc: Optional[subprocess.Popen] = None
@@ -262,6 +270,8 @@ def run_system(
         metrics_file.unlink()
     sim = dict(args).get("sim", "true") != "false"
     base = [("scenario", scenario), ("strategy", strategy), ("seed", str(seed)), ("out", str(out))]
+    if sim and "kit" not in dict(args):
+        base += _kit_arg(scenario, seed)
     t0 = time.monotonic()
     for _attempt in (0, 1):
         system = Launch(out, launch, base + list(args))
@@ -298,6 +308,17 @@ def run_system(
             f"{time.monotonic() - t0:.0f} s; see {out / 'roslaunch.log'}"
         )
     return record
+
+
+def _kit_arg(scenario: str, seed: int) -> List[Tuple[str, str]]:
+    """The scenario's kit as a launch argument (the sweep tells the robot which puzzle it faces,
+    as a user would), so that roslaunch need not run scripts/scenario_kit for it (a Python start
+    of half a second on every run's way up); none when the scenario cannot be read here (the
+    launch then says why)."""
+    try:
+        return [("kit", scenarios.kit_text(scenarios.load(scenario, seed)))]
+    except scenarios.ScenarioError:
+        return []
 
 
 def run(spec: RunSpec, root: Path, timeout: float = 900.0) -> dict:
