@@ -131,8 +131,11 @@ def _positive(name: str, value) -> float:
 def observers(out: Path) -> List[RunObserver]:
     """The run's observers (each hears every event of the run; see executive/observer.py): the
     step log times every step on the robot's clock (``<out>/steps.jsonl``); the RViz markers
-    (viz/markers)."""
-    return [StepLog(rospy.get_time, out / "steps.jsonl"), MarkerPublisher()]
+    (viz/markers; what they cost in ``<out>/markers.json``)."""
+    return [
+        StepLog(rospy.get_time, out / "steps.jsonl"),
+        MarkerPublisher(costs=out / "markers.json"),
+    ]
 
 
 def write_json(path: Path, data: dict) -> None:

@@ -30,6 +30,9 @@ class CavityMarkers:
     def __init__(self, puzzle: Puzzle):
         self.puzzle = puzzle
         self._made: Dict[Tuple[str, bool], List[Marker]] = {}
+        # shape -> (fill, outline) draped points, shared by the open and the filled markers (a
+        # converter writes the same points once).
+        self._draped: Dict[str, Tuple[np.ndarray, np.ndarray]] = {}
 
     def __call__(self, inserted: AbstractSet[str]) -> List[Marker]:
         """The markers of every cavity; ``inserted``: the shapes whose piece went in."""
@@ -51,15 +54,21 @@ class CavityMarkers:
             orientation=quat_tuple(cav.rotation),
             frame_locked=True,
         )
-        fill = mk.fan_triangles(poly, mk.cavity_subdivisions(poly, r))
-        ring = np.vstack([poly, poly[:1]])
+        if shape not in self._draped:
+            fill = mk.fan_triangles(poly, mk.cavity_subdivisions(poly, r))
+            ring = np.vstack([poly, poly[:1]])
+            self._draped[shape] = (
+                mk.drape(fill, cav, r, CAVITY_LIFT),
+                mk.drape(ring, cav, r, 2 * CAVITY_LIFT),
+            )
+        fill, ring = self._draped[shape]
         label = cav.position + cav.normal * 0.05
         return [
             Marker(
                 "cavity_fill",
                 i,
                 "triangles",
-                points=mk.drape(fill, cav, r, CAVITY_LIFT),
+                points=fill,
                 rgba=mk.rgba(rgb) if filled else CAVITY_OPEN_RGBA,
                 **pose,
             ),
@@ -67,7 +76,7 @@ class CavityMarkers:
                 "cavities",
                 i,
                 "line_strip",
-                points=mk.drape(ring, cav, r, 2 * CAVITY_LIFT),
+                points=ring,
                 scale=(0.003, 0.0, 0.0),
                 rgba=mk.rgba(mk.shade(rgb, 1.3)),
                 **pose,

@@ -80,9 +80,9 @@ def rgba(rgb: Sequence[float], alpha: float = 1.0) -> RGBA:
 
 def shade(rgb: Sequence[float], factor: float) -> Tuple[float, float, float]:
     """A darker (factor < 1) or lighter (factor > 1, towards white) version of a colour."""
-    c = np.asarray(rgb[:3], dtype=float)
-    out = c * factor if factor <= 1.0 else c + (1.0 - c) * (factor - 1.0)
-    return tuple(float(v) for v in np.clip(out, 0.0, 1.0))
+    f = float(factor)
+    out = (v * f if f <= 1.0 else v + (1.0 - v) * (f - 1.0) for v in map(float, rgb[:3]))
+    return tuple(min(1.0, max(0.0, v)) for v in out)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -153,4 +153,7 @@ def thin_indices(n: int, most: int) -> np.ndarray:
     """At most ``most`` indices of n points, evenly spread, the first and the last always kept."""
     if n <= most:
         return np.arange(n)
-    return np.unique(np.round(np.linspace(0, n - 1, max(2, most))).astype(int))
+    # Sorted already: dropping repeats needs no np.unique (whose first call imports numpy.ma,
+    # tens of milliseconds of the marker thread's CPU).
+    idx = np.round(np.linspace(0, n - 1, max(2, most))).astype(int)
+    return idx[np.concatenate(([True], np.diff(idx) > 0))]

@@ -39,6 +39,7 @@ from dual_arm_htn.viz import markers as mk
 from dual_arm_htn.viz.cavities import CavityMarkers
 from dual_arm_htn.viz.labels import label_levels
 from dual_arm_htn.viz.markers import TEXT_RGBA, WORLD, Marker
+from dual_arm_htn.wam import joint_names
 
 #: The frame the held piece rides in (the picker's tool frame, the URDF's link name).
 PICKER_TOOL = "picker_tool"
@@ -143,6 +144,7 @@ class RunScene:
         self._cavity_markers = CavityMarkers(self.puzzle)
         self._kept_pieces: Dict[tuple, List[Marker]] = {}
         self._kept_held: Tuple[tuple, List[Marker]] = ((), [])
+        self._best: Dict[str, Tuple[str, float, float]] = {}  # of the belief now, per blob
 
     # ---- what happens -----------------------------------------------------------------------------
     def _touch(self, *sections: str) -> None:
@@ -161,6 +163,7 @@ class RunScene:
                 "yaws": {str(s): float(y) for s, y in zip(shapes, yaws)},
             }
         self.belief = _belief(belief)
+        self._best = {}
         self.observed_at = float(_get(observation, "stamp", 0.0) or 0.0)
         if self.counters["pieces"] is None:
             self.counters["pieces"] = len(self.blobs)
@@ -245,8 +248,10 @@ class RunScene:
         b = self.belief
         if b is None or blob not in b.rows:
             return "", math.nan, math.nan
-        shape = str(b.best(blob))
-        return shape, b.p(blob, shape), b.entropy(blob)
+        if blob not in self._best:  # the belief changes only with an observation
+            shape = str(b.best(blob))
+            self._best[blob] = (shape, b.p(blob, shape), b.entropy(blob))
+        return self._best[blob]
 
     def _shape_of(self, blob: str) -> str:
         """The shape the plan handles the blob as, else the belief's best."""
@@ -267,7 +272,12 @@ class RunScene:
 
     def markers(self) -> List[Marker]:
         """Every marker of the picture now (unchanged sections: the same objects as last time)."""
-        out: List[Marker] = []
+        return [m for section in self.sections() for m in section]
+
+    def sections(self) -> List[List[Marker]]:
+        """The picture now as its sections' markers (pieces, held, cavities, plan, current step,
+        status): a section that did not change is the same list as last time."""
+        out: List[List[Marker]] = []
         for section, build in (
             ("pieces", self._pieces),
             ("held", self._held),
@@ -280,7 +290,7 @@ class RunScene:
             cached = self._built.get(section)
             if cached is None or cached[0] != v:
                 cached = self._built[section] = (v, build())
-            out.extend(cached[1])
+            out.append(cached[1])
         return out
 
     def _mesh(self, shape: str) -> Tuple[np.ndarray, np.ndarray]:
@@ -412,17 +422,14 @@ class RunScene:
             traj = getattr(seg, "trajectory", None)
             if seg.kind != "trajectory" or traj is None or not traj.points:
                 continue
-            names = list(traj.joint_names)
-            q = np.asarray([p.positions for p in traj.points], dtype=float)
-            keep = mk.thin_indices(len(q), PATH_POINTS)
+            column = {n: i for i, n in enumerate(traj.joint_names)}
+            # Only the points drawn are read (a trajectory has hundreds).
+            keep = mk.thin_indices(len(traj.points), PATH_POINTS)
+            q = np.asarray([traj.points[i].positions for i in keep], dtype=float)
             for arm in ARMS:
-                cols = [
-                    names.index(f"{arm}_joint_{j}")
-                    for j in range(1, 8)
-                    if f"{arm}_joint_{j}" in names
-                ]
+                cols = [column[n] for n in joint_names(arm) if n in column]
                 if len(cols) == 7 and np.ptp(q[:, cols], axis=0).max() > STILL:
-                    qs[arm].extend(q[keep][:, cols])
+                    qs[arm].extend(q[:, cols])
         paths = {
             arm: self.tool_positions(arm, np.asarray(q, dtype=float)) for arm, q in qs.items() if q
         }
