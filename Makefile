@@ -116,9 +116,9 @@ demo-world: build
 bench-sim: build
 	$(RUN) python3 -m dual_arm_htn.benchmark.sim --out $(OUT)/bench
 
-# What the RViz markers cost a step of the executive (a run's observer calls replayed, no ROS).
+# What the RViz markers cost the executive a step, in whole runs of the system (s1, F; RUNS of them).
 bench-markers: build
-	$(RUN) python3 -m dual_arm_htn.benchmark.markers --scenario s1_five_pieces
+	$(RUN) python3 -m dual_arm_htn.benchmark.markers --scenario s1_five_pieces --runs $(or $(RUNS),3)
 
 bench-motion: build
 	@# TRAC-IK (PyPI pytracik) is the benchmark's reference only, never needed by the tests.

@@ -1,118 +1,101 @@
-"""What the RViz markers cost the executive, without ROS: a run's observer calls replayed through
-:class:`~dual_arm_htn.ros.markers.MarkerPublisher` (every MarkerArray built, converted and
-serialised as for the wire), on strategy F's plans for a scenario's pieces made with the in-process
-geometry.
+"""What the RViz markers cost the executive in whole runs of the system: ``system.launch`` as
+``make bench`` runs it (every node on this machine's cores), strategy F on a scenario, the
+executive's marker publisher measuring itself (``<out>/markers.json``, see
+:class:`~dual_arm_htn.ros.markers.Costs`).
 
-The executive's thread pays only for queueing each call; the marker thread builds, converts and
-serialises. Both are measured per plan step (a step is ``step_started`` ... ``step_finished`` with
-its piece events). One JSON line last::
+Per executed plan step, in the executive's process: the CPU of the executive's thread queueing the
+observer calls, and the CPU of the marker thread (applying the events, building, converting and
+serialising the markers, publishing them); their sum is the figure to keep under 2 ms. Nothing
+subscribes to ``viz/markers`` here (as in ``make bench``): rospy then skips its own copy of the
+array, about a tenth of a millisecond a picture; the marker thread's work is the same with RViz
+watching (markers.test's client subscribes: the executive logs the same figures there).
 
-    python3 -m dual_arm_htn.benchmark.markers --scenario s1_five_pieces
+One JSON line last::
+
+    python3 -m dual_arm_htn.benchmark.markers --scenario s1_five_pieces --runs 3
 """
 
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import statistics
-from typing import List
+import tempfile
+import time
+from pathlib import Path
+from typing import List, Optional
 
-import numpy as np
+from dual_arm_htn.benchmark.runs import RunFailed, run_system
 
-from dual_arm_htn.config import load_puzzle
-from dual_arm_htn.htn import HtnConfig, Planner, State
-from dual_arm_htn.htn.local_geometry import LocalGeometry
-from dual_arm_htn.perception.book import Observation
-from dual_arm_htn.ros.markers import MarkerPublisher
-from dual_arm_htn.sim import scenarios
+#: Wall seconds the executive may take to write markers.json after the run's final record (it
+#: writes it before its last progress message, which the referee waits for: normally none).
+COSTS_WAIT = 5.0
 
 
-def _observation(scenario: str, seed: int, gone: List[str]) -> Observation:
-    """The scenario's pieces as blobs at their true poses, S sure of each (the cost does not
-    depend on how good the view is), without the ``gone`` ones."""
-    puzzle = load_puzzle()
-    pieces = [p for p in scenarios.load(scenario, seed).pieces if p.id not in gone]
-    cols = puzzle.shape_names
-    blobs, S = [], np.zeros((len(pieces), len(cols)))
-    for i, p in enumerate(pieces):
-        colour = puzzle.shapes[p.shape].colour
-        shapes = list(puzzle.shapes_of(colour))
-        blobs.append(
-            dict(
-                id=int(p.id),
-                colour=colour,
-                position=(p.x, p.y, 0.70),
-                yaw=p.yaw,
-                shapes=shapes,
-                yaws=[p.yaw] * len(shapes),
-            )
-        )
-        for s in shapes:
-            S[i, cols.index(s)] = 0.9 if s == p.shape else 0.2
-    return Observation(blobs, [p.id for p in pieces], cols, S)
+def read_costs(path: Path, timeout: float = COSTS_WAIT) -> Optional[dict]:
+    """The executive's markers.json, waiting for it up to ``timeout`` wall seconds; None if none."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            return json.loads(Path(path).read_text())
+        except (OSError, ValueError):
+            if time.monotonic() >= deadline:
+                return None
+            time.sleep(0.1)
+
+
+def summary(scenario: str, costs: List[dict], records: List[dict]) -> dict:
+    """The runs' costs in one record: per step the mean and the worst run of each figure."""
+
+    def stat(key: str) -> dict:
+        values = [c[key] for c in costs]
+        return {"mean": round(statistics.mean(values), 3), "max": round(max(values), 3)}
+
+    return {
+        "scenario": scenario,
+        "strategy": "F",
+        "runs": len(costs),
+        "solved": sum(bool(r.get("completed")) for r in records),
+        "steps": [c["steps"] for c in costs],
+        "publishes": [c["publishes"] for c in costs],
+        "cpu_ms_per_step": stat("cpu_ms_per_step"),
+        "marker_thread_cpu_ms_per_step": stat("marker_thread_cpu_ms_per_step"),
+        "executive_thread_cpu_ms_per_step": stat("executive_thread_cpu_ms_per_step"),
+        "executive_thread_us_per_call_mean": stat("executive_thread_us_per_call_mean"),
+        "executive_thread_us_per_call_max": stat("executive_thread_us_per_call_max"),
+        "marker_thread_cpu_ms_per_publish_max": stat("marker_thread_cpu_ms_per_publish_max"),
+        "each_run_cpu_ms_per_step": [c["cpu_ms_per_step"] for c in costs],
+    }
 
 
 def main(argv=None) -> int:
-    """Replay the run, print the costs as one JSON line."""
+    """Run the system ``--runs`` times, print each run's costs and the summary (one JSON line)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="s1_five_pieces")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument(
+        "--out", type=Path, default=None, help="runs' folder (default: a temporary one)"
+    )
+    ap.add_argument("--timeout", type=float, default=600.0, help="wall s a run may take")
     args = ap.parse_args(argv)
-    geometry = LocalGeometry()
-    planner = Planner(HtnConfig.load(), geometry)
-    sizes = []
-
-    def publish(arr) -> None:
-        buf = io.BytesIO()
-        arr.serialize(buf)
-        sizes.append(buf.tell())
-
-    markers = MarkerPublisher(now=lambda: 0.0, publish=publish)
-    per_step: List[float] = []
-    gone: List[str] = []
-    joints = {a: geometry.home[a] for a in ("picker", "catcher")}
-    while True:
-        obs = _observation(args.scenario, args.seed, gone)
-        if not obs.rows:
-            break
-        S = {"rows": obs.rows, "cols": obs.cols, "data": obs.S.ravel().tolist()}
-        markers.observed(obs, (obs.rows, obs.cols, obs.S))
-        state = State.from_observation(obs.blobs, S, joints)
-        plan = planner.plan_next(state, "F")
-        if not plan.success:
-            raise SystemExit(f"markers benchmark: no plan: {plan.error}")
-        markers.planned(plan)
-        markers.flush(10.0)
-        for i, step in enumerate(plan.steps):
-            before = markers.costs.callback_s
-            markers.step_started(plan, i)
-            if step.op == "pick":
-                markers.piece(step.piece, "picked")
-            if step.op == "examine":
-                markers.piece(step.piece, "examined")
-            if step.op == "insert":
-                markers.piece(step.piece, "inserted")
-            markers.step_finished(plan, i, True)
-            per_step.append(markers.costs.callback_s - before)
-            markers.flush(10.0)  # one step's picture at a time, as the robot's pace allows
-        joints = {a: plan.final_state.joints[a] for a in joints}
-        gone += plan.order
-    markers.finished({"completed": True})
-    markers.close()
-    c = markers.costs
-    result = {
-        "scenario": args.scenario,
-        "steps": len(per_step),
-        "executive_us_per_step_mean": round(statistics.mean(per_step) * 1e6, 1),
-        "executive_us_per_step_max": round(max(per_step) * 1e6, 1),
-        "marker_thread_cpu_ms_per_publish_mean": round(c.worker_s / max(1, c.publishes) * 1e3, 2),
-        "marker_thread_cpu_ms_per_publish_max": round(c.worker_max_s * 1e3, 2),
-        "marker_thread_cpu_ms_per_step": round(c.worker_s / max(1, len(per_step)) * 1e3, 2),
-        "publishes": c.publishes,
-        "array_kib_max": round(max(sizes) / 1024, 1),
-    }
-    print(json.dumps(result), flush=True)
+    if args.runs < 1:
+        ap.error("--runs must be at least 1")
+    root = args.out or Path(tempfile.mkdtemp(prefix="bench_markers_"))
+    costs, records = [], []
+    for i in range(args.runs):
+        out = root / f"{args.scenario}_F_{args.seed}_{i}"
+        (out / "markers.json").unlink(missing_ok=True)
+        try:
+            records.append(run_system(args.scenario, "F", args.seed, out, args.timeout))
+        except RunFailed as e:
+            raise SystemExit(f"markers benchmark: {e}") from None
+        c = read_costs(out / "markers.json")
+        if c is None:
+            raise SystemExit(f"markers benchmark: the executive wrote no {out / 'markers.json'}")
+        print(json.dumps({"run": i, **c}), flush=True)
+        costs.append(c)
+    print(json.dumps(summary(args.scenario, costs, records)), flush=True)
     return 0
 
 
