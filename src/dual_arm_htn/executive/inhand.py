@@ -33,7 +33,7 @@ correction and is inserted with it).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Optional, Sequence, Tuple
 
 import numpy as np
@@ -43,6 +43,7 @@ from dual_arm_htn.perception.close_view import wrap_period
 from dual_arm_htn.perception.xor import symmetry_period
 from dual_arm_htn.profiles import trapezoidal_profile
 from dual_arm_htn.transforms import yaw_of_quat
+from dual_arm_htn.wam import WAM_LIMITS, joint_limits
 
 #: The joint whose axis is the picker's tool z axis (the TCP lies on it).
 WRIST_JOINT = "picker_joint_7"
@@ -64,9 +65,12 @@ class InHandParams:
 
     min_deg: float = 2.0
     max_deg: float = 35.0
-    joint_limit: float = 3.0
-    max_velocity: float = 1.0
-    max_acceleration: float = 1.0
+    # The WAM's own limits of picker_joint_7 (wam.py, config/joint_limits.yaml).
+    joint_limit: float = field(default_factory=lambda: min(-WAM_LIMITS[6][0], WAM_LIMITS[6][1]))
+    max_velocity: float = field(default_factory=lambda: joint_limits()["picker_joint_7"].velocity)
+    max_acceleration: float = field(
+        default_factory=lambda: joint_limits()["picker_joint_7"].acceleration
+    )
 
 
 @dataclass(frozen=True)

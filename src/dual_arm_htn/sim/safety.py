@@ -23,8 +23,8 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from dual_arm_htn.config import ARMS, load_yaml
-from dual_arm_htn.wam import WAM_LIMITS, joint_names
+from dual_arm_htn.config import ARMS
+from dual_arm_htn.wam import WAM_LIMITS, joint_limits, joint_names
 
 #: Strategies whose every release must be right (§VI: A and B do not reason about perception).
 CAREFUL_STRATEGIES = ("C", "D", "E", "F")
@@ -78,17 +78,13 @@ class Margins:
 
 def load_limits() -> JointLimits:
     """Both arms' limits: positions from :data:`WAM_LIMITS`, velocity and acceleration from
-    ``config/joint_limits.yaml`` (MoveIt's layout; a joint without a limit there is unlimited)."""
-    table = load_yaml("joint_limits.yaml")["joint_limits"]
+    :func:`~dual_arm_htn.wam.joint_limits` (config/joint_limits.yaml, which the planner reads)."""
+    limits = joint_limits()
     lower, upper, vel, acc = {}, {}, {}, {}
     for arm in ARMS:
         for name, (lo, hi) in zip(joint_names(arm), WAM_LIMITS):
             lower[name], upper[name] = float(lo), float(hi)
-            spec = table.get(name, {})
-            vel[name] = float(spec["max_velocity"]) if spec.get("has_velocity_limits") else np.inf
-            acc[name] = (
-                float(spec["max_acceleration"]) if spec.get("has_acceleration_limits") else np.inf
-            )
+            vel[name], acc[name] = limits[name]
     return JointLimits(lower, upper, vel, acc)
 
 

@@ -12,7 +12,7 @@ import math
 from typing import List, Sequence
 
 from dual_arm_htn.config import load_world
-from dual_arm_htn.wam import WAM_DH, WAM_EFFORT, WAM_LIMITS, WAM_VELOCITY
+from dual_arm_htn.wam import WAM_DH, WAM_EFFORT, WAM_LIMITS, joint_limits
 
 #: Masses of the simulated links 1..7 (kg).
 LINK_MASS = (8.0, 4.0, 3.5, 2.0, 1.2, 0.8, 0.4)
@@ -119,7 +119,8 @@ def _arm(arm: str, cfg: dict, world: dict) -> List[str]:
         out.append(
             f'  <joint name="{arm}_joint_{i}" type="revolute"><parent link="{prev}"/>'
             f'<child link="{link}"/>{_origin(xyz, rpy)}<axis xyz="0 0 1"/>'
-            f'<limit lower="{_f(lo)}" upper="{_f(hi)}" velocity="{_f(WAM_VELOCITY)}" '
+            f'<limit lower="{_f(lo)}" upper="{_f(hi)}" '
+            f'velocity="{_f(joint_limits()[f"{arm}_joint_{i}"].velocity)}" '
             f'effort="{_f(WAM_EFFORT[i - 1])}"/><dynamics damping="0.5"/></joint>'
         )
         prev = link
