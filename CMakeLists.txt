@@ -26,7 +26,7 @@ add_message_files(FILES
   Blob.msg LabeledMatrix.msg PieceState.msg PlanStep.msg Progress.msg SceneObject.msg)
 add_service_files(FILES
   CheckState.srv ComputeIK.srv Examine.srv HtnPlan.srv Observe.srv
-  PlanCartesian.srv PlanMotion.srv ResetSim.srv UpdateScene.srv WorldState.srv
+  PerturbSim.srv PlanCartesian.srv PlanMotion.srv ResetSim.srv UpdateScene.srv WorldState.srv
   RestoreTracks.srv)
 generate_messages(DEPENDENCIES geometry_msgs trajectory_msgs)
 

@@ -531,3 +531,37 @@ def test_without_a_prediction_both_arms_go_home_to_look():
     moves = _clearings(w)
     assert moves and all(np.allclose(t.end, HOME["picker"] + HOME["catcher"]) for t in moves)
     assert any("arms home to clear the camera's view" in e[2] for e in events)
+
+
+# A piece taken away behind the robot's back: noticed missing from a view from home, the run goes
+# on without it and the record says so (vanished; completed when every other piece went in).
+class TakenAwayWorld(FakeWorld):
+    """Once the first piece is in, someone takes ``gone`` off the table."""
+
+    def __init__(self, gone="2", **kw):
+        super().__init__(**kw)
+        self.gone = gone
+
+    def gripper(self, command):
+        out = super().gripper(command)
+        if self.inserted and self.gone in self.on_table and self.gone != self.target:
+            self.on_table.remove(self.gone)
+        return out
+
+
+def test_a_piece_taken_away_is_left_out_and_the_run_completes():
+    w = TakenAwayWorld()
+    res, w, events = _run("D", examine=True, world=w, geometry=FakeGeometry())
+    m = res.metrics
+    assert res.solved, res.reason
+    assert m.completed and m.error == ""
+    assert m.vanished == ["2"] and m.pieces == 3 and m.inserted == 2
+    assert sorted(w.inserted) == ["0", "1"] and w.mistakes == 0
+    assert m.as_dict()["vanished"] == ["2"]
+    assert any(piece == "2" and "gone from the table" in msg for _, piece, msg in events), events
+    assert "gone from the table" in res.reason
+
+
+def test_nothing_vanishes_in_an_undisturbed_run():
+    res, _, _ = _run("D", examine=True)
+    assert res.solved and res.metrics.vanished == []

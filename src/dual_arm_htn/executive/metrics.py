@@ -32,6 +32,9 @@ class Metrics:
     mistakes: Optional[int] = None
     inserted: int = 0
     pieces: int = 0
+    #: blob ids of pieces gone from the table while nobody handled them (someone took them away):
+    #: ``completed`` is then true when every other piece went in.
+    vanished: List[str] = field(default_factory=list)
     completed: bool = False
     error: str = ""
     wall_s: float = 0.0
@@ -54,6 +57,7 @@ class Metrics:
             "mistakes": self.mistakes,
             "inserted": self.inserted,
             "pieces": self.pieces,
+            "vanished": list(self.vanished),
             "completed": self.completed,
             "error": self.error,
             "wall_s": round(self.wall_s, 2),

@@ -141,10 +141,13 @@ class Executive:
                 blobs, S = book.similarity(obs, holding)
                 self._notify("observed", obs, (S["rows"], S["cols"], _matrix(S)))
             if not S["rows"]:
-                result.solved = m.inserted == m.pieces
+                # A piece someone took away is not the robot's to insert (Metrics.vanished).
+                result.solved = m.inserted == m.pieces - len(m.vanished)
                 result.reason = (
                     "every piece inserted" if result.solved else "no piece left that fits"
                 )
+                if result.solved and m.vanished:
+                    result.reason += f" but {', '.join(m.vanished)}, gone from the table"
                 break
             at = {"picker": ("close-look",)} if holding is not None else None
             try:
@@ -220,24 +223,38 @@ class Executive:
         self._settle(obs, m, book)
         # First only the arms predicted to hide where the missing pieces were, only as far as
         # uncovers them; then, if pieces are still missing, both arms home.
-        for spots in (self._missing_spots(obs), ()):
-            if len(obs.rows) >= m.pieces - m.inserted:
+        for spots in (self._missing_spots(obs, m), ()):
+            if len(obs.rows) >= m.pieces - m.inserted - len(m.vanished):
                 break
             moved = self._clear_view(m, obs, book, strategy, spots)
             if moved:
                 obs = self.perception.observe()
             if moved or self._at_home():
                 self._settle(obs, m, book, in_view=self._at_home())
+        self._note_vanished(obs, m)
         self._watch.saw((blob_id(b), _position(b)) for b in obs.blobs)
         return obs
 
-    def _missing_spots(self, obs: Observation) -> list:
-        """Where the pieces not seen now were last seen (the pieces known to be in excepted)."""
+    def _note_vanished(self, obs: Observation, m: Metrics) -> None:
+        """Fewer pieces than there must be in a view from home (no arm hides one), none of them
+        released: someone took them away. The run goes on without them (as many of the missing
+        blobs as the count lacks: a piece moved far has a new id, and its old one is missing
+        too)."""
+        short = m.pieces - m.inserted - len(m.vanished) - len(obs.rows)
+        if short <= 0 or not self._at_home() or self._watch.pending or self._watch.provisional:
+            return
+        for blob in self._missing_spots(obs, m, blobs=True)[:short]:
+            m.vanished.append(blob)
+            self._progress("observe", blob, f"piece {blob} is gone from the table: not inserted", m)
+
+    def _missing_spots(self, obs: Observation, m: Metrics, blobs: bool = False) -> list:
+        """Where the pieces not seen now were last seen (the pieces known to be in, or gone,
+        excepted); with ``blobs``, their ids."""
         rows = set(obs.rows)
         return [
-            xyz
+            blob if blobs else xyz
             for blob, xyz in self._watch.seen_at.items()
-            if blob not in rows and blob not in self._inserted
+            if blob not in rows and blob not in self._inserted and blob not in m.vanished
         ]
 
     def _confirm_from_home(self, m: Metrics, book: BeliefBook, strategy: str) -> Observation:
@@ -293,7 +310,11 @@ class Executive:
                 self._notify("piece", blob, "inserted")
                 hidden = " (its spot is hidden: it is looked for again)" if verdict == "in?" else ""
                 self._progress(
-                    "done" if m.inserted == m.pieces and verdict == "in" else "execute",
+                    (
+                        "done"
+                        if m.inserted == m.pieces - len(m.vanished) and verdict == "in"
+                        else "execute"
+                    ),
                     blob,
                     f"piece {blob} went in as {shape} ({m.inserted}/{m.pieces}){hidden}",
                     m,

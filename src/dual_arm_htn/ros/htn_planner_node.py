@@ -103,6 +103,7 @@ class HtnPlannerNode:
         self._joints: Dict[str, Optional[List[float]]] = {a: None for a in ARMS}
         self._all_joints = threading.Event()  # set once every arm's joint states came in
         self._last_obs = None
+        self._last_kit: Optional[List[str]] = None  # the kit when the last observation was made
         self._lock = threading.Lock()
         rospy.Subscriber("joint_states", JointState, self._on_joints, queue_size=1)
 
@@ -128,12 +129,14 @@ class HtnPlannerNode:
             return resp
         try:
             # The kit bounds S's columns, as in the executive (BeliefBook).
-            book = BeliefBook(in_play=read_kit(self.shapes))
+            kit = read_kit(self.shapes)
+            book = BeliefBook(in_play=kit)
         except ConfigError as e:
             resp.success, resp.error = False, str(e)
             return resp
         with self._lock:
-            if req.observe or self._last_obs is None:
+            # Another kit is another puzzle (a sim/reset): the last observation is of the old one.
+            if req.observe or self._last_obs is None or kit != self._last_kit:
                 try:
                     obs = self.observe()
                 except CallError as e:
@@ -142,7 +145,7 @@ class HtnPlannerNode:
                 if not obs.success:
                     resp.success, resp.error = False, f"perception/observe: {obs.error}"
                     return resp
-                self._last_obs = obs
+                self._last_obs, self._last_kit = obs, kit
             obs = self._last_obs
             n, m = len(obs.S.rows), len(obs.S.cols)
             seen = Observation(

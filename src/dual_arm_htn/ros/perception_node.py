@@ -7,7 +7,9 @@ camera pose from TF (``world`` -> the colour image's frame_id, ``kinect_rgb_opti
 names none) or, if TF has none, from config/world.yaml. Provides ``perception/observe``
 (Observe.srv), ``perception/examine`` (Examine.srv, its ``yaw`` the perception's own reading of the
 close view), ``perception/restore_tracks`` (RestoreTracks.srv: a client gives a restarted node the
-blob ids of the run) and publishes ``perception/debug_image`` (rgb8, latched).
+blob ids of the run), ``perception/reset`` (std_srvs/Trigger: forget the tracked blobs, for another
+puzzle on the table; the simulator's ``sim/reset`` calls it) and publishes ``perception/debug_image``
+(rgb8, latched).
 
 Every request waits (wall-clock timeout ``~image_timeout``) for an RGB and a depth image stamped at or
 after the sim time of the request, so that an observation never describes the world before the last
@@ -25,6 +27,7 @@ import rospy
 import tf2_ros
 from geometry_msgs.msg import Point
 from sensor_msgs.msg import CameraInfo, Image
+from std_srvs.srv import Trigger, TriggerResponse
 
 from dual_arm_htn.config import ConfigError, load_puzzle, load_world
 from dual_arm_htn.msg import Blob, LabeledMatrix
@@ -128,7 +131,11 @@ class PerceptionNode:
         self.restore_srv = rospy.Service(
             "perception/restore_tracks", RestoreTracks, self.restore_tracks
         )
-        rospy.loginfo("perception: ready (services perception/observe, perception/examine)")
+        self.reset_srv = rospy.Service("perception/reset", Trigger, self.reset)
+        rospy.loginfo(
+            "perception: ready (services perception/observe, perception/examine,"
+            " perception/restore_tracks, perception/reset)"
+        )
 
     # --------------------------------------------------------------- inputs
     def _on_rgb(self, msg: Image) -> None:
@@ -255,6 +262,13 @@ class PerceptionNode:
             res.error = f"observe: {e}"
             rospy.logwarn(f"perception: {res.error}")
         return res
+
+    def reset(self, _req) -> TriggerResponse:
+        """perception/reset: forget every tracked blob (another puzzle is on the table: blob ids
+        restart, no old piece is kept as out of view)."""
+        with self._busy:
+            self.perceiver.reset()
+        return TriggerResponse(success=True, message="perception: every tracked blob forgotten")
 
     def examine(self, req) -> ExamineResponse:
         """perception/examine: close look at the blob held at the close-look pose."""

@@ -13,8 +13,10 @@ latched, published only when simulated time has advanced); actions
 (control_msgs/FollowJointTrajectory), ``picker/gripper_controller/gripper_cmd``
 (control_msgs/GripperCommand); latched ``kinect/rgb/image_raw`` (rgb8), ``kinect/depth/image_raw``
 (32FC1, m), ``kinect/rgb/camera_info``, rendered after every reset and whenever the robot comes to
-rest; simulation-only services ``sim/reset`` and ``sim/world_state`` (ground truth, for tests and
-metrics). The robot is the ``robot_description`` parameter. It publishes no TF:
+rest; simulation-only services ``sim/reset`` (which then calls ``driver/on_reset``'s services, e.g.
+``perception/reset``, as the user who puts another puzzle on the table tells the robot) and
+``sim/world_state`` (ground truth, for tests and metrics) and ``sim/perturb`` (someone moves, turns
+or takes away a piece: :mod:`dual_arm_htn.sim.perturb`, for tests). The robot is the ``robot_description`` parameter. It publishes no TF:
 robot_state_publisher does, from ``robot_description`` and ``joint_states``.
 
 ``/clock`` is 1 s plus the simulated seconds since start-up, so it never runs backwards across resets
@@ -32,21 +34,32 @@ import warnings
 import weakref
 from typing import Callable, Dict, Optional
 
+import rosgraph
 import rospy
 from rosgraph_msgs.msg import Clock
 from rospy.impl import simtime
 from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_srvs.srv import Trigger
 
 from dual_arm_htn.config import ARMS
 from dual_arm_htn.msg import PieceState
 from dual_arm_htn.ros import sim_conversions as conv
+from dual_arm_htn.ros.calls import CallError, Service
 from dual_arm_htn.ros.sim_controllers import controllers
 from dual_arm_htn.sim import scenarios as scen
 from dual_arm_htn.sim.gripper import GripperResult
 from dual_arm_htn.sim.params import SimError, load_sim_params
+from dual_arm_htn.sim.perturb import perturb
 from dual_arm_htn.sim.scenarios import ScenarioError
 from dual_arm_htn.sim.world import World
-from dual_arm_htn.srv import ResetSim, ResetSimResponse, WorldState, WorldStateResponse
+from dual_arm_htn.srv import (
+    PerturbSim,
+    PerturbSimResponse,
+    ResetSim,
+    ResetSimResponse,
+    WorldState,
+    WorldStateResponse,
+)
 
 CAMERA_FRAME = "kinect_rgb_optical_frame"
 #: /clock at start-up (s): some ROS code treats time 0 as "not initialised".
@@ -126,6 +139,12 @@ class DriverParams:
         self.send_timeout = float(d["send_timeout"])
         self.frame_delay = float(d["frame_delay"])
         self.realtime_factor = float(d["realtime_factor"])
+        self.on_reset = d["on_reset"] or []
+        if not isinstance(self.on_reset, list) or not all(
+            isinstance(n, str) for n in self.on_reset
+        ):
+            raise SimError(f"~driver/on_reset must be a list of service names, got {self.on_reset}")
+        self.service_call_timeout = float(d["service_call_timeout"])
         if not (math.isfinite(self.realtime_factor) and self.realtime_factor >= 0):
             raise SimError(f"~driver/realtime_factor must be >= 0, got {self.realtime_factor}")
         for name in (
@@ -135,6 +154,7 @@ class DriverParams:
             "service_timeout",
             "send_timeout",
             "frame_delay",
+            "service_call_timeout",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -184,6 +204,7 @@ class WamDriver:
         self.services = [
             rospy.Service("sim/reset", ResetSim, self._on_reset),
             rospy.Service("sim/world_state", WorldState, self._on_world_state),
+            rospy.Service("sim/perturb", PerturbSim, self._on_perturb),
         ]
         self._servers = [c.server for c in self.controllers.values()]
         self._steps = 0
@@ -404,7 +425,42 @@ class WamDriver:
         job = self._run(work)
         if job.error is not None:
             return ResetSimResponse(success=False, error=job.error, pieces=[])
+        told = self._tell_reset()
+        if told:
+            return ResetSimResponse(success=False, error=told, pieces=list(job.result))
         return ResetSimResponse(success=True, error="", pieces=list(job.result))
+
+    def _tell_reset(self) -> str:
+        """Call the ``driver/on_reset`` services that are advertised (the new puzzle is on the
+        table): "" when every one answered, else what failed (the world is reset either way)."""
+        master = rosgraph.Master(rospy.get_name())
+        failed = []
+        for name in self.params.on_reset:
+            resolved = rospy.resolve_name(name)
+            try:
+                master.lookupService(resolved)
+            except (rosgraph.MasterError, OSError):
+                continue  # nobody offers it: nobody to tell
+            try:
+                answer = Service(resolved, Trigger, self.params.service_call_timeout)()
+                if not answer.success:
+                    failed.append(f"{resolved}: {answer.message}")
+            except CallError as e:
+                failed.append(str(e))
+        if failed:
+            return "the world was reset, but " + "; ".join(failed)
+        return ""
+
+    def _on_perturb(self, req) -> PerturbSimResponse:
+        """Someone changes the world behind the robot's back (between two physics steps, also
+        while an arm moves: the next frame at rest shows it)."""
+        job = self._run(
+            lambda: perturb(self.world, req.piece, req.action, req.dx, req.dy, req.dyaw)
+        )
+        if job.error is not None:
+            return PerturbSimResponse(success=False, error=job.error, done="")
+        rospy.loginfo("wam_driver: sim/perturb: %s", job.result)
+        return PerturbSimResponse(success=True, error="", done=job.result)
 
     def _on_world_state(self, _req) -> WorldStateResponse:
         job = self._run(self.world.world_state, render=False)
@@ -431,6 +487,7 @@ class WamDriver:
             mistakes=st["mistakes"],
             sim_time=st["sim_time"],
             scenario=st["scenario"],
+            removed=st["removed"],
         )
 
 

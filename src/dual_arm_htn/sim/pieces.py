@@ -58,6 +58,8 @@ class Pieces:
         self._pp = params["pieces"]
         self._margin = float(params["physics"]["freeze_margin"])
         self.items: Dict[str, Piece] = {}
+        #: ids of the pieces taken away since the last layout (:meth:`take_away`).
+        self.removed: List[str] = []
         self._make_shapes()
 
     def _make_shapes(self) -> None:
@@ -86,6 +88,7 @@ class Pieces:
             if not piece.inserted:
                 self._p.removeBody(piece.body)
         self.items.clear()
+        self.removed.clear()
 
     def spawn(self, placements, top_z: float) -> None:
         """Add the pieces of a layout (:class:`~dual_arm_htn.sim.scenarios.Placement` list) on the
@@ -189,6 +192,18 @@ class Pieces:
         if piece.static:
             self._p.changeDynamics(piece.body, -1, mass=self.shape_ids[piece.shape][1])
             piece.static = False
+
+    def take_away(self, piece_id: str) -> None:
+        """Someone takes the piece off the table: it leaves the layout (:attr:`removed` names it)."""
+        piece = self.items.pop(piece_id)
+        self._p.removeBody(piece.body)
+        self.removed.append(piece_id)
+
+    def touches_robot(self, piece_id: str) -> bool:
+        """Whether the piece's body touches a moving part of the robot (within 1 mm); the fixed
+        set-up (the base part, -1: the table among it) does not count."""
+        body = self.get(piece_id).body
+        return any(c[3] >= 0 for c in self._p.getClosestPoints(self.robot.id, body, 0.001))
 
     def remove(self, piece: Piece, where: Tuple[np.ndarray, np.ndarray]) -> None:
         """The piece leaves the world (inserted at the pose ``where``)."""

@@ -210,8 +210,10 @@ class World:
 
     def world_state(self) -> dict:
         """Ground truth (tests and metrics only): pieces (id, shape, colour, position, quaternion,
-        inserted, held), held id, inserted count, mistakes, sim time, scenario name."""
+        inserted, held), held id, inserted count, mistakes, sim time, scenario name, the ids of
+        the pieces taken away (:mod:`~dual_arm_htn.sim.perturb`)."""
         return {
+            "removed": list(self.piece_set.removed),
             "pieces": self.piece_set.state(self.held),
             "held": self.held,
             "inserted": sum(p.inserted for p in self.pieces.values()),
