@@ -144,8 +144,11 @@ bench-table: bench
 # once: out/soak/results.jsonl, one JSON line last (runs, completed, mistakes, collisions,
 # limit_violations, crashes, median_total_s). Not part of make test.
 SOAK_RUNS ?= D=20,F=50
+# Wall seconds before a run is stopped and counted as a crash (a 10-piece D run takes ~70 s alone).
+SOAK_TIMEOUT ?= 600
 soak: build
-	$(RUN) python3 -m dual_arm_htn.benchmark.soak --out $(OUT)/soak --jobs $(JOBS) --runs $(SOAK_RUNS)
+	$(RUN) python3 -m dual_arm_htn.benchmark.soak --out $(OUT)/soak --jobs $(JOBS) --runs $(SOAK_RUNS) \
+	  --timeout $(SOAK_TIMEOUT)
 
 # One Dask worker on this machine for make bench SCHEDULER=...: JOBS runs at once, each run in its
 # own ROS master on loopback here. Needs this repository built here; the scheduler: dask scheduler.
