@@ -78,7 +78,7 @@ class Fault(unittest.TestCase):
         cls.when = rospy.get_param("~when")
         cls.out = Path(rospy.get_param("~out"))
         cls.lock = threading.Lock()
-        cls.events, cls.logs, cls.active, cls.results = [], [], {}, {}
+        cls.events, cls.logs, cls.active, cls.results, cls.status = [], [], {}, {}, {}
         cls.end = None
         rospy.Subscriber("htn/progress", Progress, cls._on_progress, queue_size=100)
         rospy.Subscriber("/rosout", Log, cls._on_log, queue_size=200)
@@ -117,6 +117,7 @@ class Fault(unittest.TestCase):
         with cls.lock:
             for s in msg.status_list:
                 cls.active[s.goal_id.id] = s.status == GoalStatus.ACTIVE
+                cls.status[s.goal_id.id] = s.status
 
     @classmethod
     def _on_result(cls, msg):
@@ -227,9 +228,16 @@ class Fault(unittest.TestCase):
         else:
             # The trajectories under way when the node died ran to their end.
             self.assertTrue(self.killed_goals, "no trajectory was under way at the kill")
+            # Its result, or the status the server keeps for a while after it (a result sent
+            # before this client's connection to the result topic was up is not heard).
             with self.lock:
-                got = [self.results.get(g) for g in self.killed_goals]
-            self.assertTrue(all(r is not None and r[1] == 0 for r in got), got)
+                got = [(self.results.get(g), self.status.get(g)) for g in self.killed_goals]
+            ok = [
+                (r is not None and r[0] == GoalStatus.SUCCEEDED and r[1] == 0)
+                or (r is None and st == GoalStatus.SUCCEEDED)
+                for r, st in got
+            ]
+            self.assertTrue(all(ok), f"(result, last status) of the goals under way: {got}")
         ws = rospy.ServiceProxy("sim/world_state", WorldState)()
         self.assertTrue(ws.success, ws.error)
         self.assertEqual(ws.mistakes, 0)
