@@ -84,6 +84,9 @@ class Referee:
         self._lock = threading.Lock()
         self._joints: Dict[str, np.ndarray] = {}
         self._final: Optional[Progress] = None
+        #: Set with the last progress message: the wait for the end wakes at once, not at the
+        #: next liveness check (half a second of every run's end).
+        self._ended = threading.Event()
         #: Progress messages heard, and how many of them the last ground truth read is after.
         self._heard = 0
         self._read_at = 0
@@ -146,6 +149,7 @@ class Referee:
             self._heard += 1
             if msg.phase in referee.FINAL_PHASES:
                 self._final = msg
+                self._ended.set()
 
     def read_truth(self) -> None:
         """Read the ground truth once after each new progress message (between the run's steps),
@@ -202,7 +206,7 @@ class Referee:
                 time.sleep(self.params.liveness_period)
                 with self._lock:
                     return self._final is None
-            time.sleep(self.params.liveness_period)
+            self._ended.wait(self.params.liveness_period)
         return True
 
     def finish(self, died: bool) -> dict:
