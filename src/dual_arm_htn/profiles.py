@@ -2,7 +2,8 @@
 one home of the rest-to-rest trapezoid on the Python side (on a straight joint line the C++ motion
 planner's ``trajectory.cpp`` gives the same profile; it also slows down at a path's corners).
 
-- :func:`trapezoid_time`: the duration alone;
+- :func:`trapezoid_time`: the duration alone; :func:`joint_move_time` of a joint-space move (its
+  slowest joint's);
 - :func:`trapezoidal_profile`: samples ``(t, s, v)`` of the path parameter (the simulation's
   reference joint moves, the executive's wrist turn);
 - :func:`time_path`: samples ``(t, q, qd)`` of a piecewise-linear joint path timed along its
@@ -33,6 +34,19 @@ def trapezoid_time(distance: float, vmax: float = 1.0, amax: float = 1.0) -> flo
     """Minimum time (s) to move ``|distance|`` from rest to rest under the speed and acceleration
     limits."""
     return _shape(abs(distance), vmax, amax)[2]
+
+
+def joint_move_time(
+    q0: Sequence[float], q1: Sequence[float], vmax: float = 1.0, amax: float = 1.0
+) -> float:
+    """Minimum time (s) of a rest-to-rest joint move from ``q0`` to ``q1``, each joint within the
+    limits on its own: the slowest joint's :func:`trapezoid_time` (a straight joint line, every joint
+    scaled to the slowest, takes exactly that).
+
+    >>> round(joint_move_time((0.0, 0.0), (0.25, 3.0)), 3)
+    4.0
+    """
+    return max((trapezoid_time(b - a, vmax, amax) for a, b in zip(q0, q1)), default=0.0)
 
 
 def _samples(

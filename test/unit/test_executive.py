@@ -565,3 +565,25 @@ def test_a_piece_taken_away_is_left_out_and_the_run_completes():
 def test_nothing_vanishes_in_an_undisturbed_run():
     res, _, _ = _run("D", examine=True)
     assert res.solved and res.metrics.vanished == []
+
+
+def test_the_step_log_compares_each_motion_with_the_fastest_move_between_its_ends():
+    from dual_arm_htn.executive.step_log import StepLog
+    from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
+
+    pts = (
+        TrajectoryPoint((0.0, 0.0), (0.0, 0.0), 0.0),
+        TrajectoryPoint((0.5, 1.5), (0.0, 0.0), 2.5),
+        TrajectoryPoint((0.25, 3.0), (0.0, 0.0), 5.0),
+    )
+    seg = Segment("trajectory", "picker", trajectory=Trajectory(("a", "b"), pts), duration=5.0)
+    step = Step("move_j_one", ("picker", "home"), "picker", 5.0, segments=[seg])
+    plan = Plan(True, steps=[step], order=[])
+    clock = iter([0.0, 5.0]).__next__
+    log = StepLog(clock)
+    log.step_started(plan, 0)
+    log.step_finished(plan, 0, True)
+    # The slowest joint moves 3 rad: 1 s up to 1 rad/s, 2 s at it, 1 s down (joint_limits.yaml).
+    assert log.records[-1]["motions"] == [
+        {"arms": "picker", "points": 3, "duration": 5.0, "bound": 4.0}
+    ]

@@ -5,7 +5,10 @@ Each record has ``event`` and ``t`` (the robot's clock, simulated s):
 
 - ``{"event": "step", "op", "args", "arms", "piece", "plan", "expected", "executed", "t0", "ok"}``
   for every step run (``expected`` the planner's cost, ``executed`` the clock's advance while the
-  step ran, both in s; ``plan`` the number of the plan it belongs to);
+  step ran, both in s; ``plan`` the number of the plan it belongs to), with ``motions``: per joint
+  trajectory of the step its ``arms``, ``points``, ``duration`` and ``bound`` (the time-optimal
+  rest-to-rest time between its end points under the joint limits: how far the timing and the
+  path's detours are from the fastest move between the same two configurations);
 - ``{"event": "planned", "plan", "order", "expected"}`` for every plan;
 - ``{"event": "observed"}``, ``{"event": "piece", "piece", "what"}`` and ``{"event": "finished"}``.
 
@@ -29,7 +32,9 @@ import json
 from pathlib import Path
 from typing import Callable, Dict, Iterable, List, Optional
 
+from dual_arm_htn import wam
 from dual_arm_htn.executive.observer import RunObserver
+from dual_arm_htn.profiles import joint_move_time
 
 
 class StepLog(RunObserver):
@@ -83,6 +88,7 @@ class StepLog(RunObserver):
                 "expected": round(float(step.cost), 4),
                 "executed": round(t1 - t0, 4),
                 "ok": bool(ok),
+                "motions": [_motion(seg) for seg in step.segments if seg.trajectory is not None],
             }
         )
 
@@ -96,6 +102,30 @@ class StepLog(RunObserver):
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self.path.write_text("".join(json.dumps(r) + "\n" for r in self.records))
+
+
+def joint_limits() -> tuple:
+    """The smallest velocity (rad/s) and acceleration (rad/s^2) limit over the WAM's joints
+    (:func:`dual_arm_htn.wam.joint_limits`: every joint has the same two)."""
+    limits = wam.joint_limits().values()
+    return min(j.velocity for j in limits), min(j.acceleration for j in limits)
+
+
+def rest_to_rest_bound(q0, q1) -> float:
+    """The least time (s) in which every joint goes from ``q0`` to ``q1`` from rest to rest within
+    the limits of :func:`joint_limits` (:func:`~dual_arm_htn.profiles.joint_move_time`)."""
+    return joint_move_time(q0, q1, *joint_limits())
+
+
+def _motion(seg) -> dict:
+    """A joint trajectory segment in brief: its arms, points, duration and rest-to-rest bound."""
+    traj = seg.trajectory
+    return {
+        "arms": seg.arms,
+        "points": len(traj.points),
+        "duration": round(float(traj.duration), 4),
+        "bound": round(rest_to_rest_bound(traj.start, traj.end), 4) if traj.points else 0.0,
+    }
 
 
 def _plain(value):
