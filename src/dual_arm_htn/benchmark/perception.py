@@ -1,21 +1,30 @@
 """Benchmark of the perception on the simulated Kinect (no ROS): over seeded 10-piece layouts (the
 pieces of s2_ten_pieces, placed by the scenario generator), the table-view and close-look accuracy
-(argmax of P's row = the true shape), the position error of the blobs and the processing times.
+(argmax of P's row = the true shape), the position error of the blobs, the table view's yaw error
+and the processing times.
 
 Prints one JSON line last::
 
     {"table_view_accuracy", "close_look_accuracy", "position_error_mm", "observe_ms", "examine_ms",
-     ...}
+     "yaw_error_deg": {"median", "p90", "max", "within_tolerance", "within_2std", "n"},
+     "yaw_error_by_shape": {shape: {...}}, ...}
 
 ``position_error_mm`` is the largest 3-D distance between a piece's true base centre and its blob's
 (mean and 95th percentile are reported too); times are medians of wall-clock milliseconds for one
 640x480 frame, images already in memory (rendering is the simulator's cost, not perception's).
+
+The yaw error of a piece is that of its blob's yaw as its true shape (the yaw an insertion of that
+shape uses), against the simulator's truth, modulo the shape's symmetry (degrees; shapes of any
+rotation left out). ``within_tolerance`` is the share within the cavity's yaw tolerance
+(config/sim.yaml ``insertion.yaw_tolerance_deg``); ``within_2std`` the share within twice the
+reported ``yaw_std`` (about 0.95 if the std is calibrated; None when no std is reported).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -26,12 +35,43 @@ from dual_arm_htn.perception.perceiver import Perceiver, PerceptionError, load_p
 from dual_arm_htn.sim.reference import hold_at_close_look
 from dual_arm_htn.sim.scenarios import generate
 from dual_arm_htn.sim.world import World
+from dual_arm_htn.transforms import wrap_symmetric, yaw_of_quat
 
 N_PIECES = 10  # all ten shapes, as in s2_ten_pieces
 
 
 def _nearest(blobs, position):
     return min(blobs, key=lambda b: np.linalg.norm(b.position[:2] - np.asarray(position[:2])))
+
+
+def yaw_error(blob, piece: dict, symmetry: int):
+    """(error, its reported std) in degrees of ``blob``'s yaw as ``piece``'s true shape, modulo
+    the symmetry; None when the blob has no match for that shape (another colour)."""
+    m = blob.matches.get(piece["shape"])
+    if m is None:
+        return None
+    err = wrap_symmetric(m.yaw - yaw_of_quat(piece["quaternion"]), symmetry)
+    return math.degrees(err), math.degrees(m.yaw_std)
+
+
+def yaw_stats(errors, tolerance_deg: float) -> dict:
+    """Median, 90th percentile, max of |error| (deg), the shares within the tolerance and within
+    twice the reported std, over (error, std) pairs."""
+    if not errors:
+        return {"n": 0}
+    e = np.array([x for x, _ in errors])
+    sd = np.array([s for _, s in errors])
+    known = np.isfinite(sd)
+    return {
+        "n": int(e.size),
+        "median": round(float(np.median(e)), 2),
+        "p90": round(float(np.percentile(e, 90)), 2),
+        "max": round(float(e.max()), 2),
+        "within_tolerance": round(float(np.mean(e <= tolerance_deg)), 4),
+        "within_2std": (
+            round(float(np.mean(e[known] <= 2.0 * sd[known])), 4) if known.any() else None
+        ),
+    }
 
 
 def run(layouts: int = 20, first_seed: int = 0, close_looks: bool = True) -> dict:
@@ -41,6 +81,8 @@ def run(layouts: int = 20, first_seed: int = 0, close_looks: bool = True) -> dic
     table_ok = table_n = close_ok = close_n = missed = 0
     errors, t_obs, t_ex = [], [], []
     confusions: dict = {}
+    yaw_errors: dict = {}  # shape -> [(error, std)] (deg)
+    tolerance = float(world.params["insertion"]["yaw_tolerance_deg"])
     for seed in range(first_seed, first_seed + layouts):
         layout = generate(seed, pieces=N_PIECES, puzzle=world.puzzle)
         world.reset(layout, seed)
@@ -58,6 +100,10 @@ def run(layouts: int = 20, first_seed: int = 0, close_looks: bool = True) -> dic
                 continue
             b = _nearest(obs.blobs, piece["position"])
             errors.append(1e3 * float(np.linalg.norm(b.position - np.asarray(piece["position"]))))
+            symmetry = world.puzzle.shapes[piece["shape"]].symmetry
+            ye = yaw_error(b, piece, symmetry) if symmetry else None
+            if ye is not None:
+                yaw_errors.setdefault(piece["shape"], []).append(ye)
             guess = obs.belief.best(str(b.id))
             table_ok += guess == piece["shape"]
             if guess != piece["shape"]:
@@ -87,6 +133,9 @@ def run(layouts: int = 20, first_seed: int = 0, close_looks: bool = True) -> dic
         "position_error_mm": float(err.max()),
         "position_error_mean_mm": float(err.mean()),
         "position_error_p95_mm": float(np.percentile(err, 95)),
+        "yaw_error_deg": yaw_stats(sum(yaw_errors.values(), []), tolerance),
+        "yaw_error_by_shape": {s: yaw_stats(v, tolerance) for s, v in sorted(yaw_errors.items())},
+        "yaw_tolerance_deg": tolerance,
         "observe_ms": float(np.median(t_obs)),
         "examine_ms": float(np.median(t_ex)) if t_ex else None,
         "layouts": layouts,

@@ -25,11 +25,13 @@ class Match:
     :param score: 1 - |A xor B| / |A or B| in [0, 1].
     :param yaw: rotation of the footprint about the world z axis (rad), in [0, 2 pi / symmetry).
     :param mirrored: the footprint was mirrored (its base face is seen: the close look).
+    :param yaw_std: standard error of ``yaw`` (rad); NaN when not estimated (the XOR search alone).
     """
 
     score: float
     yaw: float
     mirrored: bool
+    yaw_std: float = math.nan
 
 
 def symmetry_period(symmetry: int) -> float:
