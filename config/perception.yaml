@@ -35,6 +35,22 @@ side_depth_tol: 0.012
 coarse_step_deg: 12.0
 fine_step_deg: 1.0
 
+# Yaw from the depth image (perception/orientation.py): the footprint's top face (and the upper
+# side_depth_tol of its walls, seen in perspective) rendered as pixel coverage and fitted to the
+# blob's face in the sharp depth image, which keeps the corners that the colour image's blur rounds
+# off (the XOR search above still gives S). A grid of yaw_coarse_step_deg over the symmetry period,
+# then three yaws yaw_fine_step_deg apart around its best and their parabola (degrees).
+yaw_coarse_step_deg: 20.0
+yaw_fine_step_deg: 4.0
+# The yaw's standard error (Blob.msg yaw_std): the misfit's curvature at the minimum, times
+# yaw_std_scale (the curvature's formula takes the pixels' residuals as independent; along an edge
+# they are not: 1.75 makes twice the std cover 95 % of the table view's errors, make
+# bench-perception yaw_error_deg.within_2std), mixed with a uniform law over the period for the
+# weight of the other yaws whose misfit comes within a few yaw_misfit_scale of the best (squared
+# coverage residual, pixels): a round or worn outline that fits almost as well elsewhere.
+yaw_std_scale: 1.75
+yaw_misfit_scale: 2.0
+
 # Like with like: the footprint template is rasterised at the blob's scale and then blurred and
 # thresholded as the camera's colour image is before segmentation. template_blur_px is the sensor
 # model's nominal blur (px, the Kinect colour stream's softness; config/sim.yaml camera_noise

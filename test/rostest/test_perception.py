@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """rostest client: perception/observe on the simulated s1_five_pieces finds every piece within
-5 mm of its true position (sim/world_state), with the right colour; examine rejects bad requests."""
+5 mm of its true position (sim/world_state), with the right colour and its yaw as its true shape
+well within the cavity's tolerance (with a std per shape); examine rejects bad requests."""
 
 import math
 import unittest
@@ -9,9 +10,12 @@ import numpy as np
 import rospy
 import rostest
 
+from dual_arm_htn.config import load_puzzle
 from dual_arm_htn.srv import Examine, Observe, WorldState
+from dual_arm_htn.transforms import wrap_symmetric, yaw_of_quat
 
 POSITION_TOLERANCE = 0.005  # 5 mm: a grasp tolerates it (the fingers open 9 cm apart)
+YAW_TOLERANCE = math.radians(6.0)  # the cavities tolerate 15 deg (config/sim.yaml insertion)
 WAIT = 30.0  # wall s for the services to come up (the driver loads PyBullet)
 CALL = 15.0  # wall s per call
 
@@ -33,6 +37,7 @@ class TestPerception(unittest.TestCase):
         res = _call("perception/observe", Observe)
         self.assertTrue(res.success, res.error)
         pieces = [p for p in truth.pieces if not p.inserted]
+        puzzle = load_puzzle()
         self.assertEqual(len(res.blobs), len(pieces), [b.colour for b in res.blobs])
         for p in pieces:
             t = np.array([p.pose.position.x, p.pose.position.y, p.pose.position.z])
@@ -44,6 +49,13 @@ class TestPerception(unittest.TestCase):
             self.assertLess(err, POSITION_TOLERANCE, msg)
             self.assertEqual(near.colour, p.colour, f"piece {p.id}")
             self.assertIn(p.shape, near.shapes)
+            self.assertEqual(len(near.yaw_stds), len(near.shapes))
+            k = list(near.shapes).index(p.shape)
+            q = p.pose.orientation
+            symmetry = puzzle.shapes[p.shape].symmetry
+            err = wrap_symmetric(near.yaws[k] - yaw_of_quat((q.x, q.y, q.z, q.w)), symmetry)
+            self.assertLess(err, YAW_TOLERANCE, f"{msg}, yaw off by {math.degrees(err):.1f} deg")
+            self.assertTrue(0.0 <= near.yaw_stds[k] < YAW_TOLERANCE, msg)
         # S and P: labelled, P doubly stochastic over each (square) colour block.
         n, m = len(res.S.rows), len(res.S.cols)
         self.assertEqual(len(res.S.data), n * m)

@@ -1,6 +1,8 @@
 """The perception library on the PyBullet world's Kinect renders (no ROS): positions and colours on
 s1_five_pieces, and a decisive close look at a held piece."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -9,11 +11,13 @@ from dual_arm_htn.htn.state import examination_passes
 from dual_arm_htn.perception.belief import Belief
 from dual_arm_htn.perception.camera import Camera
 from dual_arm_htn.perception.perceiver import Perceiver, load_params
+from dual_arm_htn.transforms import wrap_symmetric, yaw_of_quat
 
 World = pytest.importorskip("dual_arm_htn.sim.world").World
 hold_at_close_look = pytest.importorskip("dual_arm_htn.sim.reference").hold_at_close_look
 
 POSITION_TOLERANCE = 0.005  # 5 mm: a grasp tolerates it (the fingers open 9 cm apart)
+YAW_TOLERANCE_DEG = 6.0  # the cavities tolerate 15 deg (config/sim.yaml insertion); ~4 seen
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +44,23 @@ def test_table_view_positions_and_colours(world):
         assert np.linalg.norm(b.position - np.asarray(p["position"])) < POSITION_TOLERANCE
         assert b.colour == p["colour"]
     np.testing.assert_allclose(obs.belief.P.sum(axis=1), 1.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("scenario", ["s1_five_pieces", "s2_ten_pieces"])
+def test_table_view_yaw_fits_the_cavity(world, scenario):
+    """The Kinect's table view gives every piece's yaw as its true shape well within the cavity's
+    tolerance (the hexagon's and octagram's too), with a std that says so."""
+    world.reset(scenario, 1)
+    perceiver = Perceiver(load_params(), world.puzzle, world.world_cfg)
+    obs, _ = _observe(world, perceiver)
+    for p in world.world_state()["pieces"]:
+        symmetry = world.puzzle.shapes[p["shape"]].symmetry
+        if symmetry == 0:
+            continue
+        b = min(obs.blobs, key=lambda b: np.linalg.norm(b.position[:2] - p["position"][:2]))
+        err = wrap_symmetric(b.matches[p["shape"]].yaw - yaw_of_quat(p["quaternion"]), symmetry)
+        assert math.degrees(err) < YAW_TOLERANCE_DEG, (p["shape"], math.degrees(err))
+        assert 0.0 < b.yaw_std_as(p["shape"]) < math.radians(YAW_TOLERANCE_DEG)
 
 
 def test_close_look_identifies_held_piece(world):

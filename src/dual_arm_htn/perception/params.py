@@ -25,6 +25,10 @@ class PerceptionParams:
     side_depth_tol: float
     coarse_step_deg: float
     fine_step_deg: float
+    yaw_coarse_step_deg: float
+    yaw_fine_step_deg: float
+    yaw_std_scale: float
+    yaw_misfit_scale: float
     template_blur_px: float
     denoise_blur_px: float
     default_coverage_threshold: float
@@ -94,6 +98,10 @@ class PerceptionParams:
             "side_depth_tol",
             "coarse_step_deg",
             "fine_step_deg",
+            "yaw_coarse_step_deg",
+            "yaw_fine_step_deg",
+            "yaw_std_scale",
+            "yaw_misfit_scale",
             "sinkhorn_tol",
             "track_gate",
             "close_look_radius",

@@ -12,7 +12,7 @@ Typical use::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -21,10 +21,11 @@ from dual_arm_htn.config import Puzzle, load_puzzle, load_world
 from dual_arm_htn.perception.belief import Belief, floor_in_colour
 from dual_arm_htn.perception.camera import Camera
 from dual_arm_htn.perception.close_view import close_view_yaw
+from dual_arm_htn.perception.orientation import fit_yaw
 from dual_arm_htn.perception.params import PerceptionParams, load_params
 from dual_arm_htn.perception.segmentation import Component, PerceptionError, Segmenter
 from dual_arm_htn.perception.tracker import BlobTracker
-from dual_arm_htn.perception.xor import Match, best_alignment
+from dual_arm_htn.perception.xor import Match, best_alignment, symmetry_period
 
 
 @dataclass
@@ -62,6 +63,16 @@ class BlobObservation:
     def best_shape(self) -> str:
         """The shape with the highest similarity (before Sinkhorn)."""
         return self.shapes[int(np.argmax(self.similarity))]
+
+    def yaw_std_as(self, shape: str) -> float:
+        """Standard error (rad) of the yaw as ``shape`` (NaN when not estimated)."""
+        m = self.matches.get(shape)
+        return float(m.yaw_std) if m is not None else math.nan
+
+    @property
+    def yaw_std(self) -> float:
+        """Standard error (rad) of ``yaw``, the best shape's (NaN when not estimated)."""
+        return self.yaw_std_as(self.best_shape)
 
 
 @dataclass
@@ -153,6 +164,41 @@ class Perceiver:
             for s in shapes
         }
 
+    def _refine_yaws(
+        self, comp: Component, camera: Camera, matches: Dict[str, Match]
+    ) -> Dict[str, Match]:
+        """Each match's yaw refitted on the sharp depth face (perception/orientation.py), with
+        its standard error; without a depth face the XOR yaw stays, its std that of a yaw known
+        only to lie in the period (std of the uniform law: no information claimed)."""
+        out = {}
+        face = comp.depth_face
+        usable = face is not None and np.count_nonzero(face) >= 3
+        if usable:
+            top = camera.backproject(comp.centroid, comp.depth)[0]
+            low = top - np.array([0.0, 0.0, self.params.side_depth_tol])
+            wall = camera.project(low)[0] - camera.project(top)[0]
+            a = camera.plane_to_image(comp.depth)
+        for s, m in matches.items():
+            shape = self.puzzle.shapes[s]
+            if shape.symmetry == 0:
+                out[s] = replace(m, yaw_std=0.0)
+            elif usable:
+                fit = fit_yaw(
+                    face,
+                    shape.polygon,
+                    shape.symmetry,
+                    a,
+                    wall,
+                    self.params.yaw_coarse_step_deg,
+                    self.params.yaw_fine_step_deg,
+                    self.params.yaw_misfit_scale,
+                    self.params.yaw_std_scale,
+                )
+                out[s] = replace(m, yaw=fit.yaw, yaw_std=fit.std)
+            else:
+                out[s] = replace(m, yaw_std=symmetry_period(shape.symmetry) / math.sqrt(12.0))
+        return out
+
     def similarity_row(
         self, matches: Dict[str, Match], shapes: Sequence[str], size_px: Optional[float] = None
     ) -> np.ndarray:
@@ -243,7 +289,7 @@ class Perceiver:
         blobs = []
         for k, ((comp, base, area), bid) in enumerate(zip(comps, ids)):
             shapes = self.puzzle.shapes_of(comp.colour)
-            matches = self._match(comp, camera, shapes, (False,))
+            matches = self._refine_yaws(comp, camera, self._match(comp, camera, shapes, (False,)))
             sim = self.similarity_row(matches, shapes, Segmenter.size_px(comp))
             best = shapes[int(np.argmax(sim))]
             iso = self._isolation(k, outlines, [c.centroid for c, _, _ in comps], camera)

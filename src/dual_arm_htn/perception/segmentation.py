@@ -31,6 +31,9 @@ class Component:
     :param depth: median depth of the face (m).
     :param n_pixels: face pixels.
     :param threshold: coverage fraction at which the camera's blurred colour enters the mask.
+    :param depth_face: bool crop (like ``face``) of the pixels whose depth is the face's, near the
+        colour component: the face's sharp outline (the depth image is not blurred); None when not
+        computed.
     """
 
     colour: str
@@ -40,6 +43,7 @@ class Component:
     depth: float
     n_pixels: int
     threshold: float = 0.5
+    depth_face: Optional[np.ndarray] = None
 
 
 class Segmenter:
@@ -118,10 +122,24 @@ class Segmenter:
                 d_face = float(np.median(d[face]))
                 centroid = np.array([us.mean() + u0, vs.mean() + v0])
                 th = self.coverage_threshold(depth, labels == lab, (x, y, w, h), d_face)
+                sharp = self.depth_face(comp, d, d_face)
                 centroid += (ru0, rv0)
                 origin = (u0 + ru0, v0 + rv0)
-                out.append(Component(colour, face, origin, centroid, d_face, len(us), th))
+                out.append(Component(colour, face, origin, centroid, d_face, len(us), th, sharp))
         return out
+
+    def depth_face(self, comp: np.ndarray, d: np.ndarray, d_face: float) -> np.ndarray:
+        """The face as the depth image sees it: the pixels within side_depth_tol of the face's
+        depth, connected to the colour component's face and within a few pixels of the component
+        (the blurred colour's outline is off the true one by about a pixel; a neighbouring piece
+        of the same height stays out)."""
+        tol = self.params.side_depth_tol
+        near = (np.abs(d - d_face) <= tol).astype(np.uint8)
+        reach = cv2.dilate(comp.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+        near &= reach
+        n, lab = cv2.connectedComponents(near, connectivity=4)
+        ids = np.unique(lab[(near > 0) & comp])
+        return np.isin(lab, ids[ids > 0])
 
     def denoise(self, rgb: np.ndarray) -> np.ndarray:
         """The colour image smoothed by denoise_blur_px before segmentation: the pixel noise would

@@ -238,6 +238,8 @@ class PerceptionNode:
         m.shapes = list(b.shapes)
         m.similarity = [float(v) for v in b.similarity]
         m.yaws = [float(b.matches[s].yaw) if s in b.matches else float(b.yaw) for s in b.shapes]
+        m.yaw_std = float(b.yaw_std)
+        m.yaw_stds = [float(b.yaw_std_as(s)) for s in b.shapes]
         return m
 
     def observe(self, req) -> ObserveResponse:
