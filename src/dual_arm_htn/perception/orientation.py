@@ -167,6 +167,7 @@ class _Coverage:
         # cv2.fillPoly fills every fine pixel its outline touches: inset by half a fine pixel so
         # that the filled fine pixels are those whose centre is inside (see xor.inset).
         self.poly = _inset(np.asarray(polygon, dtype=float), 0.5 / (self.sup * px_per_m))
+        self.convex = _convex(self.poly)
         self.centre = np.asarray(centre_crop, dtype=float)
         self.shape = shape
         self.buf = np.zeros((shape[0] * self.sup, shape[1] * self.sup), np.uint8)
@@ -180,19 +181,34 @@ class _Coverage:
     def __call__(self, yaw: float, wall_px=(0.0, 0.0)) -> np.ndarray:
         self.buf[:] = 0
         top = self.vertices(yaw)
-        # The wall's sweep as copies of the outline moved along it, at most half a pixel apart
-        # (cheaper than a quadrilateral per edge, and as exact at this resolution).
         wall = np.asarray(wall_px, dtype=float)
-        n = int(math.ceil(math.hypot(wall[0], wall[1]) / 0.5))
         # Pixel u spans [u - 1/2, u + 1/2]: its fine pixels u*S .. u*S + S - 1 have their centres
         # at fine coordinate u*S + (S - 1)/2 for the coarse coordinate u.
         off = (self.sup - 1) / 2.0
-        for k in range(n + 1):
-            p = top + (k / n) * wall if n else top
-            pts = np.rint((p * self.sup + off) * (1 << _SHIFT)).astype(np.int32)
-            # One call per polygon: the union (one call with several fills by the even-odd rule).
-            cv2.fillPoly(self.buf, [pts.reshape(-1, 1, 2)], self.full, cv2.LINE_8, _SHIFT)
+        scale = float(self.sup * (1 << _SHIFT))
+
+        def fine(p):
+            return np.rint(p * scale + off * (1 << _SHIFT)).astype(np.int32)
+
+        if self.convex:
+            # The sweep of a convex outline along the wall is the hull of its two ends.
+            pts = fine(np.vstack([top, top + wall])) if wall.any() else fine(top)
+            cv2.fillConvexPoly(self.buf, cv2.convexHull(pts), self.full, cv2.LINE_8, _SHIFT)
+        else:
+            # Otherwise copies of the outline moved along the wall, at most half a pixel apart.
+            n = int(math.ceil(math.hypot(wall[0], wall[1]) / 0.5))
+            for k in range(n + 1):
+                p = fine(top + (k / n) * wall if n else top)
+                # One call per copy: the union (one call with several fills by the even-odd rule).
+                cv2.fillPoly(self.buf, [p.reshape(-1, 1, 2)], self.full, cv2.LINE_8, _SHIFT)
         return cv2.resize(self.buf, (self.shape[1], self.shape[0]), interpolation=cv2.INTER_AREA)
+
+
+def _convex(polygon: np.ndarray) -> bool:
+    """Every turn of the outline in the same sense."""
+    e = np.roll(polygon, -1, axis=0) - polygon
+    cross = e[:, 0] * np.roll(e[:, 1], -1) - e[:, 1] * np.roll(e[:, 0], -1)
+    return bool(np.all(cross >= -1e-12) or np.all(cross <= 1e-12))
 
 
 @functools.lru_cache(maxsize=256)
