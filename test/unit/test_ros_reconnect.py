@@ -1,6 +1,8 @@
 """Clients that survive a respawned server (no master: rospy's proxy, lookup and wait replaced by a
 fake cell of servers that die and come back under a new address)."""
 
+import time
+
 import pytest
 import rospy
 
@@ -70,6 +72,15 @@ def test_a_server_that_does_not_come_back_fails_the_call_naming_the_service(cell
     cell.die("rosrpc://h:2", back_after=-1)
     with pytest.raises(CallError, match="motion/plan.*not offered again"):
         s(q=2)
+    # Gone for good: the next calls do not each wait the whole reconnect time again.
+    s.reconnect = 30.0
+    t0 = time.monotonic()
+    with pytest.raises(CallError, match="not offered again within 1 s"):
+        s(q=3)
+    assert time.monotonic() - t0 < 2 * calls.DOWN_RECHECK_S + 0.5
+    # Back: it works again, and waits the whole time after the next death.
+    cell.alive, cell.server = True, "rosrpc://h:3"
+    assert s(q=4)[0] == "rosrpc://h:3" and not s._down
 
 
 def test_a_living_server_that_refuses_is_not_asked_for_ever(cell):

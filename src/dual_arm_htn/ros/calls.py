@@ -21,6 +21,10 @@ from typing import Any, Callable, Optional
 import rosgraph
 import rospy
 
+#: Wall seconds a call waits for a server that already did not come back once (its first wait was
+#: ``reconnect``): a planner asks hundreds of queries, each may not wait that long again.
+DOWN_RECHECK_S = 1.0
+
 
 class CallError(RuntimeError):
     """A ROS call failed: the service/action is named in the message."""
@@ -37,6 +41,7 @@ class Service:
         noticed at the next call.
     :param reconnect: wall seconds to wait for a server that went away to be offered again (a
         respawned node) before the failed call is made again; 0: a dead server fails the call.
+        Once a wait was in vain, later calls wait only :data:`DOWN_RECHECK_S` until one works.
     :param retries: how many times a call is made again after its server went away.
     :param on_connect: called with the server's address (``rosrpc://host:port``) whenever a new
         connection is made, before the call: its owner compares it with the last one it saw and
@@ -68,6 +73,8 @@ class Service:
         self.reconnections = 0
         self._proxy: Optional[rospy.ServiceProxy] = None
         self._lock = threading.Lock()
+        #: The server went away and was not offered again within ``reconnect`` (until a call works).
+        self._down = False
 
     def wait(self, timeout: float) -> None:
         """Wait for the service to be advertised (wall seconds).
@@ -118,7 +125,9 @@ class Service:
             server = self.server
             fut = self._pool.submit(proxy, *args, **kwargs)
             try:
-                return fut.result(timeout=limit)
+                result = fut.result(timeout=limit)
+                self._down = False
+                return result
             except FutureTimeout:
                 self._drop()
                 raise CallError(f"{self.name}: no answer within {limit:.1f} s") from None
@@ -133,16 +142,18 @@ class Service:
                 continue
             if attempt > self.retries:
                 raise CallError(error) from None
-            if not self._server_back():
-                raise CallError(f"{error}; not offered again within {self.reconnect:.0f} s")
+            wait = min(self.reconnect, DOWN_RECHECK_S) if self._down else self.reconnect
+            if not self._server_back(wait):
+                self._down = True
+                raise CallError(f"{error}; not offered again within {wait:.0f} s")
             if self.lookup() == server and attempt > 1:
                 # The same server refused twice: the request's fault, not a restart.
                 raise CallError(error) from None
             self.reconnections += 1
 
-    def _server_back(self) -> bool:
-        """Wait (wall clock, ``reconnect`` s) until the service is offered and reachable again."""
-        deadline = time.monotonic() + self.reconnect
+    def _server_back(self, wait: float) -> bool:
+        """Wait (wall clock, ``wait`` s) until the service is offered and reachable again."""
+        deadline = time.monotonic() + wait
         while not rospy.is_shutdown():
             left = deadline - time.monotonic()
             if left <= 0:
