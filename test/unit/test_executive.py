@@ -587,3 +587,47 @@ def test_the_step_log_compares_each_motion_with_the_fastest_move_between_its_end
     assert log.records[-1]["motions"] == [
         {"arms": "picker", "points": 3, "duration": 5.0, "bound": 4.0}
     ]
+
+
+class ComingApartWorld(FakeWorld):
+    """Blobs 0 and 2 lie so close that the camera sees one blob (0) until the first piece is in."""
+
+    def observe(self):
+        obs = super().observe()
+        if self.inserted or "2" not in obs.rows:
+            return obs
+        keep = [i for i, r in enumerate(obs.rows) if r != "2"]
+        return Observation(
+            [obs.blobs[i] for i in keep], [obs.rows[i] for i in keep], obs.cols, obs.S[keep]
+        )
+
+
+def test_pieces_seen_as_one_blob_at_first_are_counted_once_apart():
+    res, w, _ = _run("D", examine=True, world=ComingApartWorld(), geometry=FakeGeometry())
+    m = res.metrics
+    assert sorted(w.inserted) == ["0", "1", "2"]
+    assert res.solved, res.reason
+    assert m.completed and m.pieces == m.inserted == 3 and m.vanished == []
+
+
+class MergedWorld(FakeWorld):
+    """Once the first piece is in, blob 2 is seen as part of blob 1 (a blob near 2's spot) while
+    blob 1 lies on the table."""
+
+    def observe(self):
+        obs = super().observe()
+        if not self.inserted or "2" not in obs.rows or "1" not in obs.rows:
+            return obs
+        keep = [i for i, r in enumerate(obs.rows) if r != "2"]
+        blobs = [dict(obs.blobs[i]) for i in keep]
+        for b in blobs:
+            if b["id"] == "1":
+                b["position"] = (0.5, 0.17, 0.7)  # 3 cm from where blob 2 lay
+        return Observation(blobs, [obs.rows[i] for i in keep], obs.cols, obs.S[keep])
+
+
+def test_a_piece_seen_as_part_of_a_neighbour_has_not_vanished():
+    res, w, _ = _run("D", examine=True, world=MergedWorld(), geometry=FakeGeometry())
+    m = res.metrics
+    assert m.vanished == []
+    assert sorted(w.inserted) == ["0", "1", "2"] and m.completed and m.inserted == m.pieces == 3

@@ -21,6 +21,7 @@ Counting, as §VI defines it:
 
 from __future__ import annotations
 
+import math
 import random
 import time
 from typing import Callable, Iterable, List, Optional, Sequence
@@ -38,6 +39,10 @@ from dual_arm_htn.htn import registry
 from dual_arm_htn.htn.plan import Plan
 from dual_arm_htn.htn.state import HOME_TOLERANCE, State
 from dual_arm_htn.perception.book import BeliefBook, Observation, blob_id
+
+#: A missing piece is taken as gone only when no blob is seen this near where it lay (m): two
+#: pieces a few millimetres apart may be seen as one blob, whose centre is within this of either.
+VANISHED_CLEARANCE = 0.06
 
 
 class Executive:
@@ -232,18 +237,32 @@ class Executive:
             if moved or self._at_home():
                 self._settle(obs, m, book, in_view=self._at_home())
         self._note_vanished(obs, m)
+        # More pieces than counted: two that lay close and were seen as one blob came apart (a
+        # push, a failed grasp): the run has that many more to insert.
+        m.pieces = max(m.pieces, m.inserted + len(m.vanished) + len(obs.rows))
         self._watch.saw((blob_id(b), _position(b)) for b in obs.blobs)
         return obs
 
     def _note_vanished(self, obs: Observation, m: Metrics) -> None:
         """Fewer pieces than there must be in a view from home (no arm hides one), none of them
-        released: someone took them away. The run goes on without them (as many of the missing
+        released, and nothing seen within ``VANISHED_CLEARANCE`` of where the missing ones lay:
+        someone took them away. The run goes on without them (as many of the missing
         blobs as the count lacks: a piece moved far has a new id, and its old one is missing
         too)."""
         short = m.pieces - m.inserted - len(m.vanished) - len(obs.rows)
         if short <= 0 or not self._at_home() or self._watch.pending or self._watch.provisional:
             return
-        for blob in self._missing_spots(obs, m, blobs=True)[:short]:
+        # A blob seen near its spot may be it and a neighbour seen as one (clutter): not gone.
+        seen = [_position(b) for b in obs.blobs]
+        empty = [
+            blob
+            for blob in self._missing_spots(obs, m, blobs=True)
+            if all(
+                math.dist(self._watch.seen_at[blob][:2], xyz[:2]) > VANISHED_CLEARANCE
+                for xyz in seen
+            )
+        ]
+        for blob in empty[:short]:
             m.vanished.append(blob)
             self._progress("observe", blob, f"piece {blob} is gone from the table: not inserted", m)
 
