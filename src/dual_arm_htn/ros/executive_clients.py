@@ -254,8 +254,9 @@ class RosRobot:
         if not parts:
             return False, f"trajectory names no arm's joints: {list(trajectory.joint_names)}"
         # Every goal is built before the stamp is taken and the first is sent: from the first goal
-        # on, simulated time runs, and a goal that arrives after its stamp starts where its arm
-        # should be by then (a jump), so the goals leave back to back.
+        # on, simulated time runs, and a goal that arrives after its stamp starts late (a
+        # simulated controller keeps it in step with its partner; a real one would make the arm
+        # catch up), so the goals leave back to back.
         goals = {arm: ArmController.goal_of(part) for arm, part in parts.items()}
         if len(goals) > 1:
             stamp = rospy.Time.from_sec(self.now() + self.start_delay)

@@ -9,8 +9,10 @@ not thread-safe) and answers the goal handles (:meth:`ArmController.on_goal` ...
 Follow joint trajectory, as joint_trajectory_controller does: a goal names the arm's 7 joints in any
 order; ``trajectory.header.stamp`` 0 starts it on arrival, a stamp in the future at that simulated
 time (the arm holds still until then; goals with the same stamp start in the same physics step), a
-stamp in the past starts it where it should be by now, one older than the trajectory's duration is
-refused (``OLD_HEADER_TIMESTAMP``). A new goal preempts the arm's current one. Tolerances follow
+stamp in the past from its beginning at once, or with the goal of the same stamp that started
+already (:class:`~dual_arm_htn.sim.trajectory.StampedStarts`: no jump; a real controller, whose
+time is the wall's, would start it where it should be by now), one older than the trajectory's
+duration is refused (``OLD_HEADER_TIMESTAMP``). A new goal preempts the arm's current one. Tolerances follow
 control_msgs (0: the driver's default of config/sim.yaml, -1: unchecked); acceleration tolerances
 are not checked (the simulation gives no joint accelerations). A collision stops the arm and aborts
 with ``PATH_TOLERANCE_VIOLATED``.
@@ -89,12 +91,21 @@ class ArmController:
     :param queue: hands a callable to the main thread.
     :param clock_offset: gives the ROS time (s) of world time 0 (the driver's /clock runs on
         across resets).
+    :param starts: when stamped goals start, shared by both arms' controllers.
     """
 
-    def __init__(self, arm: str, world: World, queue: Callable, clock_offset: Callable[[], float]):
+    def __init__(
+        self,
+        arm: str,
+        world: World,
+        queue: Callable,
+        clock_offset: Callable[[], float],
+        starts: tr.StampedStarts,
+    ):
         self.arm = arm
         self.world = world
         self._offset = clock_offset
+        self.starts = starts
         self.active = None  # the goal handle whose motion runs or waits
         self.server = _server(ARM_ACTION.format(arm=arm), FollowJointTrajectoryAction, queue, self)
 
@@ -124,7 +135,9 @@ class ArmController:
                 )
             duration = points[-1][0] if points else 0.0
             stamp = traj.header.stamp.to_sec()
-            start = tr.start_time(stamp - offset if stamp else 0.0, self.world.sim_time, duration)
+            start = self.starts.start(
+                stamp - offset if stamp else 0.0, self.world.sim_time, duration
+            )
             tolerances = tr.Tolerances.defaults(self.world.params["control"]).overridden(
                 self.world.arm_joints[self.arm],
                 {t.name: (t.position, t.velocity) for t in goal.path_tolerance},
@@ -253,11 +266,12 @@ class GripperController:
 
 
 def controllers(
-    world: World, queue: Callable, clock_offset: Callable[[], float]
+    world: World, queue: Callable, clock_offset: Callable[[], float], starts: tr.StampedStarts
 ) -> Dict[str, object]:
-    """Both arms' controllers and the gripper's, by arm name and ``"gripper"``."""
+    """Both arms' controllers (sharing ``starts``) and the gripper's, by arm name and
+    ``"gripper"``."""
     out: Dict[str, object] = {
-        arm: ArmController(arm, world, queue, clock_offset) for arm in world.arm_joints
+        arm: ArmController(arm, world, queue, clock_offset, starts) for arm in world.arm_joints
     }
     out["gripper"] = GripperController(world, queue)
     return out

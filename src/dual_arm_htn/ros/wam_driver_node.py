@@ -51,6 +51,7 @@ from dual_arm_htn.sim.gripper import GripperResult
 from dual_arm_htn.sim.params import SimError, load_sim_params
 from dual_arm_htn.sim.perturb import perturb
 from dual_arm_htn.sim.scenarios import ScenarioError
+from dual_arm_htn.sim.trajectory import StampedStarts
 from dual_arm_htn.sim.world import World
 from dual_arm_htn.srv import (
     PerturbSim,
@@ -139,6 +140,7 @@ class DriverParams:
         self.send_timeout = float(d["send_timeout"])
         self.frame_delay = float(d["frame_delay"])
         self.realtime_factor = float(d["realtime_factor"])
+        self.sync_window = float(d["sync_window"])
         self.on_reset = d["on_reset"] or []
         if not isinstance(self.on_reset, list) or not all(
             isinstance(n, str) for n in self.on_reset
@@ -155,6 +157,7 @@ class DriverParams:
             "send_timeout",
             "frame_delay",
             "service_call_timeout",
+            "sync_window",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -200,7 +203,10 @@ class WamDriver:
         # The wall time at which the frame of the robot at rest is rendered, unless it moves first.
         self._frame_due: Optional[float] = None
         self._watched: Optional[list] = None  # [wall, sim, last wall] anchor of a paced motion
-        self.controllers = controllers(self.world, self.inbox.put, lambda: self.clock_offset)
+        self.starts = StampedStarts(self.params.sync_window)
+        self.controllers = controllers(
+            self.world, self.inbox.put, lambda: self.clock_offset, self.starts
+        )
         self.services = [
             rospy.Service("sim/reset", ResetSim, self._on_reset),
             rospy.Service("sim/world_state", WorldState, self._on_world_state),
@@ -334,8 +340,10 @@ class WamDriver:
         """One physics step of the goals under way, the queued work polled between steps."""
         world = self.world
         self._steps += 1
-        if not world.moving():
-            # Only motions that wait for their start: simulated time flows at the wall rate.
+        if not world.moving() or world.sim_time < self.starts.sync_until:
+            # Only motions that wait for their start, or the first moments of a stamped start (a
+            # second goal with the same stamp may still be on its way): simulated time flows at
+            # the wall rate.
             wall = time.monotonic()
             if self._pace is None:
                 self._pace = (wall, world.sim_time)
@@ -415,6 +423,7 @@ class WamDriver:
                     self.controllers[arm].ended(out)
             self.controllers["gripper"].abandon("the simulation was reset")
             ids = self.world.reset(req.scenario or self.params.scenario, int(req.seed))
+            self.starts.clear()  # the world's time starts again
             # The reset moved the robot: its new state needs a new stamp (a listener ignores a
             # transform whose stamp it has seen), so the reset takes one physics step of time.
             self.clock_offset += before + self.world.dt

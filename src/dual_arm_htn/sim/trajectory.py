@@ -366,17 +366,52 @@ class StampError(SimError):
     """A trajectory stamped further in the past than its own duration."""
 
 
-def start_time(stamp: float, now: float, duration: float) -> float:
-    """When a trajectory stamped ``stamp`` (simulated s; 0: none) starts, received at ``now``:
-    at once without a stamp, else at the stamp (one in the past starts where it should be by now).
+class StampedStarts:
+    """When goals start (simulated s), so that the goals sent with one stamp, a two-arm motion's,
+    start in one physics step without a jump, even when they arrive after their stamp.
 
-    :raises StampError: the stamp lies more than ``duration`` in the past.
+    A goal without a stamp starts at once; one stamped in the future at its stamp. One stamped in
+    the past (its sender was slow, or read an older clock) starts from its beginning at once
+    rather than where it should be by now (which would make the arm jump), unless a goal with the
+    same stamp has already started: then at that start, to stay in step with it. A goal stamped
+    longer ago than its own duration is refused.
+
+    After a stamped start, :attr:`sync_until` says until when simulated time must flow at the wall
+    rate (``sync_window`` simulated s later): a second goal sent back to back with the first then
+    arrives within a few simulated milliseconds of their start, not the tenths of a second the
+    physics would run ahead meanwhile.
+
+    :param sync_window: simulated s after a stamped start that time flows at the wall rate.
     """
-    if stamp == 0.0:
-        return now
-    if stamp < now - duration:
-        raise StampError(
-            f"the trajectory was to start at {stamp:.3f} s, {now - stamp:.3f} s ago: longer "
-            f"ago than its duration ({duration:.3f} s)"
-        )
-    return stamp
+
+    #: simulated s after which a stamp's start is forgotten
+    MEMORY = 60.0
+
+    def __init__(self, sync_window: float):
+        self.sync_window = float(sync_window)
+        self.sync_until = -math.inf
+        self._starts: Dict[float, float] = {}
+
+    def start(self, stamp: float, now: float, duration: float) -> float:
+        """The start of a goal stamped ``stamp`` (simulated s; 0: none) received at ``now``.
+
+        :raises StampError: the stamp lies more than ``duration`` in the past.
+        """
+        if stamp == 0.0:
+            return now
+        if stamp < now - duration:
+            raise StampError(
+                f"the trajectory was to start at {stamp:.3f} s, {now - stamp:.3f} s ago: longer "
+                f"ago than its duration ({duration:.3f} s)"
+            )
+        start = self._starts.get(stamp)
+        if start is None:
+            self._starts = {s: t for s, t in self._starts.items() if t > now - self.MEMORY}
+            start = self._starts[stamp] = max(stamp, now)
+        self.sync_until = max(self.sync_until, start + self.sync_window)
+        return start
+
+    def clear(self) -> None:
+        """Forget every start (the simulation was reset: its time starts again)."""
+        self._starts.clear()
+        self.sync_until = -math.inf
