@@ -1,269 +1,32 @@
 """The executive's loop with fake robot, perception and planner: counting, the belief book, and what
 a look tells about a release (the gripper never says whether a piece went in)."""
 
-from typing import List
-
 import numpy as np
 import pytest
+from _executive_fixtures import (
+    HOME,
+    PICKER,
+    SHAPES,
+    FakeGeometry,
+    FakePlanner,
+    FakeWorld,
+    InsertShadowView,
+    Recorder,
+    ShadowView,
+    blob_at,
+    run_executive,
+)
 
-from dual_arm_htn.config import load_world
-from dual_arm_htn.executive.observer import PIECE_EVENTS, RunObserver
 from dual_arm_htn.executive.releases import ReleaseWatch
-from dual_arm_htn.executive.robot import GripperOutcome
 from dual_arm_htn.executive.runner import Executive, fixed_next
 from dual_arm_htn.executive.segments import hold
-from dual_arm_htn.htn.geometry import MotionResult
-from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
-from dual_arm_htn.perception.belief import Belief
+from dual_arm_htn.htn.plan import Segment
 from dual_arm_htn.perception.book import DOUBT, BeliefBook, Observation
 from dual_arm_htn.ros.executive_node import ParamError, parse_order
 
-SHAPES = ["triangle", "octagram", "hexagon"]
-PICKER = tuple(f"picker_joint_{i}" for i in range(1, 8))
-BOTH = PICKER + tuple(f"catcher_joint_{i}" for i in range(1, 8))
-TRAJ = Trajectory(
-    PICKER,
-    (TrajectoryPoint((0.0,) * 7, (0.0,) * 7, 0.0), TrajectoryPoint((0.1,) * 7, (0.0,) * 7, 2.0)),
-)
-#: The insertions end elsewhere than the grasps (a view may depend on where the picker is).
-INSERT = Trajectory(
-    PICKER,
-    (TrajectoryPoint((0.1,) * 7, (0.0,) * 7, 0.0), TrajectoryPoint((0.2,) * 7, (0.0,) * 7, 2.0)),
-)
-GRIPPER_S = 0.5
-HOME = {a: tuple(load_world()["arms"][a]["home"]) for a in ("picker", "catcher")}
-
-
-class FakeWorld:
-    """Three green pieces; `truth` maps blob -> shape; the perception mislabels blobs 1 and 2.
-
-    The world keeps what no robot could tell (which release was a mistake) for the test to check.
-    ``misalign`` holds blobs whose next release at their own cavity does not fit (once each).
-    """
-
-    def __init__(self, misalign=(), pieces=("0", "1", "2")):
-        self.truth = {"0": "triangle", "1": "octagram", "2": "hexagon"}
-        self.on_table = list(pieces)
-        self.held = ""
-        self.target = ""
-        self.cavity = ""
-        self.t = 100.0  # the clock does not start at 0
-        self.q = dict(HOME)
-        self.mistakes = 0
-        self.inserted: List[str] = []
-        self.misalign = set(misalign)
-        self.trajectories: List[Trajectory] = []
-        self.view = None  # what the camera sees past the arms (None: everything)
-
-    # Robot
-    def now(self):
-        return self.t
-
-    def joints(self):
-        return dict(self.q)
-
-    def execute(self, traj):
-        self.trajectories.append(traj)
-        self.t += traj.duration
-        end = traj.end
-        if len(traj.joint_names) == 14:
-            self.q = {"picker": tuple(end[:7]), "catcher": tuple(end[7:])}
-        elif traj.joint_names[0].startswith("picker"):
-            self.q["picker"] = tuple(end)
-        return True, ""
-
-    def gripper(self, command):
-        self.t += GRIPPER_S
-        if command == "close":
-            self.held = self.target
-            self.on_table.remove(self.target)
-            return GripperOutcome(True, holding=True)
-        blob, self.held = self.held, ""
-        if self.truth[blob] != self.cavity:
-            self.mistakes += 1
-            self.on_table.append(blob)  # falls back to the table
-        elif blob in self.misalign:
-            self.misalign.discard(blob)
-            self.on_table.append(blob)
-        else:
-            self.inserted.append(blob)
-        return GripperOutcome(True)
-
-    # Perception: blob 1 (octagram) looks like a hexagon from the ceiling, and 2 like an octagram.
-    def observe(self):
-        rows = sorted(
-            b for b in self.on_table if self.view is None or self.view.sees(self.q, _at(b))
-        )
-        table = {"0": [0.9, 0.2, 0.2], "1": [0.2, 0.5, 0.7], "2": [0.2, 0.7, 0.5]}
-        S = np.array([table[r] for r in rows]).reshape(len(rows), 3)
-        blobs = [{"id": r, "colour": "green", "position": _at(r)} for r in rows]
-        return Observation(blobs, rows, list(SHAPES), S)
-
-    def in_view(self, spot):
-        return self.view is None or self.view.sees(self.q, spot)
-
-    def examine(self, blob):
-        return {s: (0.95 if s == self.truth[blob] else 0.2) for s in SHAPES}
-
-
-def _at(blob):
-    """Where a blob lies on the table (and falls back to)."""
-    return (0.5, 0.1 * int(blob), 0.7)
-
-
-class FakeGeometry:
-    """Plans every motion as a 3 s straight line."""
-
-    def plan(self, arm, start, goal=None, goal_poses=None, other_joints=None):
-        pts = (
-            TrajectoryPoint(tuple(start), (0.0,) * 14, 0.0),
-            TrajectoryPoint(tuple(goal), (0.0,) * 14, 3.0),
-        )
-        return MotionResult(True, duration=3.0, trajectory=Trajectory(BOTH, pts))
-
-    def update_scene(self, pieces):
-        pass
-
-
-class FakeDomain:
-    def sync_scene(self, state):
-        pass
-
-
-class FakePlanner:
-    """Plans the first row's argmax; with `examine` it adds the examination segment."""
-
-    def __init__(self, world: FakeWorld, examine: bool, geometry=None):
-        self.world = world
-        self.examine = examine
-        self.geometry = geometry
-        self.calls = 0
-        self.states = []
-
-    def domain(self, strategy):
-        return FakeDomain()
-
-    def examination_passes(self, belief: Belief, blob, shape):
-        return belief.best(blob) == shape and belief.s(blob, shape) > 0.6
-
-    def plan_next(self, state, strategy, pieces=None, rng=None):
-        self.calls += 1
-        self.states.append(state)
-        blob = state.holding or (pieces or state.pieces())[0]
-        shape = state.best_shape(blob)
-        self.world.target = blob
-        self.world.cavity = shape
-        steps = []
-        if state.holding is None:
-            steps.append(
-                Step(
-                    "pick",
-                    (blob,),
-                    "picker",
-                    2.5,
-                    blob,
-                    [
-                        Segment("trajectory", "picker", TRAJ, duration=2.0),
-                        Segment("gripper", command="close", duration=0.5),
-                    ],
-                )
-            )
-        if self.examine and (strategy != "C" or blob in state.must_examine):
-            steps.append(
-                Step(
-                    "examine",
-                    (blob, shape),
-                    "",
-                    1.0,
-                    blob,
-                    [Segment("dwell", seconds=1.0), Segment("examine", blob=blob, shape=shape)],
-                )
-            )
-        steps.append(
-            Step(
-                "insert",
-                (blob, shape),
-                "picker",
-                2.5,
-                blob,
-                [
-                    Segment("trajectory", "picker", INSERT, duration=2.0),
-                    Segment("gripper", command="open", duration=0.5),
-                ],
-            )
-        )
-        return Plan(
-            True,
-            strategy=strategy,
-            order=[blob],
-            shapes={blob: shape},
-            steps=steps,
-            total_cost=sum(s.cost for s in steps),
-        )
-
-
-class ShadowView:
-    """An arm hides the spot of blob 0 unless both arms are home."""
-
-    SPOT = (0.5, 0.0, 0.7)
-
-    def sees(self, joints, spot):
-        home = all(np.allclose(joints[a], HOME[a]) for a in HOME)
-        return home or not np.allclose(spot, self.SPOT)
-
-
-class InsertShadowView(ShadowView):
-    """The picker, where it inserts, hides the spot of blob 0."""
-
-    def sees(self, joints, spot):
-        return not (np.allclose(joints["picker"], 0.2) and np.allclose(spot, self.SPOT))
-
-
-class Recorder(RunObserver):
-    """Records every call the executive makes to its observers."""
-
-    def __init__(self):
-        self.calls = []
-
-    def observed(self, observation, belief):
-        rows, cols, S = belief
-        assert S.shape == (len(rows), len(cols))
-        self.calls.append(("observed", tuple(rows)))
-
-    def planned(self, plan):
-        self.calls.append(("planned", plan.order[0]))
-
-    def step_started(self, plan, index):
-        self.calls.append(("step_started", plan.steps[index].op))
-
-    def step_finished(self, plan, index, ok):
-        self.calls.append(("step_finished", plan.steps[index].op, ok))
-
-    def piece(self, blob, event):
-        assert event in PIECE_EVENTS
-        self.calls.append(("piece", blob, event))
-
-    def finished(self, metrics):
-        self.calls.append(("finished", metrics))
-
-
-def _run(strategy, examine, world=None, **kw):
-    w = world or FakeWorld()
-    planner = FakePlanner(w, examine, kw.pop("geometry", None))
-    events: List[tuple] = []
-    ex = Executive(
-        w,
-        w,
-        planner,
-        realise=None,
-        progress=lambda ph, piece, msg, m: events.append((ph, piece, msg)),
-        **kw,
-    )
-    return ex.run("fake", strategy, 0), w, events
-
 
 def test_believing_the_ceiling_makes_mistakes_then_recovers():
-    res, w, events = _run("A", examine=False)
+    res, w, events = run_executive("A", examine=False)
     m = res.metrics
     assert res.solved, res.reason
     assert m.completed and m.error == ""
@@ -275,7 +38,7 @@ def test_believing_the_ceiling_makes_mistakes_then_recovers():
 
 
 def test_examining_replaces_mistakes_by_replans():
-    res, w, _ = _run("D", examine=True)
+    res, w, _ = run_executive("D", examine=True)
     m = res.metrics
     assert res.solved, res.reason
     assert w.mistakes == 0
@@ -284,7 +47,7 @@ def test_examining_replaces_mistakes_by_replans():
 
 
 def test_exec_s_is_the_clock_from_the_start_to_the_end_of_the_run():
-    res, w, _ = _run("D", examine=True)
+    res, w, _ = run_executive("D", examine=True)
     assert res.metrics.exec_s == pytest.approx(w.t - 100.0)
     # 3 pieces, each pick 2 + 0.5, dwell 1, insert 2 + 0.5, plus a repeated examination's
     # insertion after its re-plan.
@@ -314,7 +77,7 @@ def test_a_fixed_order_is_followed():
 
 
 def test_the_dwell_is_a_trajectory_that_holds_the_picker_still():
-    _, w, _ = _run("D", examine=True)
+    _, w, _ = run_executive("D", examine=True)
     holds = [t for t in w.trajectories if t.start == t.end and t.duration == 1.0]
     assert holds and all(t.joint_names == PICKER for t in holds)
     t = hold((0.1,) * 7, 2.0)
@@ -324,7 +87,7 @@ def test_the_dwell_is_a_trajectory_that_holds_the_picker_still():
 
 def test_a_piece_that_did_not_fit_is_seen_again_and_examined():
     # Blob 0 (the triangle, certain from the ceiling) is misaligned at its first release.
-    res, w, events = _run("C", examine=True, world=FakeWorld(misalign={"0"}, pieces=["0"]))
+    res, w, events = run_executive("C", examine=True, world=FakeWorld(misalign={"0"}, pieces=["0"]))
     assert res.solved, res.reason
     assert w.mistakes == 0 and w.inserted == ["0"]
     assert res.metrics.inserted == 1 and res.metrics.replans == 1
@@ -341,7 +104,7 @@ def test_a_piece_that_fell_back_where_an_arm_hides_it_is_found_from_home():
     # as in until, nothing else left, the arms go home and the camera sees it again.
     w = FakeWorld(misalign={"0"})
     w.view = ShadowView()
-    res, w, events = _run("D", examine=True, world=w, geometry=FakeGeometry())
+    res, w, events = run_executive("D", examine=True, world=w, geometry=FakeGeometry())
     assert res.solved, res.reason
     assert res.metrics.inserted == 3 and sorted(w.inserted) == ["0", "1", "2"]
     text = [f"{e[1]}: {e[2]}" for e in events]
@@ -359,7 +122,7 @@ def test_a_piece_that_fell_back_where_an_arm_hides_it_is_found_from_home():
 def test_a_piece_taken_as_in_is_confirmed_once_the_arms_uncover_its_spot():
     w = FakeWorld()
     w.view = InsertShadowView()
-    res, w, events = _run("D", examine=True, world=w, geometry=FakeGeometry())
+    res, w, events = run_executive("D", examine=True, world=w, geometry=FakeGeometry())
     assert res.solved, res.reason
     text = [f"{e[1]}: {e[2]}" for e in events]
     hidden = next(i for i, t in enumerate(text) if t.startswith("0: ") and "spot is hidden" in t)
@@ -373,7 +136,7 @@ def test_a_piece_taken_as_in_is_confirmed_once_the_arms_uncover_its_spot():
 
 def test_observers_hear_every_event_in_order():
     rec = Recorder()
-    res, w, _ = _run("D", examine=True, observers=[rec])
+    res, w, _ = run_executive("D", examine=True, observers=[rec])
     assert res.solved, res.reason
     names = [c[0] for c in rec.calls]
     assert names[0] == "observed" and names[-1] == "finished"
@@ -481,7 +244,7 @@ class ReachShadowView:
     """The picker hides blobs 1 and 2 while it is less than half its way from where it inserts
     (joints 0.2) to home."""
 
-    SPOTS = (_at("1"), _at("2"))
+    SPOTS = (blob_at("1"), blob_at("2"))
     INSERTS = np.full(7, 0.2)
 
     def hides(self, joints, spot):
@@ -511,7 +274,7 @@ def _clearings(w):
 def test_only_the_arm_that_hides_a_piece_moves_and_only_as_far_as_needed():
     w = PredictingWorld(pieces=("0", "1", "2"))
     w.view = ReachShadowView()
-    res, w, events = _run("D", examine=False, world=w, geometry=FakeGeometry())
+    res, w, events = run_executive("D", examine=False, world=w, geometry=FakeGeometry())
     assert res.solved, res.reason and w.predictions > 0
     moves = _clearings(w)
     assert moves, "the picker hid two pieces after the first insertion"
@@ -526,7 +289,7 @@ def test_only_the_arm_that_hides_a_piece_moves_and_only_as_far_as_needed():
 def test_without_a_prediction_both_arms_go_home_to_look():
     w = FakeWorld(pieces=("0", "1", "2"))
     w.view = ReachShadowView()
-    res, w, events = _run("D", examine=False, world=w, geometry=FakeGeometry())
+    res, w, events = run_executive("D", examine=False, world=w, geometry=FakeGeometry())
     assert res.solved, res.reason
     moves = _clearings(w)
     assert moves and all(np.allclose(t.end, HOME["picker"] + HOME["catcher"]) for t in moves)
@@ -535,99 +298,3 @@ def test_without_a_prediction_both_arms_go_home_to_look():
 
 # A piece taken away behind the robot's back: noticed missing from a view from home, the run goes
 # on without it and the record says so (vanished; completed when every other piece went in).
-class TakenAwayWorld(FakeWorld):
-    """Once the first piece is in, someone takes ``gone`` off the table."""
-
-    def __init__(self, gone="2", **kw):
-        super().__init__(**kw)
-        self.gone = gone
-
-    def gripper(self, command):
-        out = super().gripper(command)
-        if self.inserted and self.gone in self.on_table and self.gone != self.target:
-            self.on_table.remove(self.gone)
-        return out
-
-
-def test_a_piece_taken_away_is_left_out_and_the_run_completes():
-    w = TakenAwayWorld()
-    res, w, events = _run("D", examine=True, world=w, geometry=FakeGeometry())
-    m = res.metrics
-    assert res.solved, res.reason
-    assert m.completed and m.error == ""
-    assert m.vanished == ["2"] and m.pieces == 3 and m.inserted == 2
-    assert sorted(w.inserted) == ["0", "1"] and w.mistakes == 0
-    assert m.as_dict()["vanished"] == ["2"]
-    assert any(piece == "2" and "gone from the table" in msg for _, piece, msg in events), events
-    assert "gone from the table" in res.reason
-
-
-def test_nothing_vanishes_in_an_undisturbed_run():
-    res, _, _ = _run("D", examine=True)
-    assert res.solved and res.metrics.vanished == []
-
-
-def test_the_step_log_compares_each_motion_with_the_fastest_move_between_its_ends():
-    from dual_arm_htn.executive.step_log import StepLog
-    from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
-
-    pts = (
-        TrajectoryPoint((0.0, 0.0), (0.0, 0.0), 0.0),
-        TrajectoryPoint((0.5, 1.5), (0.0, 0.0), 2.5),
-        TrajectoryPoint((0.25, 3.0), (0.0, 0.0), 5.0),
-    )
-    seg = Segment("trajectory", "picker", trajectory=Trajectory(("a", "b"), pts), duration=5.0)
-    step = Step("move_j_one", ("picker", "home"), "picker", 5.0, segments=[seg])
-    plan = Plan(True, steps=[step], order=[])
-    clock = iter([0.0, 5.0]).__next__
-    log = StepLog(clock)
-    log.step_started(plan, 0)
-    log.step_finished(plan, 0, True)
-    # The slowest joint moves 3 rad: 1 s up to 1 rad/s, 2 s at it, 1 s down (joint_limits.yaml).
-    assert log.records[-1]["motions"] == [
-        {"arms": "picker", "points": 3, "duration": 5.0, "bound": 4.0}
-    ]
-
-
-class ComingApartWorld(FakeWorld):
-    """Blobs 0 and 2 lie so close that the camera sees one blob (0) until the first piece is in."""
-
-    def observe(self):
-        obs = super().observe()
-        if self.inserted or "2" not in obs.rows:
-            return obs
-        keep = [i for i, r in enumerate(obs.rows) if r != "2"]
-        return Observation(
-            [obs.blobs[i] for i in keep], [obs.rows[i] for i in keep], obs.cols, obs.S[keep]
-        )
-
-
-def test_pieces_seen_as_one_blob_at_first_are_counted_once_apart():
-    res, w, _ = _run("D", examine=True, world=ComingApartWorld(), geometry=FakeGeometry())
-    m = res.metrics
-    assert sorted(w.inserted) == ["0", "1", "2"]
-    assert res.solved, res.reason
-    assert m.completed and m.pieces == m.inserted == 3 and m.vanished == []
-
-
-class MergedWorld(FakeWorld):
-    """Once the first piece is in, blob 2 is seen as part of blob 1 (a blob near 2's spot) while
-    blob 1 lies on the table."""
-
-    def observe(self):
-        obs = super().observe()
-        if not self.inserted or "2" not in obs.rows or "1" not in obs.rows:
-            return obs
-        keep = [i for i, r in enumerate(obs.rows) if r != "2"]
-        blobs = [dict(obs.blobs[i]) for i in keep]
-        for b in blobs:
-            if b["id"] == "1":
-                b["position"] = (0.5, 0.17, 0.7)  # 3 cm from where blob 2 lay
-        return Observation(blobs, [obs.rows[i] for i in keep], obs.cols, obs.S[keep])
-
-
-def test_a_piece_seen_as_part_of_a_neighbour_has_not_vanished():
-    res, w, _ = _run("D", examine=True, world=MergedWorld(), geometry=FakeGeometry())
-    m = res.metrics
-    assert m.vanished == []
-    assert sorted(w.inserted) == ["0", "1", "2"] and m.completed and m.inserted == m.pieces == 3

@@ -75,3 +75,25 @@ def test_prediction_error_distribution(tmp_path):
     assert out["error"]["within_5pct"] == pytest.approx(2 / 3, abs=1e-3)
     assert out["error"]["max_abs_rel"] == pytest.approx(0.25)
     assert out["error_by_kind"]["pick"]["mean_rel"] == pytest.approx(-0.25)
+
+
+def test_the_step_log_compares_each_motion_with_the_fastest_move_between_its_ends():
+    from dual_arm_htn.executive.step_log import StepLog
+    from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
+
+    pts = (
+        TrajectoryPoint((0.0, 0.0), (0.0, 0.0), 0.0),
+        TrajectoryPoint((0.5, 1.5), (0.0, 0.0), 2.5),
+        TrajectoryPoint((0.25, 3.0), (0.0, 0.0), 5.0),
+    )
+    seg = Segment("trajectory", "picker", trajectory=Trajectory(("a", "b"), pts), duration=5.0)
+    step = Step("move_j_one", ("picker", "home"), "picker", 5.0, segments=[seg])
+    plan = Plan(True, steps=[step], order=[])
+    clock = iter([0.0, 5.0]).__next__
+    log = StepLog(clock)
+    log.step_started(plan, 0)
+    log.step_finished(plan, 0, True)
+    # The slowest joint moves 3 rad: 1 s up to 1 rad/s, 2 s at it, 1 s down (joint_limits.yaml).
+    assert log.records[-1]["motions"] == [
+        {"arms": "picker", "points": 3, "duration": 5.0, "bound": 4.0}
+    ]

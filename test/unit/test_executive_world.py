@@ -1,0 +1,82 @@
+"""A piece taken away or seen merged with a neighbour, with the executive's fakes (no ROS): the run
+goes on without a piece that is gone, and the record says so."""
+
+from _executive_fixtures import FakeGeometry, FakeWorld, run_executive
+
+from dual_arm_htn.perception.book import Observation
+
+
+class TakenAwayWorld(FakeWorld):
+    """Once the first piece is in, someone takes ``gone`` off the table."""
+
+    def __init__(self, gone="2", **kw):
+        super().__init__(**kw)
+        self.gone = gone
+
+    def gripper(self, command):
+        out = super().gripper(command)
+        if self.inserted and self.gone in self.on_table and self.gone != self.target:
+            self.on_table.remove(self.gone)
+        return out
+
+
+def test_a_piece_taken_away_is_left_out_and_the_run_completes():
+    w = TakenAwayWorld()
+    res, w, events = run_executive("D", examine=True, world=w, geometry=FakeGeometry())
+    m = res.metrics
+    assert res.solved, res.reason
+    assert m.completed and m.error == ""
+    assert m.vanished == ["2"] and m.pieces == 3 and m.inserted == 2
+    assert sorted(w.inserted) == ["0", "1"] and w.mistakes == 0
+    assert m.as_dict()["vanished"] == ["2"]
+    assert any(piece == "2" and "gone from the table" in msg for _, piece, msg in events), events
+    assert "gone from the table" in res.reason
+
+
+def test_nothing_vanishes_in_an_undisturbed_run():
+    res, _, _ = run_executive("D", examine=True)
+    assert res.solved and res.metrics.vanished == []
+
+
+class ComingApartWorld(FakeWorld):
+    """Blobs 0 and 2 lie so close that the camera sees one blob (0) until the first piece is in."""
+
+    def observe(self):
+        obs = super().observe()
+        if self.inserted or "2" not in obs.rows:
+            return obs
+        keep = [i for i, r in enumerate(obs.rows) if r != "2"]
+        return Observation(
+            [obs.blobs[i] for i in keep], [obs.rows[i] for i in keep], obs.cols, obs.S[keep]
+        )
+
+
+def test_pieces_seen_as_one_blob_at_first_are_counted_once_apart():
+    res, w, _ = run_executive("D", examine=True, world=ComingApartWorld(), geometry=FakeGeometry())
+    m = res.metrics
+    assert sorted(w.inserted) == ["0", "1", "2"]
+    assert res.solved, res.reason
+    assert m.completed and m.pieces == m.inserted == 3 and m.vanished == []
+
+
+class MergedWorld(FakeWorld):
+    """Once the first piece is in, blob 2 is seen as part of blob 1 (a blob near 2's spot) while
+    blob 1 lies on the table."""
+
+    def observe(self):
+        obs = super().observe()
+        if not self.inserted or "2" not in obs.rows or "1" not in obs.rows:
+            return obs
+        keep = [i for i, r in enumerate(obs.rows) if r != "2"]
+        blobs = [dict(obs.blobs[i]) for i in keep]
+        for b in blobs:
+            if b["id"] == "1":
+                b["position"] = (0.5, 0.17, 0.7)  # 3 cm from where blob 2 lay
+        return Observation(blobs, [obs.rows[i] for i in keep], obs.cols, obs.S[keep])
+
+
+def test_a_piece_seen_as_part_of_a_neighbour_has_not_vanished():
+    res, w, _ = run_executive("D", examine=True, world=MergedWorld(), geometry=FakeGeometry())
+    m = res.metrics
+    assert m.vanished == []
+    assert sorted(w.inserted) == ["0", "1", "2"] and m.completed and m.inserted == m.pieces == 3
