@@ -89,7 +89,9 @@ def time_path(
     path: Sequence[Sequence[float]], vmax: float = 1.0, amax: float = 1.0, dt: float = 0.1
 ) -> List[Tuple[float, np.ndarray, np.ndarray]]:
     """Time a piecewise-linear joint path with one trapezoid over its L-infinity arc length, so that
-    no joint exceeds ``vmax`` / ``amax``; sampled every ``dt`` s (at least once) and at the end.
+    no joint exceeds ``vmax``, nor ``amax`` along a segment (at a corner the direction turns at
+    once: the in-process geometry's stand-in timing, not a controller's); sampled every ``dt`` s
+    (at least once) and at the end.
 
     :param path: at least one configuration (rad); one configuration gives one sample at rest.
     :returns: samples ``(t, q, qd)``, the last exactly at the path's end.
