@@ -131,7 +131,8 @@ def _launch_keys():
     return keys - {"dual_arm_htn"}
 
 
-LOCAL = {"dual_arm_htn", "_htn_fixtures"}
+#: the package and the tests' own helper modules (test/unit/_*.py, e.g. _htn_fixtures)
+LOCAL = {"dual_arm_htn"} | {p.stem for p in (ROOT / "test").rglob("_*.py") if p.stem != "__init__"}
 
 
 def _run_keys():
