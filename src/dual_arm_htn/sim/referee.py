@@ -3,7 +3,7 @@ draws. Only the simulator knows how many releases were mistakes; the referee, on
 side, writes that count into the executive's ``metrics.json`` once the run is over (a robot could
 not), and draws the scene before and after from the ground truth.
 
-The ROS node is :mod:`dual_arm_htn.ros.referee_node`.
+The ROS node is :mod:`dual_arm_htn.ros.sim_referee_node`.
 """
 
 from __future__ import annotations

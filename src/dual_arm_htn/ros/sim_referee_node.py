@@ -1,4 +1,7 @@
 """The ``referee`` node: the simulator's side of a run's record (:mod:`dual_arm_htn.sim.referee`).
+Like the driver, it belongs to the simulation (started by ``launch/inc/referee.launch.xml`` only with
+``sim:=true``), which is why it alone beside the driver may read the ground truth; nothing that
+plans or decides talks to it.
 
 At start-up it draws ``scene_before.png`` from the ground truth (``sim/world_state`` and
 ``joint_states``); after the executive's last ``htn/progress`` (phase ``finished`` or ``stopped``),
