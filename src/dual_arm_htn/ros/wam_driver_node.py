@@ -25,19 +25,15 @@ robot_state_publisher does, from ``robot_description`` and ``joint_states``.
 
 from __future__ import annotations
 
-import math
 import queue
 import threading
 import time
 import traceback
-import warnings
-import weakref
-from typing import Callable, Dict, Optional
+from typing import Callable, Optional
 
 import rosgraph
 import rospy
 from rosgraph_msgs.msg import Clock
-from rospy.impl import simtime
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import Trigger
 
@@ -46,9 +42,11 @@ from dual_arm_htn.msg import PieceState
 from dual_arm_htn.ros import sim_conversions as conv
 from dual_arm_htn.ros.calls import CallError, Service
 from dual_arm_htn.ros.sim_controllers import controllers
+from dual_arm_htn.ros.sim_driver_params import DriverParams
+from dual_arm_htn.ros.sim_publishing import DirectPublisher, stop_hearing_own_clock
 from dual_arm_htn.sim import scenarios as scen
 from dual_arm_htn.sim.gripper import GripperResult
-from dual_arm_htn.sim.params import SimError, load_sim_params
+from dual_arm_htn.sim.params import SimError
 from dual_arm_htn.sim.perturb import perturb
 from dual_arm_htn.sim.scenarios import ScenarioError
 from dual_arm_htn.sim.trajectory import StampedStarts
@@ -67,101 +65,6 @@ CAMERA_FRAME = "kinect_rgb_optical_frame"
 CLOCK_START = 1.0
 #: Wall seconds between the action servers' status messages.
 STATUS_PERIOD = 0.2
-
-
-class _DirectPublisher:
-    """A rospy publisher that writes in the caller's thread (``queue_size=None``; rospy's warning
-    that this is deliberate is silenced): a queued publisher wakes a writer thread per message and
-    subscriber, and every wake-up takes the interpreter lock from the simulation.
-
-    A subscriber that stopped reading (a process paused, ``rostopic echo`` into a full pipe) would
-    block this thread once its socket buffer is full: each connection's socket gets a send
-    timeout, after which rospy drops that connection and the subscriber may connect again.
-    """
-
-    def __init__(self, topic: str, msg_type, send_timeout: float, latch: bool = False):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", SyntaxWarning)
-            self._pub = rospy.Publisher(topic, msg_type, queue_size=None, latch=latch)
-        self._timeout = send_timeout
-        self._guarded: "weakref.WeakSet" = weakref.WeakSet()
-
-    def publish(self, msg) -> None:
-        for conn in self._pub.impl.connections:
-            if conn not in self._guarded:
-                sock = getattr(conn, "socket", None)
-                if sock is not None:
-                    sock.settimeout(self._timeout)
-                    self._guarded.add(conn)
-        self._pub.publish(msg)
-
-
-def _stop_hearing_own_clock() -> bool:
-    """The driver is the /clock source: with ``/use_sim_time`` rospy also subscribes it to its own
-    /clock, so that every message it publishes comes back over TCP and wakes a receiving thread
-    (which takes the interpreter lock from the simulation). Drop that subscription; the driver
-    sets rospy's time itself when it publishes (True). False: no sim time, nothing to do."""
-    sub = getattr(simtime, "_clock_sub", None)
-    if sub is None:
-        return False
-    sub.unregister()
-    simtime._clock_sub = None
-    return True
-
-
-class DriverParams:
-    """The node's parameters, read once and checked (``config/sim.yaml`` loaded into ``~``, the
-    robot from ``robot_description``)."""
-
-    def __init__(self):
-        defaults = load_sim_params()
-        self.sim: Dict[str, dict] = {}
-        for section, values in defaults.items():
-            given = rospy.get_param(f"~{section}", {})
-            if not isinstance(given, dict):
-                raise SimError(f"parameter ~{section} must be a mapping")
-            unknown = sorted(set(given) - set(values))
-            if unknown:
-                raise SimError(f"unknown parameters ~{section}/{unknown}; known: {sorted(values)}")
-            self.sim[section] = dict(values, **given)
-        d = self.sim["driver"]
-        self.scenario = str(rospy.get_param("~scenario", d["scenario"]))
-        self.seed = int(rospy.get_param("~seed", d["seed"]))
-        self.urdf = rospy.get_param("robot_description", None)
-        if not isinstance(self.urdf, str) or "<robot" not in self.urdf:
-            raise SimError(
-                f"parameter {rospy.resolve_name('robot_description')} must hold the set-up's URDF"
-                " (launch/inc/description.launch.xml loads it)"
-            )
-        self.clock_period = float(d["clock_period"])
-        self.state_period = float(d["state_period"])
-        self.idle_rate = float(d["idle_rate"])
-        self.service_timeout = float(d["service_timeout"])
-        self.send_timeout = float(d["send_timeout"])
-        self.frame_delay = float(d["frame_delay"])
-        self.realtime_factor = float(d["realtime_factor"])
-        self.sync_window = float(d["sync_window"])
-        self.on_reset = d["on_reset"] or []
-        if not isinstance(self.on_reset, list) or not all(
-            isinstance(n, str) for n in self.on_reset
-        ):
-            raise SimError(f"~driver/on_reset must be a list of service names, got {self.on_reset}")
-        self.service_call_timeout = float(d["service_call_timeout"])
-        if not (math.isfinite(self.realtime_factor) and self.realtime_factor >= 0):
-            raise SimError(f"~driver/realtime_factor must be >= 0, got {self.realtime_factor}")
-        for name in (
-            "clock_period",
-            "state_period",
-            "idle_rate",
-            "service_timeout",
-            "send_timeout",
-            "frame_delay",
-            "service_call_timeout",
-            "sync_window",
-        ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise SimError(f"~driver/{name} must be > 0, got {v}")
 
 
 class _Job:
@@ -183,14 +86,14 @@ class WamDriver:
         sim_overrides = {k: v for k, v in params.sim.items() if k != "driver"}
         self.world = World(params.scenario, params.seed, urdf=params.urdf, **sim_overrides)
         self.clock_offset = CLOCK_START
-        self._own_clock = _stop_hearing_own_clock()
+        self._own_clock = stop_hearing_own_clock()
         self.inbox: "queue.Queue[Callable[[], None]]" = queue.Queue()
         # The small messages published while the robot moves go out synchronously, from this
         # thread: a queued publisher wakes a writer thread per message and subscriber, and every
         # wake-up takes the interpreter lock from the simulation (a sixth of its speed).
         t = params.send_timeout
-        self.clock_pub = _DirectPublisher("/clock", Clock, t, latch=True)
-        self.js_pub = _DirectPublisher("joint_states", JointState, t, latch=True)
+        self.clock_pub = DirectPublisher("/clock", Clock, t, latch=True)
+        self.js_pub = DirectPublisher("joint_states", JointState, t, latch=True)
         self.rgb_pub = rospy.Publisher("kinect/rgb/image_raw", Image, queue_size=1, latch=True)
         self.depth_pub = rospy.Publisher("kinect/depth/image_raw", Image, queue_size=1, latch=True)
         self.info_pub = rospy.Publisher(
