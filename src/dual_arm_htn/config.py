@@ -195,6 +195,16 @@ def rotation_from_normal(
     return np.stack([x, y, z], axis=1)
 
 
+#: libyaml's safe loader when PyYAML has it: the same documents in a tenth of the pure-Python
+#: parser's time (every node reads a few of these files as it starts).
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def parse_yaml(stream):
+    """``yaml.safe_load`` of a text or an open file, with libyaml's parser when there is one."""
+    return yaml.load(stream, Loader=_SAFE_LOADER)
+
+
 def load_puzzle(path: Optional[Path] = None) -> Puzzle:
     """Load ``config/puzzle.yaml``.
 
@@ -203,7 +213,7 @@ def load_puzzle(path: Optional[Path] = None) -> Puzzle:
     """
     path = Path(path) if path else CONFIG_DIR / "puzzle.yaml"
     with open(path) as f:
-        doc = yaml.safe_load(f)
+        doc = parse_yaml(f)
     try:
         height = float(doc["height"])
         colours = {
@@ -242,7 +252,7 @@ def load_puzzle(path: Optional[Path] = None) -> Puzzle:
 def load_yaml(name: str) -> dict:
     """Load ``config/<name>`` as a dict."""
     with open(CONFIG_DIR / name) as f:
-        return yaml.safe_load(f)
+        return parse_yaml(f)
 
 
 def load_world() -> dict:

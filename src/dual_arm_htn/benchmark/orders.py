@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple
 
-from dual_arm_htn.benchmark.runs import Launch, RunSpec, failed_record
+from dual_arm_htn.benchmark.runs import Launch, RunSpec, failed_record, stop_later
 
 #: How many of the best orders are executed for real.
 EXECUTED = 3
@@ -97,7 +97,8 @@ def job(spec: RunSpec, root: Path, timeout: float) -> dict:
         ("executive", "false"),
     ] + list(spec.args)
     try:
-        with Launch(folder, "system.launch", args) as system:
+        system = Launch(folder, "system.launch", args).__enter__()
+        try:
             system.drain()
             with open(folder / "compute.log", "w") as log:
                 subprocess.run(
@@ -109,6 +110,8 @@ def job(spec: RunSpec, root: Path, timeout: float) -> dict:
                     timeout=timeout,
                     check=False,
                 )
+        finally:
+            stop_later(system)  # orders.json is written: the next run need not wait for the stop
         found = json.loads((folder / "orders.json").read_text())
     except (OSError, ValueError, subprocess.TimeoutExpired) as e:
         return failed_record(spec, f"orders: {type(e).__name__}: {e}", time.monotonic() - t0)

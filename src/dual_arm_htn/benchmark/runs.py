@@ -167,7 +167,9 @@ class Launch:
         # atomically: runs side by side may share it).
         self.env.pop("PYTHONDONTWRITEBYTECODE", None)
         self.env.setdefault("PYTHONPYCACHEPREFIX", str(self.out.parent / ".pycache"))
-        self.cmd = ["roslaunch", "-p", str(self.port), "--screen", "dual_arm_htn", launch]
+        # The log folder is the run's own, new: no need to measure its size first.
+        self.cmd = ["roslaunch", "-p", str(self.port), "--screen", "--skip-log-check"]
+        self.cmd += ["dual_arm_htn", launch]
         self.cmd += [f"{k}:={v}" for k, v in args]
         self.proc: Optional[subprocess.Popen] = None
         self._log = None
@@ -192,7 +194,9 @@ class Launch:
             yield line.strip()
 
     def drain(self) -> threading.Thread:
-        """Copy the output to the log in a thread (when nobody reads :meth:`lines`)."""
+        """Copy the output to the log in a thread (when nobody reads :meth:`lines`); once."""
+        if self._drained is not None:
+            return self._drained
         t = threading.Thread(target=lambda: all(True for _ in self.lines()), daemon=True)
         t.start()
         self._drained = t

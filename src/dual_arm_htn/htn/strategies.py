@@ -23,9 +23,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
-import yaml
-
-from dual_arm_htn.config import CONFIG_DIR, ConfigError, load_puzzle, load_world
+from dual_arm_htn.config import CONFIG_DIR, ConfigError, load_puzzle, load_world, parse_yaml
 from dual_arm_htn.htn import engine, registry
 from dual_arm_htn.htn.domain import HtnDomain
 from dual_arm_htn.htn.geometry import Geometry
@@ -89,7 +87,7 @@ class HtnConfig:
     def load(cls, path: Optional[Path] = None) -> "HtnConfig":
         """From config/htn.yaml (sections flattened)."""
         with open(path or CONFIG_DIR / "htn.yaml") as f:
-            doc = yaml.safe_load(f) or {}
+            doc = parse_yaml(f) or {}
         flat = {}
         for v in doc.values():
             if isinstance(v, dict):

@@ -7,9 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, Optional, Tuple
 
-import yaml
-
-from dual_arm_htn.config import CONFIG_DIR, ConfigError, Puzzle, load_puzzle
+from dual_arm_htn.config import CONFIG_DIR, ConfigError, Puzzle, load_puzzle, parse_yaml
 
 
 @dataclass(frozen=True)
@@ -141,4 +139,4 @@ def load_params(path: Optional[Path] = None, puzzle: Optional[Puzzle] = None) ->
     """Load and check config/perception.yaml (or another file)."""
     path = Path(path) if path else CONFIG_DIR / "perception.yaml"
     with open(path) as f:
-        return PerceptionParams.from_dict(yaml.safe_load(f), puzzle)
+        return PerceptionParams.from_dict(parse_yaml(f), puzzle)

@@ -24,6 +24,8 @@ import rospy
 #: Wall seconds a call waits for a server that already did not come back once (its first wait was
 #: ``reconnect``): a planner asks hundreds of queries, each may not wait that long again.
 DOWN_RECHECK_S = 1.0
+#: Wall seconds between looks at the master for a service not yet offered.
+WAIT_PERIOD_S = 0.05
 
 
 class CallError(RuntimeError):
@@ -81,8 +83,13 @@ class Service:
 
         :raises CallError: not advertised in time.
         """
+        # rospy's wait sleeps 0.3 s between tries: a node's start-up waits for several services,
+        # one after the other, so look at the master more often until it names a server.
+        deadline = time.monotonic() + timeout
+        while not self.lookup() and time.monotonic() < deadline and not rospy.is_shutdown():
+            time.sleep(WAIT_PERIOD_S)
         try:
-            rospy.wait_for_service(self.name, timeout=timeout)
+            rospy.wait_for_service(self.name, timeout=max(deadline - time.monotonic(), 0.1))
         except rospy.ROSException:
             raise CallError(f"{self.name}: not available after {timeout:.0f} s") from None
 

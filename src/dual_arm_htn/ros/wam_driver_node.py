@@ -4,7 +4,8 @@ interfaces of a real dual-arm cell.
 It pretends to be the two WAMs' joint trajectory controllers, the picker's gripper controller and
 the ceiling Kinect (:mod:`dual_arm_htn.ros.sim_controllers`), and it owns simulated time:
 ``/clock`` advances while the robot does something, and at the wall rate while a trajectory waits
-for its start. All simulation work runs in the node's main thread (PyBullet is not thread-safe):
+for its start and an arm has no goal (its partner goal may still come; once both arms have theirs,
+as fast as the physics goes). All simulation work runs in the node's main thread (PyBullet is not thread-safe):
 action and service callbacks hand it work through a queue.
 
 Interface (relative names): ``/clock`` (latched); ``joint_states`` (all 14 joints, picker first,
@@ -243,7 +244,10 @@ class WamDriver:
         """One physics step of the goals under way, the queued work polled between steps."""
         world = self.world
         self._steps += 1
-        if not world.moving() or world.sim_time < self.starts.sync_until:
+        # While an arm has no goal, one with the stamp of a waiting (or just started) goal may
+        # still be on its way; once every arm has its goal, none is: time runs at full speed.
+        partner_may_come = len(world.motions) < len(ARMS)
+        if partner_may_come and (not world.moving() or world.sim_time < self.starts.sync_until):
             # Only motions that wait for their start, or the first moments of a stamped start (a
             # second goal with the same stamp may still be on its way): simulated time flows at
             # the wall rate.

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 from typing import Optional
 
-import yaml
-
-from dual_arm_htn.config import CONFIG_DIR
+from dual_arm_htn.config import CONFIG_DIR, parse_yaml
 
 SIM_YAML = "sim.yaml"
 
@@ -21,7 +19,7 @@ def load_sim_params(overrides: Optional[dict] = None) -> dict:
     :raises SimError: an override names an unknown section or key.
     """
     with open(CONFIG_DIR / SIM_YAML) as f:
-        params = yaml.safe_load(f)
+        params = parse_yaml(f)
     for section, value in (overrides or {}).items():
         if section not in params:
             raise SimError(f"unknown sim parameter section {section!r}; known: {sorted(params)}")

@@ -19,7 +19,7 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 import yaml
 
-from dual_arm_htn.config import CONFIG_DIR, Puzzle, load_puzzle
+from dual_arm_htn.config import CONFIG_DIR, Puzzle, load_puzzle, parse_yaml
 from dual_arm_htn.sim.geometry import outline_distance, place_polygon
 
 SCENARIO_DIR = CONFIG_DIR / "scenarios"
@@ -248,7 +248,7 @@ def load(spec: str, seed: int = 0, puzzle: Optional[Puzzle] = None) -> Scenario:
             " 'random[-N][-clutter]'"
         )
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = parse_yaml(path.read_text())
     except (OSError, UnicodeDecodeError) as e:
         raise ScenarioError(f"scenario {_cut(spec)!r}: unreadable: {e}") from None
     except yaml.YAMLError as e:
