@@ -140,6 +140,22 @@ class TestWamDriverControllers(unittest.TestCase):
         for arm in ARMS:
             self.assertLess(abs(starts[arm] - stamp), SYNC_TOLERANCE, (arm, starts[arm], stamp))
 
+    def test_once_both_arms_have_their_goals_the_wait_runs_at_full_speed(self):
+        """Two goals stamped 3 simulated s ahead: once both are in, nothing else can join them,
+        so the driver does not wait at the wall rate (3 wall s); both still start at the stamp."""
+        moves = {
+            arm: ref.joint_move(self.q(arm), self.q(arm) + np.eye(7)[0] * 0.05) for arm in ARMS
+        }
+        stamp = rospy.Time.now().to_sec() + 3.0
+        t = time.monotonic()
+        handles = {arm: self.send(arm, goal_of(arm, moves[arm], stamp)) for arm in ARMS}
+        for gh in handles.values():
+            status, res = self.finish(gh)
+            self.assertEqual(status, GoalStatus.SUCCEEDED, res.error_string)
+        wall = time.monotonic() - t
+        self.assertGreater(rospy.Time.now().to_sec(), stamp)  # the wait was simulated time
+        self.assertLess(wall, 1.5, "the goals waited for their stamp at the wall rate")
+
     def test_arms_follow_goals_of_different_lengths_at_once(self):
         short = ref.joint_move(self.q("picker"), self.q("picker") + [0.3, 0, 0, 0, 0, 0, 0])
         long = ref.joint_move(self.q("catcher"), self.q("catcher") + [-1.0, 0.4, 0, 0, 0, 0, 0])
