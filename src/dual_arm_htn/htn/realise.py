@@ -20,6 +20,8 @@ import numpy as np
 from dual_arm_htn.config import load_world
 from dual_arm_htn.htn.geometry import Geometry
 from dual_arm_htn.htn.plan import Segment, Step, Trajectory
+from dual_arm_htn.profiles import joint_move_time
+from dual_arm_htn.wam import joint_limits
 
 Joints = Tuple[float, ...]
 
@@ -136,6 +138,25 @@ def _home(arm: str) -> Joints:
     return tuple(float(v) for v in load_world()["arms"][arm]["home"])
 
 
+@functools.lru_cache(maxsize=1)
+def _fastest_limits() -> Tuple[float, float]:
+    """The highest velocity and acceleration limits of any joint (config/joint_limits.yaml)."""
+    limits = joint_limits().values()
+    return max(j.velocity for j in limits), max(j.acceleration for j in limits)
+
+
+def _least_time(a, b) -> float:
+    """A lower bound (s) on any rest-to-rest motion from joints ``a`` to ``b`` within the joint
+    limits: the straight line with every joint at the fastest limits (a path around something only
+    takes longer)."""
+    vmax, amax = _fastest_limits()
+    return joint_move_time(a, b, vmax, amax)
+
+
+#: Seconds a planned motion may come out shorter than :func:`_least_time` by rounding alone.
+LEAST_TIME_SLACK = 1e-6
+
+
 def _straight(traj: Trajectory) -> bool:
     """Whether a trajectory runs along the straight joint line from its start to its end."""
     a, b = np.asarray(traj.start, dtype=float), np.asarray(traj.end, dtype=float)
@@ -167,8 +188,13 @@ def _fastest_way(plan: Callable, direct, home: Joints) -> List:
     for base in (start, end):
         for f in VIA_FRACTIONS:
             via = tuple(float(v) for v in base + f * (h - base))
+            # A stop whose two straight lines alone take as long as the best way cannot beat it:
+            # not worth two motion queries.
+            rest = max(0.0, _least_time(via, end) - LEAST_TIME_SLACK)
+            if _least_time(start, via) - LEAST_TIME_SLACK + rest >= best_s:
+                continue
             first = plan(tuple(start.tolist()), via)
-            if not first.success or first.duration >= best_s:
+            if not first.success or first.duration + rest >= best_s:
                 continue
             second = plan(via, tuple(end.tolist()))
             if second.success and first.duration + second.duration < best_s:
