@@ -58,3 +58,13 @@ def test_runs_argument():
     assert soak._runs_arg("f=2, D=1") == [("F", 2), ("D", 1)]
     with pytest.raises(Exception, match="STRATEGY=N"):
         soak._runs_arg("F")
+
+
+def test_only_runs_the_runs_named_as_the_failed_list_names_them():
+    specs = soak._only_arg("D/1005, f/1013")
+    assert [(s.scenario, s.strategy, s.seed) for s in specs] == [
+        (soak.SCENARIO, "D", 1005),
+        (soak.SCENARIO, "F", 1013),
+    ]
+    with pytest.raises(Exception, match="STRATEGY/SEED"):
+        soak._only_arg("D1005")

@@ -4,7 +4,7 @@ Every run is a whole system run (:mod:`.runs`) of a generated layout (``random-1
 pieces, about a third of them too close to a neighbour to grasp before a push) with strategy F or
 D, seeds from ``--first-seed`` upwards (the seed draws the layout, the camera noise and the motion
 planner's samples, so a run can be repeated alone with ``roslaunch dual_arm_htn system.launch
-scenario:=random-10-clutter seed:=N strategy:=F``). The runs go ``--jobs`` at once through
+scenario:=random-10-clutter seed:=N strategy:=F``, or a few with ``--only D/1005,F/1001``). The runs go ``--jobs`` at once through
 :class:`~.sweep.Sweep`; every record is appended to ``<out>/results.jsonl`` as its run ends. The
 last line printed is one JSON object: ``runs``, ``completed`` (runs that inserted every piece),
 ``mistakes`` (the simulator's count, summed), ``collisions`` and ``limit_violations`` (each record's
@@ -67,6 +67,17 @@ def summary(records: Sequence[dict]) -> Dict[str, object]:
     }
 
 
+def _only_arg(text: str) -> List[RunSpec]:
+    """``D/1005,F/1001`` (the form of the ``failed`` list the soak prints) -> those runs."""
+    out = []
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        strategy, _, seed = part.partition("/")
+        if not strategy.strip() or not seed.strip().isdigit():
+            raise argparse.ArgumentTypeError(f"only: STRATEGY/SEED[,...], got {part!r}")
+        out.append(RunSpec(SCENARIO, strategy.strip().upper(), int(seed)))
+    return out
+
+
 def _runs_arg(text: str) -> List[tuple]:
     """``F=50,D=20`` -> [("F", 50), ("D", 20)]."""
     out = []
@@ -92,13 +103,19 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         default=list(RUNS),
         help="runs per strategy, e.g. D=20,F=50 (a short try: D=1,F=2)",
     )
+    ap.add_argument(
+        "--only",
+        type=_only_arg,
+        default=None,
+        help="just these runs, e.g. D/1005,F/1001 (a soak's failed list, run again)",
+    )
     args = ap.parse_args(argv)
     t0 = time.monotonic()
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     results = out / "results.jsonl"
     results.write_text("")
-    specs = soak_specs(args.runs, args.first_seed)
+    specs = args.only or soak_specs(args.runs, args.first_seed)
     bar = Progress(len(specs))
     sweep = Sweep(
         out / "runs", results, args.jobs, args.scheduler or None, args.timeout, bar.update
