@@ -75,6 +75,8 @@ class FakeWorld:
             self.on_table.remove(self.target)
             return GripperOutcome(True, holding=True)
         blob, self.held = self.held, ""
+        if not blob:
+            return GripperOutcome(True)  # opening an empty gripper
         if self.truth[blob] != self.cavity:
             self.mistakes += 1
             self.on_table.append(blob)  # falls back to the table

@@ -1,8 +1,11 @@
 """A piece taken away or seen merged with a neighbour, with the executive's fakes (no ROS): the run
-goes on without a piece that is gone, and the record says so."""
+goes on without a piece that is gone, and the record says so; a grasp that holds nothing is not
+repeated unchanged."""
 
 from _executive_fixtures import FakeGeometry, FakeWorld, run_executive
 
+from dual_arm_htn.executive.grasps import MAX_EMPTY_GRASPS
+from dual_arm_htn.executive.robot import GripperOutcome
 from dual_arm_htn.perception.book import Observation
 
 
@@ -80,3 +83,37 @@ def test_a_piece_seen_as_part_of_a_neighbour_has_not_vanished():
     m = res.metrics
     assert m.vanished == []
     assert sorted(w.inserted) == ["0", "1", "2"] and m.completed and m.inserted == m.pieces == 3
+
+
+class EmptyGraspWorld(FakeWorld):
+    """The camera sees blob 0 where no piece can be grasped (two pieces seen as one blob, its centre
+    between them): every grasp there closes on nothing. Records every gripper command."""
+
+    def __init__(self, **kw):
+        super().__init__(**kw)
+        self.commands = []
+
+    def gripper(self, command):
+        self.commands.append((command, self.target))
+        if command == "close" and self.target == "0":
+            self.t += 0.5
+            return GripperOutcome(True, holding=False)
+        return super().gripper(command)
+
+
+def test_a_grasp_that_holds_nothing_is_not_repeated_unchanged():
+    """The other pieces go first; the empty blob is tried at most MAX_EMPTY_GRASPS times where it
+    lies (the fingers opened after each), then the run ends saying why, long before its rounds."""
+    w = EmptyGraspWorld()
+    res, w, events = run_executive("D", examine=True, world=w, geometry=FakeGeometry())
+    closes = [t for c, t in w.commands if c == "close"]
+    assert sorted(w.inserted) == ["1", "2"] and w.mistakes == 0
+    assert closes.count("0") == MAX_EMPTY_GRASPS, closes
+    # The first empty grasp is followed by the other pieces, not by the same grasp.
+    assert closes[0] == "0" and closes[1] != "0"
+    # Each empty grasp is followed by opening the fingers.
+    for i, (c, t) in enumerate(w.commands):
+        if c == "close" and t == "0":
+            assert w.commands[i + 1][0] == "open"
+    assert not res.solved and "closed on nothing" in res.reason, res.reason
+    assert "rounds" not in res.reason

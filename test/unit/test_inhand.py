@@ -244,3 +244,16 @@ def test_hexagon_grasped_off_fits_only_with_the_correction(sim, pid, off_deg):
     out, corr = _grasp_off_examine_insert(w, perceiver, pid, off_deg, correct=True)
     assert corr.applied and abs(math.degrees(corr.delta) + off_deg) < 3.0, corr
     assert out.success and out.inserted == pid and not out.mistake, out
+
+
+def test_a_large_in_hand_error_of_a_shape_of_low_symmetry_is_corrected_whole():
+    """The ceiling saw a trapezoid 145 deg off (one period is a whole turn for it); the close view
+    measures the grasp's error: the whole of it is turned away, within joint 7's limits."""
+    c = inhand.correction(0.0, math.radians(145.0), 1, wrist=[0.3, 0.2])
+    assert c.applied and c.delta == pytest.approx(math.radians(145.0))
+    # Where +145 deg passes 3.0 rad, the whole turn the other way (-215 deg) is taken; where both
+    # would, nothing is turned, and it says so.
+    other = inhand.correction(0.0, math.radians(145.0), 1, wrist=[1.0])
+    assert other.applied and other.delta == pytest.approx(math.radians(-215.0))
+    stuck = inhand.correction(0.0, math.radians(145.0), 1, wrist=[1.0, -1.0])
+    assert not stuck.applied and "no wrist turn" in stuck.note

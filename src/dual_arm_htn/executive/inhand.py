@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Optional, Sequence, Tuple
+from typing import Callable, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -55,16 +55,19 @@ class InHandParams:
 
     :param min_deg: smaller corrections are skipped (the insertion tolerates 15 deg; below this the
         view's own error dominates).
-    :param max_deg: corrections are capped at this magnitude (a larger error is more likely a bad
-        view than a bad grasp; for shapes of symmetry 6 and 8 the wrapped error is at most 30 and
-        22.5 deg anyway).
+    :param max_deg: corrections are capped at this magnitude. None by default (180 deg): the close
+        view sees the held piece large and its yaw agrees with the truth within a few degrees,
+        while the ceiling's yaw of a shape of low symmetry (the trapezoid, the sector: one period
+        is a whole turn) can be off by any angle, so a large measured error is a grasp to correct,
+        not a view to distrust (a cap turned it into a misfit at every try). For shapes of
+        symmetry 4 and more the wrapped error is at most 45 deg anyway.
     :param joint_limit: |picker_joint_7| limit (rad) every corrected point must respect.
     :param max_velocity: joint velocity limit (rad/s) of the wrist rotation.
     :param max_acceleration: joint acceleration limit (rad/s^2) of the wrist rotation.
     """
 
     min_deg: float = 2.0
-    max_deg: float = 35.0
+    max_deg: float = 180.0
     # The WAM's own limits of picker_joint_7 (wam.py, config/joint_limits.yaml).
     joint_limit: float = field(default_factory=lambda: min(-WAM_LIMITS[6][0], WAM_LIMITS[6][1]))
     max_velocity: float = field(default_factory=lambda: joint_limits()["picker_joint_7"].velocity)
@@ -271,6 +274,51 @@ def correct_held_plan(
     measured = measured_inhand_yaw(yaw_of_quat(look.orientation), view_yaw)
     later = [(s, i) for s in plan.steps for i in range(len(s.segments))]
     return _offset_later(later, 0.0, measured, symmetry, joints, params)
+
+
+def realise_turned(
+    realise: Callable,
+    step,
+    joints: Mapping[str, Sequence[float]],
+    geometry,
+    delta: float,
+    params: InHandParams = InHandParams(),
+) -> Tuple[object, str]:
+    """A symbolic step (strategies A-C compute its motions at execution time) realised for a piece
+    whose in-hand correction turned the wrist by ``delta`` earlier in the plan: the plan's poses
+    are those of a piece sitting as the grasp assumed, so the motions are planned from the joints
+    without the turn and the turn is added to every picker point. They then start where the wrist
+    is and reach each target turned by ``delta``; planned from the turned joints, a joint-space
+    target (home) or an IK solution would undo the correction. (A turn of the wrist spins the hand
+    about the tool axis only: what the motion planner checked barely changes, as for the
+    corrections of planned trajectories.)
+
+    :param realise: ``realise(step, joints, geometry)`` (:func:`dual_arm_htn.htn.realise.realise`).
+    :param joints: arm -> current 7 joints (the turn included).
+    :returns: the concrete step and a note; when the turned points would leave picker_joint_7's
+        limits, the step realised from the joints as they are (the correction is lost) and a note
+        that says so.
+    """
+    if delta == 0.0:
+        return realise(step, joints, geometry), ""
+    untouched = {a: tuple(float(v) for v in q) for a, q in joints.items()}
+    q = list(untouched["picker"])
+    q[6] -= delta
+    out = realise(step, {**untouched, "picker": tuple(q)}, geometry)
+    segs = []
+    for g in out.segments:
+        if g.kind == "trajectory" and g.trajectory is not None:
+            g = replace(g, trajectory=offset_wrist(g.trajectory, delta))
+            j = wrist_column(g.trajectory)
+            if j is not None and any(
+                abs(p.positions[j]) > params.joint_limit for p in g.trajectory.points
+            ):
+                return realise(step, untouched, geometry), (
+                    f"the in-hand turn of {math.degrees(delta):.1f} deg would take "
+                    f"{WRIST_JOINT} past +-{params.joint_limit} rad: not kept"
+                )
+        segs.append(g)
+    return replace(out, segments=segs), ""
 
 
 def _offset_later(

@@ -6,7 +6,9 @@ The loop talks to small interfaces (:class:`~dual_arm_htn.executive.robot.Robot`
 :class:`~dual_arm_htn.htn.strategies.Planner`), so that it runs without ROS in unit tests; the node
 (:mod:`dual_arm_htn.ros.executive_node`) hands it the ROS implementations. What it believes between
 observations is its :class:`~dual_arm_htn.perception.book.BeliefBook`; what each segment of a plan
-makes the robot do is in :mod:`~dual_arm_htn.executive.segments`; its observers
+makes the robot do is in :mod:`~dual_arm_htn.executive.segments`, what it learns by looking in
+:mod:`~dual_arm_htn.executive.looking`, what it does after a grasp that held nothing in
+:mod:`~dual_arm_htn.executive.grasps`; its observers
 (:class:`~dual_arm_htn.executive.observer.RunObserver`) hear every event.
 
 Counting, as §VI defines it:
@@ -21,31 +23,27 @@ Counting, as §VI defines it:
 
 from __future__ import annotations
 
-import math
 import random
 import time
+from dataclasses import replace
 from typing import Callable, Iterable, List, Optional, Sequence
 
 import numpy as np
 
 from dual_arm_htn.config import load_puzzle, load_world
-from dual_arm_htn.executive import inhand
-from dual_arm_htn.executive.clearing import clearing_goal
+from dual_arm_htn.executive import grasps, inhand
+from dual_arm_htn.executive.looking import Looking
 from dual_arm_htn.executive.metrics import Metrics, RunResult
 from dual_arm_htn.executive.observer import RunObserver
 from dual_arm_htn.executive.releases import ReleaseWatch
 from dual_arm_htn.executive.segments import Outcome, PlanContext, SegmentHandlers
 from dual_arm_htn.htn import registry
 from dual_arm_htn.htn.plan import Plan
-from dual_arm_htn.htn.state import HOME_TOLERANCE, State
-from dual_arm_htn.perception.book import BeliefBook, Observation, blob_id
-
-#: A missing piece is taken as gone only when no blob is seen this near where it lay (m): two
-#: pieces a few millimetres apart may be seen as one blob, whose centre is within this of either.
-VANISHED_CLEARANCE = 0.06
+from dual_arm_htn.htn.state import State
+from dual_arm_htn.perception.book import BeliefBook
 
 
-class Executive:
+class Executive(Looking):
     """Runs one strategy on the current world until the puzzle is done or impossible.
 
     :param robot: the :class:`~dual_arm_htn.executive.robot.Robot`.
@@ -165,12 +163,26 @@ class Executive:
             state.must_examine = tuple(b for b in book.misfits if b in state.objects)
             if holding is not None and holding in book.examined:
                 # The close look is the best evidence there is: looking again would see the same, so
-                # the re-plan takes its verdict (m14 succeeds for the shape it points to).
+                # the re-plan takes its verdict (m14 succeeds for the shape it points to; the book
+                # keeps the held row's P on the shape that look saw best, whatever the table rows).
                 state.verified[holding] = state.best_shape(holding)
+            pieces = fixed_next(order, state)
+            if holding is None:
+                # After a grasp that closed on nothing, never the same grasp unchanged (grasps.py).
+                choice = grasps.next_candidates(
+                    book, {b: state.objects[b].position for b in state.pieces()}, pieces
+                )
+                if choice.stop:
+                    result.reason = choice.stop
+                    self._progress("failed", "", choice.stop, m)
+                    break
+                if choice.note:
+                    self._progress("plan", "", choice.note, m)
+                pieces = choice.pieces
+                for b in choice.push:
+                    state.objects[b] = replace(state.objects[b], isolation=0.0)
             t0 = time.perf_counter()
-            plan: Plan = self.planner.plan_next(
-                state, strategy, pieces=fixed_next(order, state), rng=rng
-            )
+            plan: Plan = self.planner.plan_next(state, strategy, pieces=pieces, rng=rng)
             dt = time.perf_counter() - t0
             m.plan_s += dt
             if holding is not None:
@@ -215,184 +227,6 @@ class Executive:
             m.replans += 1
         self._progress("replan", piece, why, m)
 
-    # ---- looking -----------------------------------------------------------------------------------
-    def _look(self, m: Metrics, book: BeliefBook, strategy: str) -> Observation:
-        """Observe the table, and learn from it what became of the pieces released at the sphere
-        (:mod:`~dual_arm_htn.executive.releases`).
-
-        The arms may hide pieces from the ceiling camera: when fewer pieces are seen than there
-        must be, the arms that hide where they were last seen move out of the view as far as
-        uncovers them (:meth:`_clear_view`), or both go home, and the camera looks again.
-        """
-        obs = self.perception.observe()
-        self._settle(obs, m, book)
-        # First only the arms predicted to hide where the missing pieces were, only as far as
-        # uncovers them; then, if pieces are still missing, both arms home.
-        for spots in (self._missing_spots(obs, m), ()):
-            if len(obs.rows) >= m.pieces - m.inserted - len(m.vanished):
-                break
-            moved = self._clear_view(m, obs, book, strategy, spots)
-            if moved:
-                obs = self.perception.observe()
-            if moved or self._at_home():
-                self._settle(obs, m, book, in_view=self._at_home())
-        self._note_vanished(obs, m)
-        # More pieces than counted: two that lay close and were seen as one blob came apart (a
-        # push, a failed grasp): the run has that many more to insert.
-        m.pieces = max(m.pieces, m.inserted + len(m.vanished) + len(obs.rows))
-        self._watch.saw((blob_id(b), _position(b)) for b in obs.blobs)
-        return obs
-
-    def _note_vanished(self, obs: Observation, m: Metrics) -> None:
-        """Fewer pieces than there must be in a view from home (no arm hides one), none of them
-        released, and nothing seen within ``VANISHED_CLEARANCE`` of where the missing ones lay:
-        someone took them away. The run goes on without them (as many of the missing
-        blobs as the count lacks: a piece moved far has a new id, and its old one is missing
-        too)."""
-        short = m.pieces - m.inserted - len(m.vanished) - len(obs.rows)
-        if short <= 0 or not self._at_home() or self._watch.pending or self._watch.provisional:
-            return
-        # A blob seen near its spot may be it and a neighbour seen as one (clutter): not gone.
-        seen = [_position(b) for b in obs.blobs]
-        empty = [
-            blob
-            for blob in self._missing_spots(obs, m, blobs=True)
-            if all(
-                math.dist(self._watch.seen_at[blob][:2], xyz[:2]) > VANISHED_CLEARANCE
-                for xyz in seen
-            )
-        ]
-        for blob in empty[:short]:
-            m.vanished.append(blob)
-            self._progress("observe", blob, f"piece {blob} is gone from the table: not inserted", m)
-
-    def _missing_spots(self, obs: Observation, m: Metrics, blobs: bool = False) -> list:
-        """Where the pieces not seen now were last seen (the pieces known to be in, or gone,
-        excepted); with ``blobs``, their ids."""
-        rows = set(obs.rows)
-        return [
-            blob if blobs else xyz
-            for blob, xyz in self._watch.seen_at.items()
-            if blob not in rows and blob not in self._inserted and blob not in m.vanished
-        ]
-
-    def _confirm_from_home(self, m: Metrics, book: BeliefBook, strategy: str) -> Observation:
-        """Nothing left on the table, but a piece taken as in lay where an arm hid it: uncover its
-        spot (the arms that hide it, as far as needed; else from home) and look (if the arms
-        cannot go there, nothing seen is all there is)."""
-        self._progress("observe", "", "a released piece's spot was hidden: looking from home", m)
-        obs = self.perception.observe()
-        spots = [
-            self._watch.seen_at[b] for b in self._watch.provisional if b in self._watch.seen_at
-        ]
-        # Only as far as uncovers their spots, if that can be predicted; else home.
-        for where in (spots, ()):
-            if self._clear_view(m, obs, book, strategy, where):
-                obs = self.perception.observe()
-            if self._at_home():
-                break
-            self._settle(obs, m, book)
-            if not self._watch.provisional:
-                break
-        self._settle(obs, m, book, in_view=self._at_home())
-        self._watch.saw((blob_id(b), _position(b)) for b in obs.blobs)
-        return obs
-
-    def _peek(self, ctx: PlanContext) -> None:
-        """Between two steps, look for the pieces taken as in: the arms have moved, the spots they
-        hid may be in view now (a look costs no robot time)."""
-        obs = self.perception.observe()
-        self._settle(obs, ctx.metrics, ctx.book)
-
-    def _settle(self, obs: Observation, m: Metrics, book: BeliefBook, in_view: bool = False):
-        """Book the verdicts a view gives on the released pieces."""
-        if not (self._watch.pending or self._watch.provisional):
-            return
-        sees = (lambda spot: True) if in_view else self.perception.in_view
-        for blob, shape, verdict in self._watch.settle(obs.rows, sees):
-            if verdict == "confirmed":
-                self._inserted.add(blob)
-            if verdict in ("out", "back"):
-                if verdict == "back":
-                    m.inserted -= 1
-                    book.took_out(shape)
-                book.did_not_go_in(blob, shape)
-                self._notify("piece", blob, "misfit")
-                self._replanned(
-                    m, blob, f"piece {blob} is on the table again: it did not go in as {shape}"
-                )
-            elif verdict in ("in", "in?"):
-                if verdict == "in":
-                    self._inserted.add(blob)
-                book.went_in(blob, shape)
-                m.inserted += 1
-                self._notify("piece", blob, "inserted")
-                hidden = " (its spot is hidden: it is looked for again)" if verdict == "in?" else ""
-                self._progress(
-                    (
-                        "done"
-                        if m.inserted == m.pieces - len(m.vanished) and verdict == "in"
-                        else "execute"
-                    ),
-                    blob,
-                    f"piece {blob} went in as {shape} ({m.inserted}/{m.pieces}){hidden}",
-                    m,
-                )
-            else:
-                self._progress("execute", blob, f"piece {blob} did go in: its spot is clear", m)
-
-    def _at_home(self) -> bool:
-        q = self.robot.joints()
-        start = tuple(q["picker"]) + tuple(q["catcher"])
-        return max(abs(a - b) for a, b in zip(start, self._home)) < HOME_TOLERANCE
-
-    def _clear_view(
-        self, m: Metrics, obs: Observation, book: BeliefBook, strategy: str, spots=()
-    ) -> bool:
-        """Move the arms out of the ceiling camera's view; True when they moved. With ``spots``
-        (where missing pieces were last seen) and a prediction of what each arm hides
-        (``perception.hidden_by``), only the arms that hide one, only as far as uncovers them
-        (:func:`~dual_arm_htn.executive.clearing.clearing_goal`); otherwise both arms home."""
-        if getattr(self.planner, "geometry", None) is None:
-            return False
-        # The planning scene may still hold what the last plan predicted (a piece in the gripper):
-        # show it what is on the table now, and an empty gripper.
-        blobs, S = book.similarity(obs)
-        try:
-            if not S["rows"]:
-                raise ValueError("nothing seen")
-            self.planner.domain(strategy).sync_scene(
-                State.from_observation(blobs, S, self.robot.joints())
-            )
-        except ValueError:
-            # Nothing plannable in view (the arms may hide the last pieces): an empty table and
-            # gripper for the way home.
-            self.planner.geometry.update_scene([])
-        if self._at_home():
-            return False
-        q = self.robot.joints()
-        start = tuple(q["picker"]) + tuple(q["catcher"])
-        hidden_by = getattr(self.perception, "hidden_by", None)
-        part = clearing_goal(q, self._home_by_arm, spots, hidden_by) if hidden_by else None
-        what, res = "arms home to clear the camera's view", None
-        t0 = time.perf_counter()
-        if part is not None:
-            moving = [a for a in part if part[a] != tuple(q[a])]
-            res = self.planner.geometry.plan(
-                "both", start, goal=tuple(part["picker"]) + tuple(part["catcher"])
-            )
-            what = f"{' and '.join(moving)} out of the camera's view of {len(spots)} hidden spot(s)"
-        if res is None or not res.success:  # no prediction, or its point is out of reach: home
-            what = "arms home to clear the camera's view"
-            res = self.planner.geometry.plan("both", start, goal=self._home)
-        m.plan_s += time.perf_counter() - t0
-        if not res.success:
-            self._progress("observe", "", f"cannot clear the camera's view: {res.error}", m)
-            return False
-        ok, err = self.robot.execute(res.trajectory)
-        self._progress("observe", "", what if ok else f"clearing the view failed: {err}", m)
-        return ok
-
     # ---- executing one plan ------------------------------------------------------------------------
     def _execute(self, plan: Plan, state: State, book: BeliefBook, m: Metrics) -> Outcome:
         ctx = PlanContext(plan, state, book, m, state.holding)
@@ -427,21 +261,45 @@ class Executive:
 
     def _run_step(self, ctx: PlanContext, step) -> Optional[Outcome]:
         """Realise a symbolic step (A-C), then run its segments in order."""
+        if ctx.holding is None:
+            ctx.wrist_offset = 0.0  # let go: the wrist's turn no longer aligns anything
         if step.symbolic:
             t0 = time.perf_counter()
             try:
-                step = self.realise(step, self.robot.joints(), self.planner.geometry)
+                step, note = inhand.realise_turned(
+                    self.realise,
+                    step,
+                    self.robot.joints(),
+                    self.planner.geometry,
+                    ctx.wrist_offset,
+                )
             except Exception as e:  # noqa: BLE001 - any geometry failure aborts this plan only
                 return Outcome(
                     "replan", f"motion_planner: cannot realise {step.text()}: {e}", ctx.holding
                 )
             finally:
                 ctx.metrics.plan_s += time.perf_counter() - t0
+            if note:
+                self._progress("execute", ctx.holding or "", note, ctx.metrics)
         for seg in step.segments:
             out = self.segments.run(ctx, step, seg)
             if out is not None:
+                if seg.kind == "gripper" and seg.command == "close" and out.kind == "replan":
+                    self._grasped_nothing(ctx, step.piece)
                 return out
         return None
+
+    def _grasped_nothing(self, ctx: PlanContext, blob: str) -> None:
+        """A grasp of ``blob`` closed on nothing: book where (the next plans change something
+        before grasping there again, grasps.py) and open the fingers for the next grasp."""
+        obj = ctx.state.objects.get(blob)
+        if obj is not None:
+            ctx.book.grasped_nothing(blob, obj.position)
+        g = self.robot.gripper("open")
+        if not g.success:
+            self._progress(
+                "execute", blob, f"opening the empty gripper failed: {g.error}", ctx.metrics
+            )
 
     def _correct_held(self, ctx: PlanContext) -> Optional[Outcome]:
         """Before a plan that inserts a held piece without examining it (after a close look that
@@ -457,6 +315,7 @@ class Executive:
         )
         failed = self.segments.turn_wrist(ctx, turn, held)
         if failed is None:
+            ctx.wrist_offset += corr.delta
             self._progress(
                 "examine", held, f"held {held} as {shape or '?'}: {corr.note}", ctx.metrics
             )
@@ -466,12 +325,6 @@ class Executive:
 def _matrix(S: dict):
     """A LabeledMatrix-like dict's data as a rows x cols array."""
     return np.asarray(S["data"], dtype=float).reshape(len(S["rows"]), len(S["cols"]))
-
-
-def _position(blob) -> tuple:
-    """A blob's (x, y, z) from a dict or a Blob message."""
-    p = blob["position"] if isinstance(blob, dict) else blob.position
-    return tuple(p) if isinstance(p, (tuple, list)) else (p.x, p.y, p.z)
 
 
 def fixed_next(order: Sequence[str], state: State) -> Optional[List[str]]:

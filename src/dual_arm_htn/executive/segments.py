@@ -41,6 +41,8 @@ class PlanContext:
     """The plan being executed and what its handlers read and update.
 
     :ivar released: (blob, shape) of each piece let go at the sphere's cavity of ``shape``.
+    :ivar wrist_offset: the in-hand corrections' turn of picker_joint_7 so far (rad): the motions
+        computed at execution time keep it while the piece is held (inhand.realise_turned).
     """
 
     plan: Plan
@@ -49,6 +51,7 @@ class PlanContext:
     metrics: Metrics
     holding: Optional[str]
     released: List[Tuple[str, str]] = field(default_factory=list)
+    wrist_offset: float = 0.0
 
 
 class SegmentHandlers:
@@ -158,6 +161,7 @@ class SegmentHandlers:
         failed = self.turn_wrist(ctx, turn, seg.blob)
         if failed is not None:
             return failed
+        ctx.wrist_offset += corr.delta
         self.progress(
             "examine", seg.blob, f"examined {seg.blob}: {seg.shape}; {corr.note}", ctx.metrics
         )

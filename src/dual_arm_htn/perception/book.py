@@ -14,15 +14,18 @@ observation into the blobs and S to plan with (:meth:`BeliefBook.similarity`):
   table): whether the piece is not that shape or was misaligned nobody can tell, so the pair is
   doubted (its ceiling similarity scaled by :data:`DOUBT` for each such release) and the blob gets
   a close look however certain it seems (a close look made after the release is believed as is);
-- how a held blob sits in the hand after a close look that did not confirm its shape.
+- how a held blob sits in the hand after a close look that did not confirm its shape;
+- where a grasp of a blob closed on nothing (two pieces seen as one blob, grasped between them);
+- that a held blob after a close look is what that look saw best (:func:`_held_as_seen`).
 
 The executive keeps one book per run; the htn_planner node keeps one for the kit in play.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from typing import Dict, List, Mapping, Optional, Tuple
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -32,6 +35,9 @@ import numpy as np
 #: than the cavity's 15 deg that often for the octagram and the hexagon). A wrong shape drops behind
 #: the next candidate; a clear shape, misaligned, keeps its lead.
 DOUBT = 0.25
+#: Factor on a held, closely seen piece's similarity to every shape but the one its close view saw
+#: best (:func:`_held_as_seen`): no ceiling row of another piece outweighs that view.
+HELD_OTHERS = 1e-4
 
 
 @dataclass
@@ -68,6 +74,7 @@ class BeliefBook:
     :ivar misfits: blobs released at the sphere that did not go in (they get a close look).
     :ivar in_hand: held blob -> (close-look tool pose, view yaw) of a close look that did not confirm
         the shape it examined: the re-plan inserts the shape it saw, corrected by that view's yaw.
+    :ivar empty_grasps: blob -> the table spots (x, y, m) where a grasp of it closed on nothing.
     """
 
     in_play: Optional[List[str]] = None
@@ -76,7 +83,18 @@ class BeliefBook:
     doubted: Dict[str, Dict[str, int]] = field(default_factory=dict)
     misfits: List[str] = field(default_factory=list)
     in_hand: Dict[str, tuple] = field(default_factory=dict)
+    empty_grasps: Dict[str, List[Tuple[float, float]]] = field(default_factory=dict)
     doubt: float = DOUBT
+
+    def grasped_nothing(self, blob: str, spot: Sequence[float]) -> None:
+        """A grasp of ``blob`` where it lay (``spot``, world x y [z], m) closed on nothing."""
+        self.empty_grasps.setdefault(blob, []).append((float(spot[0]), float(spot[1])))
+
+    def empty_grasps_at(self, blob: str, spot: Sequence[float], radius: float) -> int:
+        """How many grasps of ``blob`` closed on nothing within ``radius`` (m) of ``spot``: the
+        same grasp again would most likely find nothing again."""
+        x, y = float(spot[0]), float(spot[1])
+        return sum(math.hypot(x - a, y - b) <= radius for a, b in self.empty_grasps.get(blob, ()))
 
     def went_in(self, blob: str, shape: str) -> None:
         """``blob`` was inserted as ``shape``: its column leaves S, its close view is spent."""
@@ -103,7 +121,7 @@ class BeliefBook:
 
         Inserted shapes' columns are deleted; examined rows replace the ceiling rows; the ceiling's
         doubted pairs are scaled down. A held blob (not on the table, so not observed) keeps a row
-        from its examination.
+        from its examination, reduced to the shape that examination saw best.
         """
         cols = [
             c
@@ -123,6 +141,8 @@ class BeliefBook:
                 for j, c in enumerate(cols):
                     if c in ex:
                         S[i, j] = ex[c]
+                if r == held:
+                    _held_as_seen(S[i])
                 continue
             for c, n in self.doubted.get(r, {}).items():
                 if c in cols:
@@ -139,3 +159,18 @@ class BeliefBook:
         S = S[:, used]
         blobs = [b for b in obs.blobs if blob_id(b) in rows]
         return blobs, {"rows": rows, "cols": cols, "data": S.ravel().tolist()}
+
+
+def _held_as_seen(row: np.ndarray) -> None:
+    """A held piece's S row after its close look, in place: the other shapes than the one that look
+    saw best are scaled by :data:`HELD_OTHERS`. The piece is in the hand and was seen large; the
+    ceiling rows of the pieces on the table are weaker evidence, and through the scaling they could
+    otherwise turn the held piece's P row towards another shape (two pieces of one colour, the table
+    one's doubted row claiming the shape the close view saw: the held one would be inserted as the
+    other shape). Scaled, not zeroed: a zero in a colour's block can leave S without total support.
+    """
+    if row.size and row.max() > 0:
+        best = int(np.argmax(row))
+        keep = row[best]
+        row *= HELD_OTHERS
+        row[best] = keep
