@@ -2,11 +2,15 @@
 goes on without a piece that is gone, and the record says so; a grasp that holds nothing is not
 repeated unchanged."""
 
-from _executive_fixtures import FakeGeometry, FakeWorld, run_executive
+import numpy as np
+from _executive_fixtures import FakeGeometry, FakePlanner, FakeWorld, run_executive
 
 from dual_arm_htn.executive.grasps import MAX_EMPTY_GRASPS
+from dual_arm_htn.executive.metrics import Metrics
+from dual_arm_htn.executive.releases import ReleaseWatch
 from dual_arm_htn.executive.robot import GripperOutcome
-from dual_arm_htn.perception.book import Observation
+from dual_arm_htn.executive.runner import Executive
+from dual_arm_htn.perception.book import BeliefBook, Observation
 
 
 class TakenAwayWorld(FakeWorld):
@@ -117,3 +121,15 @@ def test_a_grasp_that_holds_nothing_is_not_repeated_unchanged():
             assert w.commands[i + 1][0] == "open"
     assert not res.solved and "closed on nothing" in res.reason, res.reason
     assert "rounds" not in res.reason
+
+
+def test_a_piece_more_than_counted_that_goes_in_is_counted():
+    """Two pieces were seen as one blob at the start (9 counted of 10) and the tenth went in where
+    the arms hid its spot: the count follows the insertions, and the run is complete."""
+    w = FakeWorld(pieces=("0",))
+    ex = Executive(w, w, FakePlanner(w, True), realise=None)
+    ex._watch, ex._inserted = ReleaseWatch(), set()
+    m = Metrics("fake", "D", 0, inserted=9, pieces=9)
+    ex._watch.released("10", "square")
+    ex._settle(Observation([], [], list(w.truth.values()), np.zeros((0, 3))), m, BeliefBook())
+    assert m.inserted == 10 and m.pieces == 10

@@ -138,6 +138,8 @@ class Looking:
                     self._inserted.add(blob)
                 book.went_in(blob, shape)
                 m.inserted += 1
+                # More in than counted: the count was of a view that saw two pieces as one blob.
+                m.pieces = max(m.pieces, m.inserted + len(m.vanished))
                 self._notify("piece", blob, "inserted")
                 hidden = " (its spot is hidden: it is looked for again)" if verdict == "in?" else ""
                 self._progress(
