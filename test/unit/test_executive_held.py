@@ -108,3 +108,12 @@ def test_the_in_hand_turn_is_kept_by_the_motions_computed_at_execution_time():
     for a, b in zip(w.trajectories, w.trajectories[1:]):
         assert b.points[0].positions == pytest.approx(a.end)
     assert w.trajectories[3].end[:6] == pytest.approx(HOME_Q[:6])  # only the wrist differs
+
+
+def test_a_close_look_that_is_not_decisive_is_weighed_with_the_table_rows():
+    obs = Observation([{"id": "0"}], ["0"], ["octagram", "hexagon"], np.array([[1.0, 1.0]]))
+    book = BeliefBook()
+    book.did_not_go_in("0", "hexagon")
+    book.examined["1"] = {"octagram": 0.55, "hexagon": 0.45}  # below the bar, and close
+    _, S = book.similarity(obs, held="1")
+    assert np.reshape(S["data"], (2, 2))[1].tolist() == [0.55, 0.45]

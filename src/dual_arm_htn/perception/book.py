@@ -16,7 +16,7 @@ observation into the blobs and S to plan with (:meth:`BeliefBook.similarity`):
   a close look however certain it seems (a close look made after the release is believed as is);
 - how a held blob sits in the hand after a close look that did not confirm its shape;
 - where a grasp of a blob closed on nothing (two pieces seen as one blob, grasped between them);
-- that a held blob after a close look is what that look saw best (:func:`_held_as_seen`).
+- that a held blob after a decisive close look is what that look saw best (:func:`_held_as_seen`).
 
 The executive keeps one book per run; the htn_planner node keeps one for the kit in play.
 """
@@ -38,6 +38,9 @@ DOUBT = 0.25
 #: Factor on a held, closely seen piece's similarity to every shape but the one its close view saw
 #: best (:func:`_held_as_seen`): no ceiling row of another piece outweighs that view.
 HELD_OTHERS = 1e-4
+#: A close look is decisive when its best similarity is at least this (config/htn.yaml's min_sim,
+#: the examination's own bar) and the next one at most half of it.
+DECISIVE = 0.6
 
 
 @dataclass
@@ -162,15 +165,20 @@ class BeliefBook:
 
 
 def _held_as_seen(row: np.ndarray) -> None:
-    """A held piece's S row after its close look, in place: the other shapes than the one that look
-    saw best are scaled by :data:`HELD_OTHERS`. The piece is in the hand and was seen large; the
+    """A held piece's S row after a decisive close look, in place: the other shapes than the one that
+    look saw best are scaled by :data:`HELD_OTHERS`. The piece is in the hand and was seen large; the
     ceiling rows of the pieces on the table are weaker evidence, and through the scaling they could
     otherwise turn the held piece's P row towards another shape (two pieces of one colour, the table
     one's doubted row claiming the shape the close view saw: the held one would be inserted as the
     other shape). Scaled, not zeroed: a zero in a colour's block can leave S without total support.
-    """
-    if row.size and row.max() > 0:
-        best = int(np.argmax(row))
-        keep = row[best]
-        row *= HELD_OTHERS
-        row[best] = keep
+    A look that is not decisive (its best below :data:`DECISIVE`, or the runner-up above half of
+    it) is left to be weighed with the other rows."""
+    if row.size < 1 or row.max() < DECISIVE:
+        return
+    order = np.argsort(row)[::-1]
+    best = int(order[0])
+    if row.size > 1 and row[order[1]] > 0.5 * row[best]:
+        return
+    keep = row[best]
+    row *= HELD_OTHERS
+    row[best] = keep
