@@ -5,7 +5,7 @@ repeated unchanged."""
 import numpy as np
 from _executive_fixtures import FakeGeometry, FakePlanner, FakeWorld, run_executive
 
-from dual_arm_htn.executive.grasps import MAX_EMPTY_GRASPS
+from dual_arm_htn.executive.grasps import MAX_EMPTY_GRASPS, merged_blobs, next_candidates
 from dual_arm_htn.executive.metrics import Metrics
 from dual_arm_htn.executive.releases import ReleaseWatch
 from dual_arm_htn.executive.robot import GripperOutcome
@@ -133,3 +133,15 @@ def test_a_piece_more_than_counted_that_goes_in_is_counted():
     ex._watch.released("10", "square")
     ex._settle(Observation([], [], list(w.truth.values()), np.zeros((0, 3))), m, BeliefBook())
     assert m.inserted == 10 and m.pieces == 10
+
+
+def test_a_blob_perception_sees_as_pieces_that_touch_waits_for_the_others_then_a_push():
+    book = BeliefBook()
+    spots = {"3": (0.5, 0.2, 0.7), "4": (0.3, 0.1, 0.7)}
+    assert merged_blobs([{"id": 3, "merged": True}, {"id": 4}]) == {"3"}
+    first = next_candidates(book, spots, None, merged={"3"})
+    assert first.pieces == ["4"] and not first.stop
+    alone = next_candidates(book, {"3": spots["3"]}, None, merged={"3"})
+    assert alone.pieces == ["3"] and alone.push == ["3"]
+    book.grasped_nothing("3", spots["3"])
+    assert next_candidates(book, {"3": spots["3"]}, None, merged={"3"}).stop

@@ -12,7 +12,9 @@ an operator would (:func:`next_candidates`):
 3. a blob whose grasps closed on nothing :data:`MAX_EMPTY_GRASPS` times where it still lies is not
    tried there again; when no other piece is left, the run ends saying so.
 
-A blob seen elsewhere (pushed, or taken apart from its neighbour) is a new grasp and is tried.
+A blob seen elsewhere (pushed, or taken apart from its neighbour) is a new grasp and is tried. A
+blob perception itself flags as pieces that touch (Blob.msg ``merged``) is treated as one whose
+grasp there already found nothing.
 
 Example::
 
@@ -27,9 +29,9 @@ Example::
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Dict, List, Mapping, Optional, Sequence
+from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Set
 
-from dual_arm_htn.perception.book import BeliefBook
+from dual_arm_htn.perception.book import BeliefBook, blob_id
 
 #: A blob lying this near (m) where a grasp of it closed on nothing gets the same grasp: the
 #: ceiling's positions vary by a few millimetres between views of a piece that did not move.
@@ -54,21 +56,39 @@ class Choice:
     note: str = ""
 
 
+def merged_blobs(blobs) -> Set[str]:
+    """The ids of the blobs perception says cannot be one piece (Blob.msg ``merged``: pieces that
+    touch seen as one; its centre may be a gap), from dicts or Blob messages (False when the field
+    is absent)."""
+    out = set()
+    for b in blobs:
+        flag = b.get("merged", False) if isinstance(b, Mapping) else getattr(b, "merged", False)
+        if flag:
+            out.add(blob_id(b))
+    return out
+
+
 def next_candidates(
     book: BeliefBook,
     spots: Mapping[str, Sequence[float]],
     pieces: Optional[Sequence[str]],
     same_spot: float = SAME_SPOT,
     max_empty: int = MAX_EMPTY_GRASPS,
+    merged: Iterable[str] = (),
 ) -> Choice:
     """The next plan's candidates after the empty grasps booked in ``book``.
 
     :param spots: blob -> where it lies now (world xyz, m), for every piece still to insert.
     :param pieces: the candidates otherwise (None: every piece).
+    :param merged: blobs perception sees as pieces that touch: treated as a grasp there already
+        closed on nothing (the other pieces first, then a push where one helps).
     """
     wanted = list(pieces) if pieces else list(spots)
+    merged = set(merged)
     empty: Dict[str, int] = {
-        b: book.empty_grasps_at(b, spots[b], same_spot) for b in wanted if b in spots
+        b: book.empty_grasps_at(b, spots[b], same_spot) + (b in merged)
+        for b in wanted
+        if b in spots
     }
     empty = {b: n for b, n in empty.items() if n > 0}
     if not empty:
@@ -91,4 +111,4 @@ def next_candidates(
     )
 
 
-__all__ = ["Choice", "MAX_EMPTY_GRASPS", "SAME_SPOT", "next_candidates"]
+__all__ = ["Choice", "MAX_EMPTY_GRASPS", "SAME_SPOT", "merged_blobs", "next_candidates"]

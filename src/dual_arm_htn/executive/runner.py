@@ -170,7 +170,10 @@ class Executive(Looking):
             if holding is None:
                 # After a grasp that closed on nothing, never the same grasp unchanged (grasps.py).
                 choice = grasps.next_candidates(
-                    book, {b: state.objects[b].position for b in state.pieces()}, pieces
+                    book,
+                    {b: state.objects[b].position for b in state.pieces()},
+                    pieces,
+                    merged=grasps.merged_blobs(blobs),
                 )
                 if choice.stop:
                     result.reason = choice.stop
