@@ -21,6 +21,13 @@ open_kernel_px: 0
 # footprint area of its colour (world m^2, from the pixel count and the depth).
 min_area_ratio: 0.35
 max_area_ratio: 2.5
+# A table-view face that cannot be one piece is taken for pieces that touch (the depth image shows
+# no gap to split them at): its Blob has `merged` set (its centre may be a gap). It cannot be one
+# piece when larger than merged_area_ratio * the largest footprint area of its colour (one face
+# measures at most ~1.12 times its footprint on 70 cluttered layouts), or when its outline's best
+# XOR score is below merged_min_score (one piece: 0.58 at worst there; two touching: ~0.3).
+merged_area_ratio: 1.25
+merged_min_score: 0.45
 
 # Table view: blobs whose top face is not within this band above the table top are ignored (a piece
 # held by the picker, the sphere); metres above config/world.yaml table.top_z.

@@ -13,3 +13,7 @@ string[] shapes              # the shapes of its colour that are still available
 float64[] similarity         # S row over `shapes`, each in [0, 1]
 float64[] yaws               # yaw of the best alignment with each of `shapes` (rad, about world z)
 float64[] yaw_stds           # standard error of each of `yaws` (rad), as `yaw_std`
+bool merged                  # true when the blob cannot be one piece (its face is larger than any
+                             # footprint of its colour, or its outline matches none): likely pieces
+                             # that touch, seen as one; `position` may lie in the gap between them.
+                             # Push it apart or look closer rather than grasp at `position`.

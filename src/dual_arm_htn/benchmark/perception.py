@@ -18,6 +18,13 @@ shape uses), against the simulator's truth, modulo the shape's symmetry (degrees
 rotation left out). ``within_tolerance`` is the share within the cavity's yaw tolerance
 (config/sim.yaml ``insertion.yaw_tolerance_deg``); ``within_2std`` the share within twice the
 reported ``yaw_std`` (about 0.95 if the std is calibrated; None when no std is reported).
+
+``clutter`` is the same view on cluttered layouts (scenario ``random-10-clutter``, seeds 1000 up,
+as ``make soak`` plays them): ``pairs`` counts the pieces of one colour whose outlines are less
+than ``CLOSE_GAP`` apart (the colour image's blur joins them), ``split`` those the view gives a
+blob each (each piece's nearest blob its own, within ``GRASP_TOLERANCE`` of its centre), the
+centre error (mm) of those pieces' blobs, ``merged`` the blobs marked as pieces seen as one, and
+the median ``observe_ms`` of those views.
 """
 
 from __future__ import annotations
@@ -33,11 +40,14 @@ import numpy as np
 from dual_arm_htn.perception.camera import Camera
 from dual_arm_htn.perception.perceiver import Perceiver, PerceptionError, load_params
 from dual_arm_htn.sim.reference import hold_at_close_look
-from dual_arm_htn.sim.scenarios import generate
+from dual_arm_htn.sim.scenarios import generate, outline, outline_distance
 from dual_arm_htn.sim.world import World
 from dual_arm_htn.transforms import wrap_symmetric, yaw_of_quat
 
 N_PIECES = 10  # all ten shapes, as in s2_ten_pieces
+CLUTTER_SEED = 1000  # the first seed of make soak's cluttered layouts
+CLOSE_GAP = 0.015  # m: pieces of one colour closer than this may blur into one colour blob
+GRASP_TOLERANCE = 0.005  # m: a grasp at the blob's centre still takes the piece
 
 
 def _nearest(blobs, position):
@@ -74,7 +84,62 @@ def yaw_stats(errors, tolerance_deg: float) -> dict:
     }
 
 
-def run(layouts: int = 20, first_seed: int = 0, close_looks: bool = True) -> dict:
+def close_pairs(layout, puzzle, gap: float = CLOSE_GAP):
+    """The pairs of placements of one colour whose outlines are less than ``gap`` apart."""
+    out = []
+    for k, a in enumerate(layout.pieces):
+        for b in layout.pieces[k + 1 :]:
+            if puzzle.shapes[a.shape].colour != puzzle.shapes[b.shape].colour:
+                continue
+            if outline_distance(outline(a, puzzle), outline(b, puzzle)) < gap:
+                out.append((a, b))
+    return out
+
+
+def clutter(layouts: int, world, perceiver) -> dict:
+    """The table view on cluttered layouts: close same-colour pairs and how many are split
+    right (see the module docstring)."""
+    pairs = split = merged = missed = 0
+    errors, t_obs = [], []
+    for seed in range(CLUTTER_SEED, CLUTTER_SEED + layouts):
+        layout = generate(seed, pieces=N_PIECES, clutter=True, puzzle=world.puzzle)
+        world.reset(layout, seed)
+        rgb, depth, K, T = world.render_camera()
+        cam = Camera(K, T, rgb.shape[1], rgb.shape[0])
+        perceiver.reset()
+        t0 = time.perf_counter()
+        obs = perceiver.observe(rgb, depth, cam, stamp=0.0)
+        t_obs.append((time.perf_counter() - t0) * 1e3)
+        missed += max(0, len(layout.pieces) - len(obs.blobs))
+        merged += sum(bool(b.merged) for b in obs.blobs)
+        for pair in close_pairs(layout, world.puzzle):
+            pairs += 1
+            if not obs.blobs:
+                continue
+            near = [_nearest(obs.blobs, (p.x, p.y)) for p in pair]
+            err = [float(np.linalg.norm(b.position[:2] - (p.x, p.y))) for b, p in zip(near, pair)]
+            if near[0].id != near[1].id and max(err) < GRASP_TOLERANCE:
+                split += 1
+                errors.extend(1e3 * e for e in err)
+    e = np.asarray(errors) if errors else np.asarray([math.nan])
+    return {
+        "layouts": layouts,
+        "pairs": pairs,
+        "split": split,
+        "centre_error_mm": {
+            "median": round(float(np.median(e)), 2),
+            "p90": round(float(np.percentile(e, 90)), 2),
+            "max": round(float(e.max()), 2),
+        },
+        "merged": merged,
+        "missed_blobs": missed,
+        "observe_ms": round(float(np.median(t_obs)), 1),
+    }
+
+
+def run(
+    layouts: int = 20, first_seed: int = 0, close_looks: bool = True, clutter_layouts: int = 70
+) -> dict:
     """Run the benchmark and return its figures (see the module docstring)."""
     world = World("s2_ten_pieces", first_seed)
     perceiver = Perceiver(load_params(), world.puzzle, world.world_cfg)
@@ -142,6 +207,7 @@ def run(layouts: int = 20, first_seed: int = 0, close_looks: bool = True) -> dic
         "pieces": table_n,
         "missed_blobs": missed,
         "confusions": confusions,
+        "clutter": clutter(clutter_layouts, world, perceiver) if clutter_layouts else None,
         "camera_noise": world.params["camera_noise"],
     }
 
@@ -152,8 +218,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, help="folder for perception.json")
     ap.add_argument("--layouts", type=int, default=20, help="number of seeded layouts")
     ap.add_argument("--seed", type=int, default=0, help="first seed")
+    ap.add_argument(
+        "--clutter", type=int, default=70, help="cluttered layouts (seeds 1000 up; 0 = none)"
+    )
     args = ap.parse_args(argv)
-    result = run(args.layouts, args.seed)
+    result = run(args.layouts, args.seed, clutter_layouts=args.clutter)
     line = json.dumps(result, sort_keys=False)
     if args.out:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -18,6 +18,8 @@ class PerceptionParams:
     open_kernel_px: int
     min_area_ratio: float
     max_area_ratio: float
+    merged_area_ratio: float
+    merged_min_score: float
     table_face_min_dz: float
     table_face_max_dz: float
     side_depth_tol: float
@@ -93,6 +95,7 @@ class PerceptionParams:
         positive = (
             "min_area_ratio",
             "max_area_ratio",
+            "merged_area_ratio",
             "side_depth_tol",
             "coarse_step_deg",
             "fine_step_deg",
@@ -124,6 +127,8 @@ class PerceptionParams:
             raise ConfigError("perception parameter 'similarity_size_exponent' must be in [0, 3]")
         if values["similarity_temperature"] < 0:
             raise ConfigError("perception parameter 'similarity_temperature' must be >= 0")
+        if not 0 <= values["merged_min_score"] < 1:
+            raise ConfigError("perception parameter 'merged_min_score' must be in [0, 1)")
         if not 0 < values["similarity_floor"] < 1:
             raise ConfigError("perception parameter 'similarity_floor' must be in (0, 1)")
         if values["open_kernel_px"] < 0:

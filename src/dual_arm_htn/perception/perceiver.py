@@ -12,8 +12,8 @@ Typical use::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
-from typing import Dict, List, Optional, Sequence, Tuple
+from dataclasses import replace
+from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -23,90 +23,11 @@ from dual_arm_htn.perception.camera import Camera
 from dual_arm_htn.perception.close_view import close_view_yaw
 from dual_arm_htn.perception.orientation import fit_yaw
 from dual_arm_htn.perception.params import PerceptionParams, load_params
+from dual_arm_htn.perception.results import BlobObservation, ExamineResult, Observation
 from dual_arm_htn.perception.segmentation import Component, PerceptionError, Segmenter
+from dual_arm_htn.perception.split import looks_merged, split_by_depth
 from dual_arm_htn.perception.tracker import BlobTracker
 from dual_arm_htn.perception.xor import Match, best_alignment, symmetry_period
-
-
-@dataclass
-class BlobObservation:
-    """One segmented piece.
-
-    :param id: stable id within a run (nearest-position tracking).
-    :param colour: colour name.
-    :param position: base centre of the piece in the world (m).
-    :param yaw: yaw of the best matching footprint (rad, about world z).
-    :param area: face area (m^2).
-    :param isolation: distance to the nearest other blob's outline (m); inf when alone.
-    :param shapes: the shapes of its colour (the columns of its block).
-    :param similarity: its floored similarity over ``shapes``.
-    :param matches: the best alignment per shape.
-    :param centroid_px: face centroid in the image (u, v).
-    :param contour_px: outline of the face in the image (N, 2) for drawing.
-    :param depth: depth of the face (m).
-    """
-
-    id: int
-    colour: str
-    position: np.ndarray
-    yaw: float
-    area: float
-    isolation: float
-    shapes: Tuple[str, ...]
-    similarity: np.ndarray
-    matches: Dict[str, Match]
-    centroid_px: np.ndarray
-    contour_px: np.ndarray
-    depth: float
-
-    @property
-    def best_shape(self) -> str:
-        """The shape with the highest similarity (before Sinkhorn)."""
-        return self.shapes[int(np.argmax(self.similarity))]
-
-    def yaw_std_as(self, shape: str) -> float:
-        """Standard error (rad) of the yaw as ``shape`` (NaN when not estimated)."""
-        m = self.matches.get(shape)
-        return float(m.yaw_std) if m is not None else math.nan
-
-    @property
-    def yaw_std(self) -> float:
-        """Standard error (rad) of ``yaw``, the best shape's (NaN when not estimated)."""
-        return self.yaw_std_as(self.best_shape)
-
-
-@dataclass
-class Observation:
-    """Result of a table view: blobs and the labelled belief (rows: blob ids as strings)."""
-
-    blobs: List[BlobObservation]
-    belief: Belief
-    stamp: float = 0.0
-
-    def blob(self, blob_id: int) -> BlobObservation:
-        """The blob with this id.
-
-        :raises PerceptionError: unknown id.
-        """
-        for b in self.blobs:
-            if b.id == blob_id:
-                return b
-        raise PerceptionError(f"unknown blob id {blob_id}; known: {[b.id for b in self.blobs]}")
-
-
-@dataclass
-class ExamineResult:
-    """Result of a close look: the held blob's new similarity row and the updated belief.
-
-    :param view_yaw: the close view's yaw of the best shape, as srv/Examine.srv ``yaw`` reports it
-        (:func:`~dual_arm_htn.perception.close_view.close_view_yaw`; NaN when unknown).
-    """
-
-    blob: BlobObservation
-    shapes: Tuple[str, ...]
-    similarity: np.ndarray
-    belief: Belief
-    view_yaw: float = math.nan
 
 
 class Perceiver:
@@ -136,12 +57,14 @@ class Perceiver:
         #: id -> the blob's last sighting on the table in this run (a held piece is out of view).
         self.seen: Dict[int, BlobObservation] = {}
         self._area_limits = {}
+        self._largest = {}  # colour -> its largest footprint's area (m^2)
         for colour in self.puzzle.colours:
             areas = [self.puzzle.shapes[s].area for s in self.puzzle.shapes_of(colour)]
             self._area_limits[colour] = (
                 params.min_area_ratio * min(areas),
                 params.max_area_ratio * max(areas),
             )
+            self._largest[colour] = max(areas)
 
     def _match(
         self, comp: Component, camera: Camera, shapes: Sequence[str], mirror: Tuple[bool, ...]
@@ -269,17 +192,20 @@ class Perceiver:
             self.reset()
         depth = np.asarray(depth, dtype=np.float32)
         comps = []
-        for comp in self.segmenter.components(rgb, depth, camera, self._table_roi(camera)):
-            top = camera.backproject(comp.centroid, comp.depth)[0]
-            dz = top[2] - self.table_z
-            if not self.params.table_face_min_dz <= dz <= self.params.table_face_max_dz:
-                continue
-            area = comp.n_pixels * camera.pixel_area(comp.depth)
-            lo, hi = self._area_limits[comp.colour]
-            if not lo <= area <= hi:
-                continue
-            base = top - np.array([0.0, 0.0, self.height])
-            comps.append((comp, base, area))
+        for whole in self.segmenter.components(rgb, depth, camera, self._table_roi(camera)):
+            lo, hi = self._area_limits[whole.colour]
+            # Same-colour pieces a few mm apart are one colour component (the colour is blurred)
+            # but separate faces in the sharp depth image: one component per face.
+            for comp in split_by_depth(whole, lo / camera.pixel_area(whole.depth)):
+                top = camera.backproject(comp.centroid, comp.depth)[0]
+                dz = top[2] - self.table_z
+                if not self.params.table_face_min_dz <= dz <= self.params.table_face_max_dz:
+                    continue
+                area = comp.n_pixels * camera.pixel_area(comp.depth)
+                if not lo <= area <= hi:
+                    continue
+                base = top - np.array([0.0, 0.0, self.height])
+                comps.append((comp, base, area))
         ids = self.tracker.assign([c.colour for c, _, _ in comps], [b for _, b, _ in comps])
         # Outlines in the world (on the face plane) for the isolation distances.
         outlines = []
@@ -307,6 +233,13 @@ class Perceiver:
                     comp.centroid,
                     outlines[k][0],
                     comp.depth,
+                    looks_merged(
+                        area,
+                        self._largest[comp.colour],
+                        max(m.score for m in matches.values()),
+                        self.params.merged_area_ratio,
+                        self.params.merged_min_score,
+                    ),
                 )
             )
         blobs.sort(key=lambda b: b.id)

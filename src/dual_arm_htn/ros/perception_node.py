@@ -240,6 +240,7 @@ class PerceptionNode:
         m.yaws = [float(b.matches[s].yaw) if s in b.matches else float(b.yaw) for s in b.shapes]
         m.yaw_std = float(b.yaw_std)
         m.yaw_stds = [float(b.yaw_std_as(s)) for s in b.shapes]
+        m.merged = bool(b.merged)
         return m
 
     def observe(self, req) -> ObserveResponse:
