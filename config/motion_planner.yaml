@@ -11,6 +11,10 @@ planner:
   seed: 0               # base of every query's random seed (system.launch sets the run's seed):
                         # a query's answer depends on the query and this seed, not on the clock
                         # nor on the queries before it
+  # A query whose straight joint line collides also tries two straight lines through a point
+  # these shares of the way from its start, and from its goal, towards home (the corner rounded):
+  # out of the way and back is often faster than a sampled path around; the faster is answered.
+  via_fractions: [0.3]
 collision:
   # Clearance every planned state keeps (m): states are checked with each URDF primitive inflated
   # by it (check_state uses the exact primitives). Segments are checked by conservative
@@ -27,6 +31,9 @@ collision:
     - [catcher_link_1, catcher_link_3]
 trajectory:
   resample_step: 0.05   # rad of joint-space path between trajectory points
+  # The most (rad, joint-space norm) an arc rounding a sampled path's corner cuts it; each arc is
+  # collision-checked with the same clearance and rounded less where it would not keep it.
+  blend_deviation: 1.0
 cartesian:
   # A request with check_collisions: false ignores every piece (those on the table and the held
   # one) for pick, push and insert, whose fingers or held piece touch pieces or the sphere on

@@ -18,6 +18,14 @@
 
 namespace dual_arm_htn {
 
+/**
+ * The deviation (rad, joint-space norm) within which a path is taken as its checked polyline:
+ * chords within it of an arc check the arc, an arc within it of its corner needs no check. At the
+ * WAM's reach (~1.2 m from shoulder to tool) the links move less than 0.3 mm for it, well inside
+ * the planning clearance.
+ */
+constexpr double kArcTolerance = 2.5e-4;
+
 /** Everything the planner is configured with (the node fills it from its parameters). */
 struct PlannerConfig {
   std::array<std::string, 2> base_link{{"world", "world"}};
@@ -34,7 +42,13 @@ struct PlannerConfig {
   // Link pairs never checked beyond the automatic ones (see config/motion_planner.yaml).
   std::vector<std::pair<std::string, std::string>> allowed_pairs{
       {"picker_link_1", "picker_link_3"}, {"catcher_link_1", "catcher_link_3"}};
-  double resample_step = 0.05;       // rad between trajectory points
+  double resample_step = 0.05;  // rad between trajectory points
+  // The most (rad) a sampled path's corner is cut by the arc that rounds it (less where the arc
+  // would not keep the clearance).
+  double blend_deviation = 1.0;
+  // A query whose straight line collides also tries the two straight lines through the point
+  // these shares of the way from the start (and from the goal) towards home.
+  std::vector<double> via_fractions{0.3};
   double cartesian_step = 0.01;      // m between IK points of a straight line
   double cartesian_rot_step = 0.05;  // rad between IK points when the tool turns
   double cartesian_max_joint_step =
@@ -131,7 +145,10 @@ class MotionPlanner {
                  const std::vector<double>& other, int* active, Vector14* q,
                  std::string* error) const;
   std::string collisionText(const Vector14& q, int active, bool ignore_pieces);
-  TrajectoryResult finish(const std::vector<Vector14>& path, int active, double t0);
+  // The answer for a collision-free polyline `path`: its corners rounded by at most `deviation`
+  // rad where the arcs keep the clearance (ignore_pieces as the polyline was checked), timed.
+  TrajectoryResult finish(const std::vector<Vector14>& path, int active, double t0,
+                          bool ignore_pieces, double deviation);
   // The cache of answers (keyed on the request and the scene version): a hit, stamped with this
   // query's planning time, or false; and storing an answer (the cache is emptied when full).
   bool cacheLookup(const std::string& key, double t0, TrajectoryResult* out) const;

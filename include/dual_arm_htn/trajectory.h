@@ -1,4 +1,4 @@
-// Time parameterisation of a joint-space polyline under per-joint velocity and acceleration limits.
+// Time parameterisation of a joint-space path under per-joint velocity and acceleration limits.
 #pragma once
 
 #include <Eigen/Core>
@@ -13,18 +13,85 @@ struct TimedPath {
   double duration = 0.0;
 };
 
+/** The waypoints without consecutive repeats (closer than 1e-12 rad): the corners of a path. */
+std::vector<Eigen::VectorXd> dropRepeats(const std::vector<Eigen::VectorXd>& waypoints);
+
 /**
- * Parameterises the polyline through `waypoints` by its joint-space arc length s: the path is cut
- * into pieces of at most `step` (rad); on each piece the speed along s is limited by the joints'
- * velocity and acceleration limits scaled by the direction, at a corner by the acceleration needed
- * to turn within the neighbouring pieces, and it starts and ends at rest. A forward and a backward
- * pass give the fastest such speed profile (trapezoidal on a straight line, so both arms' joints
- * are synchronised and the slowest joint sets the time). Each piece is a constant acceleration of
- * s, and the speeds at corners are lowered until the cubic Hermite a controller follows through the
- * points (positions and velocities) stays within the limits everywhere. Deterministic for a given
- * path.
+ * A joint path through waypoints whose corners are rounded: at each interior waypoint a circular
+ * arc in the plane of its two segments, tangent to both, replaces the corner, its middle at most
+ * the corner's deviation (rad, joint-space norm) from the waypoint and its ends at most half way
+ * along either segment. A corner of deviation 0 (or a reversal) stays sharp: the path stops there.
+ * The path is C1 (its tangent continuous) wherever it does not stop, so it can be followed at
+ * speed; every point of an arc lies within its corner's deviation of the polyline.
+ */
+class BlendedPath {
+ public:
+  /** A straight segment or a circular arc, by arc length from `s0`. */
+  struct Piece {
+    bool arc = false;
+    double s0 = 0.0, len = 0.0;
+    Eigen::VectorXd p0, dir;  // line: start and unit direction
+    Eigen::VectorXd c, x, y;  // arc: centre, unit vectors to its start and along it there
+    double r = 0.0;           // arc radius
+    bool stop = false;        // the path rests at its start (a sharp corner)
+  };
+
+  /**
+   * @param waypoints at least one point; consecutive repeats must be dropped first (dropRepeats).
+   * @param deviation one value per interior waypoint (size waypoints - 2), each >= 0.
+   * @throws std::invalid_argument on repeats, a wrong count or a negative deviation.
+   */
+  BlendedPath(const std::vector<Eigen::VectorXd>& waypoints, const std::vector<double>& deviation);
+
+  double length() const { return length_; }
+  const Eigen::VectorXd& start() const { return start_; }
+  int dim() const { return dim_; }
+  const std::vector<Piece>& pieces() const { return pieces_; }
+  /** Whether interior waypoint `c` (0-based) is rounded by an arc. */
+  bool blended(size_t c) const { return arc_of_[c] >= 0; }
+  /** Whether the path comes to rest at interior waypoint `c` (a sharp corner). */
+  bool stops(size_t c) const { return stop_[c]; }
+  /**
+   * Points along corner `c`'s arc, its ends included, such that the chords between them stay
+   * within `tol` (rad) of the arc: a collision check of the chords (with a margin over `tol`)
+   * checks the arc. Empty for a corner without an arc.
+   */
+  std::vector<Eigen::VectorXd> arcPoints(size_t c, double tol) const;
+
+  /** Position, tangent (d/ds) and curvature vector (d2/ds2) of piece `k` at path length `s`. */
+  void eval(size_t k, double s, Eigen::VectorXd* q, Eigen::VectorXd* dq,
+            Eigen::VectorXd* ddq) const;
+
+ private:
+  std::vector<Piece> pieces_;
+  std::vector<int> arc_of_;  // per interior waypoint: its arc's piece, or -1
+  std::vector<bool> stop_;   // per interior waypoint: a sharp corner (the path stops)
+  Eigen::VectorXd start_;
+  double length_ = 0.0;
+  int dim_ = 0;
+};
+
+/**
+ * The (near) time-optimal timing of `path` from rest to rest with every joint's velocity and
+ * acceleration within `vmax` and `amax`: the path speed is the fastest profile under the limits,
+ * found by integrating the phase plane (path length s, speed squared) forwards at the largest
+ * and backwards at the largest deceleration the limits allow, on a grid of step / 5 along s
+ * (on a straight segment, where the limits are constant, exactly: a trapezoid whose switches fall
+ * where they should; on an arc, where turning costs acceleration, at the grid's points). The
+ * points (at most `step` rad apart, and wherever the path acceleration changes) are those a
+ * controller follows as a cubic Hermite through positions and velocities; the whole timing is
+ * stretched until that cubic is within the limits everywhere (on straight segments it is exact).
+ * Deterministic for a given path.
+ */
+TimedPath parameterize(const BlendedPath& path, const Eigen::VectorXd& vmax,
+                       const Eigen::VectorXd& amax, double step);
+
+/**
+ * parameterize() of the path through `waypoints` (repeats dropped) with every corner rounded by
+ * at most `deviation` rad (0: sharp corners, at rest). On a straight line: the rest-to-rest
+ * trapezoid of the slowest joint, every joint synchronised to it.
  */
 TimedPath parameterize(const std::vector<Eigen::VectorXd>& waypoints, const Eigen::VectorXd& vmax,
-                       const Eigen::VectorXd& amax, double step);
+                       const Eigen::VectorXd& amax, double step, double deviation);
 
 }  // namespace dual_arm_htn

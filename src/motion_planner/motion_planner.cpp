@@ -187,6 +187,7 @@ MotionPlanner::MotionPlanner(const std::string& urdf, const PlannerConfig& confi
   if (!(config_.default_time_limit > 0))
     throw std::invalid_argument("default_time_limit must be > 0");
   if (!(config_.resample_step > 0)) throw std::invalid_argument("resample_step must be > 0");
+  if (!(config_.blend_deviation >= 0)) throw std::invalid_argument("blend_deviation must be >= 0");
   if (!(config_.cartesian_step > 0) || !(config_.cartesian_rot_step > 0) ||
       !(config_.cartesian_max_joint_step > 0))
     throw std::invalid_argument("cartesian steps must be > 0");
@@ -416,13 +417,39 @@ int MotionPlanner::updateScene(const std::vector<PieceObject>& pieces, const Hel
   return ++scene_version_;
 }
 
-TrajectoryResult MotionPlanner::finish(const std::vector<Vector14>& path, int active, double t0) {
+TrajectoryResult MotionPlanner::finish(const std::vector<Vector14>& path, int active, double t0,
+                                       bool ignore_pieces, double deviation) {
   TrajectoryResult res;
   const int off = offsetOf(active), dim = dimOf(active);
   for (int j = 0; j < dim; ++j) res.joint_names.push_back(model_->jointNames()[off + j]);
   for (const Vector14& q : path) res.path.push_back(q.segment(off, dim));
-  res.trajectory = parameterize(res.path, config_.max_velocity.segment(off, dim),
-                                config_.max_acceleration.segment(off, dim), config_.resample_step);
+  // The corners rounded as far as `deviation` allows and their arcs keep the clearance: an arc
+  // that does not is rounded less (a quarter) until it lies within kArcTolerance of the checked
+  // polyline, where it is taken as checked.
+  const std::vector<Eigen::VectorXd> w = dropRepeats(res.path);
+  std::vector<double> dev(w.size() >= 2 ? w.size() - 2 : 0, deviation);
+  Vector14 a = path.front(), b = path.front();
+  for (;;) {
+    BlendedPath blended(w, dev);
+    bool rounded = true;
+    for (size_t c = 0; c < dev.size(); ++c) {
+      if (!blended.blended(c) || dev[c] <= kArcTolerance) continue;
+      const std::vector<Eigen::VectorXd> arc = blended.arcPoints(c, kArcTolerance);
+      for (size_t k = 0; k + 1 < arc.size(); ++k) {
+        a.segment(off, dim) = arc[k];
+        b.segment(off, dim) = arc[k + 1];
+        if (segmentFree(a, b, active, ignore_pieces)) continue;
+        dev[c] = std::max(0.25 * dev[c], kArcTolerance);
+        rounded = false;
+        break;
+      }
+    }
+    if (!rounded) continue;
+    res.trajectory =
+        parameterize(blended, config_.max_velocity.segment(off, dim),
+                     config_.max_acceleration.segment(off, dim), config_.resample_step);
+    break;
+  }
   res.duration = res.trajectory.duration;
   res.success = true;
   res.fraction = 1.0;
@@ -540,7 +567,25 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
     return remember(error("goal in collision: " + collisionText(goal, active, false)));
 
   // Most queries of the task planner are easy: try the straight joint line first.
-  if (segmentFree(start, goal, active, false)) return remember(finish({start, goal}, active, t0));
+  if (segmentFree(start, goal, active, false))
+    return remember(finish({start, goal}, active, t0, false, 0.0));
+
+  // Out of the way and back: two straight lines through a point on the way from the start (or
+  // the goal) towards home, the corner rounded, often faster than a sampled path around.
+  Vector14 home = base_q_;
+  for (int a = 0; a < 2; ++a)
+    if (active & (1 << a)) home.segment(a * kArmJoints, kArmJoints) = config_.home[a];
+  TrajectoryResult best;
+  for (const Vector14* base : {&start, &goal}) {
+    for (double f : config_.via_fractions) {
+      const Vector14 via = *base + f * (home - *base);
+      if (!stateValid(via, active, false) || !segmentFree(start, via, active, false) ||
+          !segmentFree(via, goal, active, false))
+        continue;
+      TrajectoryResult r = finish({start, via, goal}, active, t0, false, config_.blend_deviation);
+      if (!best.success || r.duration < best.duration) best = r;
+    }
+  }
 
   Space& sp = *spaces_[active - 1];
   auto pdef = std::make_shared<ob::ProblemDefinition>(sp.si);
@@ -558,6 +603,7 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
     return error("time limit of " + std::to_string(limit) + " s spent before planning");
   const ob::PlannerStatus st = sp.planner->solve(ob::timedPlannerTerminationCondition(left));
   if (st != ob::PlannerStatus::EXACT_SOLUTION) {
+    if (best.success) return remember(best);
     // Not cached: a later try with more time may succeed.
     return error("no collision-free path found by " + config_.planner + " in " +
                  std::to_string(limit) + " s (" + st.asString() + ")");
@@ -576,7 +622,12 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
   }
   wp.front() = start;  // exact ends, as requested
   wp.back() = goal;
-  return remember(finish(wp, active, t0));
+  TrajectoryResult sampled = finish(wp, active, t0, false, config_.blend_deviation);
+  if (best.success && best.duration <= sampled.duration) {
+    best.planning_time = now() - t0;
+    return remember(best);
+  }
+  return remember(sampled);
 }
 
 TrajectoryResult MotionPlanner::planCartesian(const CartesianRequest& req) {
@@ -674,7 +725,9 @@ TrajectoryResult MotionPlanner::planCartesian(const CartesianRequest& req) {
     }
     from = to;
   }
-  return remember(finish(path, active, t0));
+  // The IK points of a straight line: corners of a hair, rounded within the tolerance alone (the
+  // tool keeps to its line).
+  return remember(finish(path, active, t0, ignore, kArcTolerance));
 }
 
 }  // namespace dual_arm_htn

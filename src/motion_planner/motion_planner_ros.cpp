@@ -136,6 +136,16 @@ MotionPlannerServices::MotionPlannerServices(ros::NodeHandle nh, ros::NodeHandle
   const int seed = need<int>(pnh, "planner/seed");
   if (seed < 0) throw std::runtime_error("parameter planner/seed must be >= 0");
   cfg.seed = static_cast<unsigned>(seed);
+  {
+    XmlRpc::XmlRpcValue via;
+    const std::string vp = "planner/via_fractions";
+    if (!pnh.getParam(vp, via))
+      throw std::runtime_error("missing parameter " + pnh.resolveName(vp));
+    cfg.via_fractions = toList(via, pnh.resolveName(vp));
+    for (double f : cfg.via_fractions)
+      if (!(f > 0 && f < 1))
+        throw std::runtime_error("parameter " + pnh.resolveName(vp) + ": each share in (0, 1)");
+  }
   cfg.clearance = positive(pnh, "collision/clearance");
   XmlRpc::XmlRpcValue pairs;
   if (!pnh.getParam("collision/allowed_pairs", pairs) ||
@@ -151,6 +161,7 @@ MotionPlannerServices::MotionPlannerServices(ros::NodeHandle nh, ros::NodeHandle
                                    static_cast<std::string>(pairs[i][1]));
   }
   cfg.resample_step = positive(pnh, "trajectory/resample_step");
+  cfg.blend_deviation = positive(pnh, "trajectory/blend_deviation");
   cfg.cartesian_step = positive(pnh, "cartesian/step");
   cfg.cartesian_rot_step = positive(pnh, "cartesian/rot_step");
   cfg.cartesian_max_joint_step = positive(pnh, "cartesian/max_joint_step");

@@ -2,19 +2,25 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace dual_arm_htn {
 
 namespace {
 
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Turns smaller than this (rad) are taken as straight on; larger than pi minus it, as reversals.
+constexpr double kStraightOn = 1e-7, kReversal = 1e-6;
+// The largest turn (rad) between two grid points on an arc.
+constexpr double kArcStep = 0.05;
+
 // The largest |velocity| / vmax and |acceleration| / amax over the joints of the cubic Hermite
 // piece from (q0, v0) to (q1, v1) in time h. A cubic's acceleration is linear in time (its ends
 // bound it), its velocity quadratic (its ends and its vertex).
-double hermiteRatio(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1, const Eigen::VectorXd& v0,
-                    const Eigen::VectorXd& v1, double h, const Eigen::VectorXd& vmax,
-                    const Eigen::VectorXd& amax) {
-  double worst = 0.0;
+void hermiteRatios(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1, const Eigen::VectorXd& v0,
+                   const Eigen::VectorXd& v1, double h, const Eigen::VectorXd& vmax,
+                   const Eigen::VectorXd& amax, double* rv, double* ra) {
   for (int j = 0; j < q0.size(); ++j) {
     const double dq = q1[j] - q0[j], m0 = v0[j] * h, m1 = v1[j] * h;
     // q(s) = q0 + b s + c s^2 + d s^3 for s in [0, 1].
@@ -25,120 +31,314 @@ double hermiteRatio(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1, const 
       const double s = -c / (3 * d);
       if (s > 0.0 && s < 1.0) vel = std::max(vel, std::abs(b + 2 * c * s + 3 * d * s * s) / h);
     }
-    worst = std::max(worst, std::max(acc / amax[j], vel / vmax[j]));
+    *rv = std::max(*rv, vel / vmax[j]);
+    *ra = std::max(*ra, acc / amax[j]);
   }
-  return worst;
 }
 
-// The time of a piece of length l along u from path speed v0 to v1 at constant acceleration; at
-// rest at both ends, the time whose cubic (6 l |u_j| / h^2 at its ends) is within the limits.
-double pieceTime(double l, const Eigen::VectorXd& u, double v0, double v1,
-                 const Eigen::VectorXd& amax) {
-  if (v0 + v1 > 1e-9) return 2 * l / (v0 + v1);
-  double h = 1e-9;
-  for (int j = 0; j < u.size(); ++j) h = std::max(h, std::sqrt(6 * l * std::abs(u[j]) / amax[j]));
-  return h;
+// The largest squared path speed the velocity limits allow along tangent dq.
+double speedLimit(const Eigen::VectorXd& dq, const Eigen::VectorXd& vmax) {
+  double x = kInf;
+  for (int j = 0; j < dq.size(); ++j)
+    if (std::abs(dq[j]) > 1e-12) x = std::min(x, std::pow(vmax[j] / std::abs(dq[j]), 2));
+  return x;
 }
+
+// The path accelerations u that keep every joint's acceleration dq u + ddq x within amax at
+// squared path speed x: [lo, hi], or false when there is none.
+bool accelerationRange(const Eigen::VectorXd& dq, const Eigen::VectorXd& ddq, double x,
+                       const Eigen::VectorXd& amax, double* lo, double* hi) {
+  *lo = -kInf;
+  *hi = kInf;
+  for (int j = 0; j < dq.size(); ++j) {
+    if (std::abs(dq[j]) < 1e-12) {
+      if (std::abs(ddq[j]) * x > amax[j] * (1 + 1e-12)) return false;
+      continue;
+    }
+    const double b1 = (-amax[j] - ddq[j] * x) / dq[j], b2 = (amax[j] - ddq[j] * x) / dq[j];
+    *lo = std::max(*lo, std::min(b1, b2));
+    *hi = std::min(*hi, std::max(b1, b2));
+  }
+  return *lo <= *hi;
+}
+
+Eigen::VectorXd unit(const Eigen::VectorXd& v) { return v / v.norm(); }
 
 }  // namespace
 
-TimedPath parameterize(const std::vector<Eigen::VectorXd>& waypoints, const Eigen::VectorXd& vmax,
-                       const Eigen::VectorXd& amax, double step) {
-  if (waypoints.empty()) throw std::invalid_argument("parameterize: no waypoints");
-  if (!(step > 0.0)) throw std::invalid_argument("parameterize: step must be positive");
-  // Dense points: each polyline segment cut into equal pieces of at most `step`.
-  std::vector<Eigen::VectorXd> p{waypoints.front()};
-  for (size_t i = 1; i < waypoints.size(); ++i) {
-    const Eigen::VectorXd d = waypoints[i] - waypoints[i - 1];
-    const double len = d.norm();
-    if (len < 1e-12) continue;
-    const int n = std::max(1, static_cast<int>(std::ceil(len / step)));
-    for (int k = 1; k <= n; ++k) p.push_back(waypoints[i - 1] + d * (static_cast<double>(k) / n));
+std::vector<Eigen::VectorXd> dropRepeats(const std::vector<Eigen::VectorXd>& waypoints) {
+  std::vector<Eigen::VectorXd> out;
+  for (const Eigen::VectorXd& w : waypoints)
+    if (out.empty() || (w - out.back()).norm() >= 1e-12) out.push_back(w);
+  return out;
+}
+
+BlendedPath::BlendedPath(const std::vector<Eigen::VectorXd>& w,
+                         const std::vector<double>& deviation) {
+  if (w.empty()) throw std::invalid_argument("BlendedPath: no waypoints");
+  const size_t n = w.size(), inner = n >= 2 ? n - 2 : 0;
+  if (deviation.size() != inner)
+    throw std::invalid_argument("BlendedPath: expected one deviation per interior waypoint");
+  for (size_t i = 1; i < n; ++i)
+    if ((w[i] - w[i - 1]).norm() < 1e-12)
+      throw std::invalid_argument("BlendedPath: repeated waypoint (drop repeats first)");
+  for (double d : deviation)
+    if (!(d >= 0.0)) throw std::invalid_argument("BlendedPath: a deviation is negative");
+  start_ = w[0];
+  dim_ = static_cast<int>(w[0].size());
+  arc_of_.assign(inner, -1);
+  stop_.assign(inner, false);
+  // Each corner's tangent length (how far its arc reaches along both segments) and its turn.
+  std::vector<double> reach(n, 0.0), turn(n, 0.0);
+  for (size_t i = 1; i + 1 < n; ++i) {
+    const Eigen::VectorXd y1 = unit(w[i] - w[i - 1]), y2 = unit(w[i + 1] - w[i]);
+    const double cosine = y1.dot(y2), a = std::atan2((y2 - cosine * y1).norm(), cosine);
+    turn[i] = a;
+    if (a <= kStraightOn) continue;  // straight on: no arc, no stop
+    if (a >= M_PI - kReversal || deviation[i - 1] <= 0.0) {
+      stop_[i - 1] = true;
+      continue;
+    }
+    // The arc of tangent length l deviates l (1 - cos(a/2)) / sin(a/2) = l tan(a/4) from it.
+    reach[i] = std::min({0.5 * (w[i] - w[i - 1]).norm(), 0.5 * (w[i + 1] - w[i]).norm(),
+                         deviation[i - 1] / std::tan(0.25 * a)});
   }
+  double s = 0.0;
+  bool stop_next = false;
+  for (size_t i = 1; i < n; ++i) {
+    const Eigen::VectorXd d = unit(w[i] - w[i - 1]);
+    const double len = (w[i] - w[i - 1]).norm() - reach[i - 1] - reach[i];
+    if (len > 1e-12) {
+      Piece p;
+      p.s0 = s;
+      p.len = len;
+      p.p0 = w[i - 1] + reach[i - 1] * d;
+      p.dir = d;
+      p.stop = stop_next;
+      stop_next = false;
+      pieces_.push_back(p);
+      s += len;
+    }
+    if (i + 1 < n && stop_[i - 1]) stop_next = true;
+    if (i + 1 == n || reach[i] <= 0.0) continue;
+    // The arc: tangent to d at w[i] - reach d, turning towards the next segment.
+    const Eigen::VectorXd y2 = unit(w[i + 1] - w[i]);
+    Piece p;
+    p.arc = true;
+    p.s0 = s;
+    p.r = reach[i] / std::tan(0.5 * turn[i]);
+    p.len = turn[i] * p.r;
+    p.y = d;
+    p.x = -unit(y2 - d.dot(y2) * d);  // from the centre to the arc's start
+    p.c = w[i] - reach[i] * d - p.r * p.x;
+    p.stop = stop_next;
+    stop_next = false;
+    arc_of_[i - 1] = static_cast<int>(pieces_.size());
+    pieces_.push_back(p);
+    s += p.len;
+  }
+  length_ = s;
+}
+
+void BlendedPath::eval(size_t k, double s, Eigen::VectorXd* q, Eigen::VectorXd* dq,
+                       Eigen::VectorXd* ddq) const {
+  const Piece& p = pieces_[k];
+  const double l = s - p.s0;
+  if (!p.arc) {
+    *q = p.p0 + l * p.dir;
+    *dq = p.dir;
+    *ddq = Eigen::VectorXd::Zero(dim_);
+    return;
+  }
+  const double th = l / p.r, c = std::cos(th), sn = std::sin(th);
+  *q = p.c + p.r * (c * p.x + sn * p.y);
+  *dq = -sn * p.x + c * p.y;
+  *ddq = -(c * p.x + sn * p.y) / p.r;
+}
+
+std::vector<Eigen::VectorXd> BlendedPath::arcPoints(size_t c, double tol) const {
+  std::vector<Eigen::VectorXd> out;
+  if (c >= arc_of_.size() || arc_of_[c] < 0) return out;
+  const size_t k = static_cast<size_t>(arc_of_[c]);
+  const Piece& p = pieces_[k];
+  const double turn = p.len / p.r;
+  // A chord over angle t is at most r (1 - cos(t / 2)) from its arc.
+  const double t = tol >= p.r ? turn : 2 * std::acos(1.0 - tol / p.r);
+  const int m = std::max(1, static_cast<int>(std::ceil(turn / t)));
+  Eigen::VectorXd q, dq, ddq;
+  for (int i = 0; i <= m; ++i) {
+    eval(k, p.s0 + p.len * i / m, &q, &dq, &ddq);
+    out.push_back(q);
+  }
+  return out;
+}
+
+TimedPath parameterize(const BlendedPath& path, const Eigen::VectorXd& vmax,
+                       const Eigen::VectorXd& amax, double step) {
+  if (!(step > 0.0)) throw std::invalid_argument("parameterize: step must be positive");
   TimedPath out;
-  const size_t n = p.size();
-  if (n == 1) {
-    out.q = p;
-    out.qd = out.qdd = {Eigen::VectorXd::Zero(p[0].size())};
+  const auto& pieces = path.pieces();
+  const int dim = path.dim();
+  if (pieces.empty()) {
+    out.q = {path.start()};
+    out.qd = out.qdd = {Eigen::VectorXd::Zero(dim)};
     out.t = {0.0};
     return out;
   }
-  const size_t m = n - 1;  // pieces
-  std::vector<Eigen::VectorXd> u(m);
-  std::vector<double> len(m), vs(m), as(m);
-  for (size_t k = 0; k < m; ++k) {
-    const Eigen::VectorXd d = p[k + 1] - p[k];
-    len[k] = d.norm();
-    u[k] = d / len[k];
-    vs[k] = as[k] = 1e300;
-    for (int j = 0; j < d.size(); ++j) {
-      const double a = std::abs(u[k][j]);
-      if (a < 1e-12) continue;
-      vs[k] = std::min(vs[k], vmax[j] / a);
-      as[k] = std::min(as[k], amax[j] / a);
+  // The grid: each piece cut into equal intervals of at most step / 5; interval i runs from
+  // s[i] to s[i + 1] on piece gp[i].
+  const double ds = step / 5;
+  std::vector<double> s;
+  std::vector<size_t> gp;
+  for (size_t k = 0; k < pieces.size(); ++k) {
+    // On an arc also at most kArcStep of its turn apart, so that the cubic through the points
+    // follows the circle (its acceleration within a fraction of a percent).
+    const double h = pieces[k].arc ? std::min(ds, kArcStep * pieces[k].r) : ds;
+    const int m = std::max(1, static_cast<int>(std::ceil(pieces[k].len / h - 1e-9)));
+    for (int j = 0; j < m; ++j) {
+      s.push_back(pieces[k].s0 + pieces[k].len * j / m);
+      gp.push_back(k);
     }
   }
-  // Speed limits at the points: at rest at both ends; a corner turns the velocity by v * du within
-  // about one piece's time, which costs v^2 |du_j| / l of acceleration on joint j.
-  std::vector<double> v(n, 0.0);
-  for (size_t k = 1; k + 1 < n; ++k) {
-    double lim = std::min(vs[k - 1], vs[k]);
-    const Eigen::VectorXd du = u[k] - u[k - 1];
-    const double l = 0.5 * (len[k - 1] + len[k]);
-    for (int j = 0; j < du.size(); ++j)
-      if (std::abs(du[j]) > 1e-12) lim = std::min(lim, std::sqrt(amax[j] * l / std::abs(du[j])));
-    v[k] = lim;
+  s.push_back(path.length());
+  const size_t n = s.size() - 1;  // intervals
+  Eigen::VectorXd q, dq, ddq;
+  // The largest squared speed at each point: the velocity limits (on both pieces at a piece's
+  // start), 0 at a sharp corner and at the ends.
+  std::vector<double> xmax(n + 1, 0.0), kmax(n + 1, 0.0), x(n + 1, 0.0);
+  for (size_t i = 1; i < n; ++i) {
+    path.eval(gp[i], s[i], &q, &dq, &ddq);
+    xmax[i] = speedLimit(dq, vmax);
+    path.eval(gp[i - 1], s[i], &q, &dq, &ddq);
+    xmax[i] = std::min(xmax[i], speedLimit(dq, vmax));
+    if (gp[i] != gp[i - 1] && pieces[gp[i]].stop) xmax[i] = 0.0;
   }
-  // Each piece's change of speed within its acceleration limit: forwards, then backwards.
-  auto reachable = [&]() {
-    for (size_t k = 0; k < m; ++k)
-      v[k + 1] = std::min(v[k + 1], std::sqrt(v[k] * v[k] + 2 * as[k] * len[k]));
-    for (size_t k = m; k-- > 0;)
-      v[k] = std::min(v[k], std::sqrt(v[k + 1] * v[k + 1] + 2 * as[k] * len[k]));
+  // Interval i's constant path acceleration u from squared speed x at its start: every joint's
+  // acceleration dq u + ddq x within its limit at both ends (the end's x being x + 2 u len), and
+  // the end's squared speed in [0, xend]. The range of u, empty when lo > hi.
+  std::vector<Eigen::VectorXd> dq0(n), ddq0(n), dq1(n), ddq1(n);
+  for (size_t i = 0; i < n; ++i) {
+    path.eval(gp[i], s[i], &q, &dq0[i], &ddq0[i]);
+    path.eval(gp[i], s[i + 1], &q, &dq1[i], &ddq1[i]);
+  }
+  auto range = [&](size_t i, double xi, double xend, double* lo, double* hi) {
+    const double len = s[i + 1] - s[i];
+    *lo = -xi / (2 * len);
+    *hi = (xend - xi) / (2 * len);
+    auto bound = [&](double c, double l, double u) {
+      if (std::abs(c) < 1e-12) {
+        if (l > 0.0 || u < 0.0) *lo = kInf;  // no u helps
+        return;
+      }
+      *lo = std::max(*lo, std::min(l / c, u / c));
+      *hi = std::min(*hi, std::max(l / c, u / c));
+    };
+    for (int j = 0; j < dim; ++j) {
+      bound(dq0[i][j], -amax[j] - ddq0[i][j] * xi, amax[j] - ddq0[i][j] * xi);
+      bound(dq1[i][j] + 2 * len * ddq1[i][j], -amax[j] - ddq1[i][j] * xi,
+            amax[j] - ddq1[i][j] * xi);
+    }
+    return *lo <= *hi;
   };
-  reachable();
-  // A controller follows the points with cubic Hermite pieces (positions and velocities): each
-  // piece is timed as a constant acceleration of the path parameter from its start speed to its
-  // end speed, which the cubic follows exactly on a straight piece (a piece that sped up and slowed
-  // down inside, between two slow corners, would ask its cubic for up to 1.5 times the limit at
-  // its ends). At a corner the cubic also turns the velocity, which the corner limit above bounds
-  // only roughly: pieces whose cubic still exceeds a limit have their end speeds lowered (their
-  // accelerations fall with the square), until every cubic is within the limits.
-  out.q = p;
-  out.qd.assign(n, Eigen::VectorXd::Zero(p[0].size()));
-  out.qdd.assign(n, Eigen::VectorXd::Zero(p[0].size()));
-  std::vector<Eigen::VectorXd> dir(n);
-  for (size_t k = 0; k < n; ++k)
-    dir[k] = k == 0 ? u[0] : k == m ? u[m - 1] : Eigen::VectorXd(0.5 * (u[k - 1] + u[k]));
-  std::vector<double> h(m, 0.0);
-  for (int round = 0; round < 100; ++round) {
-    for (size_t k = 0; k < n; ++k) out.qd[k] = v[k] * dir[k];
-    for (size_t k = 0; k < m; ++k) h[k] = pieceTime(len[k], u[k], v[k], v[k + 1], amax);
-    std::vector<double> scale(n, 1.0);
-    bool within = true;
-    for (size_t k = 0; k < m; ++k) {
-      const double r = hermiteRatio(p[k], p[k + 1], out.qd[k], out.qd[k + 1], h[k], vmax, amax);
-      if (r <= 1.0 + 1e-9) continue;
-      within = false;
-      // The end that turns (a corner's averaged direction) is where the cubic needs the slack;
-      // a straight piece's cubic is exact, and its speeds follow from the corners' by reachable().
-      const double f = 0.999 / std::sqrt(r);
-      const bool turn0 = (dir[k] - u[k]).norm() > 1e-9, turn1 = (dir[k + 1] - u[k]).norm() > 1e-9;
-      if (turn0 || !turn1) scale[k] = std::min(scale[k], f);
-      if (turn1 || !turn0) scale[k + 1] = std::min(scale[k + 1], f);
+  // Backwards: the largest squared speed at each point from which the end can still be reached
+  // at rest within the limits (the speeds are an interval from 0: x = 0, u = 0 always works).
+  for (size_t i = n; i-- > 0;) {
+    double lo, hi;
+    if (range(i, xmax[i], kmax[i + 1], &lo, &hi)) {
+      kmax[i] = xmax[i];
+      continue;
     }
-    if (within) break;
-    for (size_t k = 0; k < n; ++k) v[k] *= scale[k];
-    reachable();
+    double a = 0.0, b = std::isfinite(xmax[i]) ? xmax[i] : 1e6;
+    for (int it = 0; it < 60; ++it) {
+      const double mid = 0.5 * (a + b);
+      (range(i, mid, kmax[i + 1], &lo, &hi) ? a : b) = mid;
+    }
+    kmax[i] = a;
   }
-  out.t.assign(n, 0.0);
+  // Forwards: the largest acceleration that keeps the next point within reach of the end.
+  for (size_t i = 0; i < n; ++i) {
+    double lo, hi;
+    range(i, x[i], kmax[i + 1], &lo, &hi);
+    const double len = s[i + 1] - s[i];
+    x[i + 1] = std::max(0.0, std::min(kmax[i + 1], x[i] + 2 * std::max(hi, lo) * len));
+  }
+  // Knots: between two, the path acceleration is constant. On a straight piece an interval
+  // speeds up to its peak, cruises at the velocity limit and slows down inside, exactly.
+  struct Knot {
+    double s, x;
+    size_t piece;
+    bool keep;
+  };
+  std::vector<Knot> kn;
+  for (size_t i = 0; i < n; ++i) {
+    kn.push_back({s[i], x[i], gp[i], i == 0 || gp[i] != gp[i - 1] || pieces[gp[i]].arc});
+    const BlendedPath::Piece& p = pieces[gp[i]];
+    if (p.arc) continue;
+    const double len = s[i + 1] - s[i];
+    double as = kInf;
+    for (int j = 0; j < dim; ++j)
+      if (std::abs(p.dir[j]) > 1e-12) as = std::min(as, amax[j] / std::abs(p.dir[j]));
+    const double peak = std::min(speedLimit(p.dir, vmax), 0.5 * (x[i] + x[i + 1]) + as * len);
+    const double up = std::max(0.0, (peak - x[i]) / (2 * as)),
+                 down = std::max(0.0, (peak - x[i + 1]) / (2 * as)), tiny = 1e-12 * (1 + len);
+    if (up > tiny && up < len - tiny) kn.push_back({s[i] + up, peak, gp[i], false});
+    if (down > tiny && down < len - tiny && len - up - down > tiny)
+      kn.push_back({s[i + 1] - down, peak, gp[i], false});
+  }
+  kn.push_back({s[n], 0.0, gp[n - 1], true});
+  const size_t m = kn.size() - 1;
+  std::vector<double> u(m), dt(m);
+  double amin = kInf;
+  for (int j = 0; j < dim; ++j) amin = std::min(amin, amax[j]);
   for (size_t k = 0; k < m; ++k) {
-    out.t[k + 1] = out.t[k] + h[k];
-    out.qdd[k] = ((v[k + 1] - v[k]) / h[k]) * dir[k];
+    const double len = kn[k + 1].s - kn[k].s, v = std::sqrt(kn[k].x) + std::sqrt(kn[k + 1].x);
+    u[k] = (kn[k + 1].x - kn[k].x) / (2 * len);
+    dt[k] = v > 1e-12 ? 2 * len / v : 2 * std::sqrt(len / amin);
   }
-  out.qdd[m] = out.qdd[m - 1];
+  // The points sent: where the acceleration changes, and at most `step` apart.
+  double last = 0.0;
+  for (size_t k = 1; k < m; ++k) {
+    if (std::abs(u[k] - u[k - 1]) > 1e-9 * (1 + std::abs(u[k]))) kn[k].keep = true;
+    if (kn[k + 1].s - last > step + 1e-12) kn[k].keep = true;
+    if (kn[k].keep) last = kn[k].s;
+  }
+  double t = 0.0;
+  for (size_t k = 0; k <= m; ++k) {
+    if (kn[k].keep) {
+      const double uk = u[std::min(k, m - 1)];
+      path.eval(kn[k].piece, kn[k].s, &q, &dq, &ddq);
+      out.q.push_back(q);
+      out.qd.push_back(std::sqrt(kn[k].x) * dq);
+      out.qdd.push_back(uk * dq + kn[k].x * ddq);
+      out.t.push_back(t);
+    }
+    if (k < m) t += dt[k];
+  }
+  out.qd.back().setZero();
+  // The cubic a controller follows through the points: stretch the whole timing until it is
+  // within the limits (exact on straight pieces; on arcs the grid's points bound it closely).
+  double rv = 0.0, ra = 0.0;
+  for (size_t k = 0; k + 1 < out.t.size(); ++k)
+    hermiteRatios(out.q[k], out.q[k + 1], out.qd[k], out.qd[k + 1], out.t[k + 1] - out.t[k], vmax,
+                  amax, &rv, &ra);
+  const double stretch = std::max({1.0, rv, std::sqrt(ra)});
+  if (stretch > 1.0 + 1e-9) {
+    for (size_t k = 0; k < out.t.size(); ++k) {
+      out.t[k] *= stretch;
+      out.qd[k] /= stretch;
+      out.qdd[k] /= stretch * stretch;
+    }
+  }
   out.duration = out.t.back();
   return out;
+}
+
+TimedPath parameterize(const std::vector<Eigen::VectorXd>& waypoints, const Eigen::VectorXd& vmax,
+                       const Eigen::VectorXd& amax, double step, double deviation) {
+  if (waypoints.empty()) throw std::invalid_argument("parameterize: no waypoints");
+  const std::vector<Eigen::VectorXd> w = dropRepeats(waypoints);
+  const std::vector<double> dev(w.size() >= 2 ? w.size() - 2 : 0, deviation);
+  return parameterize(BlendedPath(w, dev), vmax, amax, step);
 }
 
 }  // namespace dual_arm_htn

@@ -2,6 +2,7 @@
 catkin_add_gtest(test_motion_planner
   test/gtest/test_kinematics.cpp
   test/gtest/test_planning.cpp
+  test/gtest/test_trajectory.cpp
   test/gtest/main.cpp)
 if(TARGET test_motion_planner)
   target_link_libraries(test_motion_planner ${PROJECT_NAME}_motion)

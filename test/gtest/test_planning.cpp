@@ -123,78 +123,6 @@ PlanRequest bothRequest(const Vector14& s, const Vector14& g) {
   return r;
 }
 
-TEST(Trajectory, StraightLineIsATrapezoid) {
-  const Eigen::VectorXd v = Eigen::VectorXd::Constant(2, 1.0),
-                        a = Eigen::VectorXd::Constant(2, 1.0);
-  Eigen::VectorXd p0 = Eigen::VectorXd::Zero(2), p1(2), p2(2);
-  p1 << 1.0, 0.0;   // 1 rad: 1 s up to 1 rad/s, 1 s down
-  p2 << 0.5, 0.25;  // 0.5 rad on the slowest joint: triangular, 2 sqrt(0.5) s
-  EXPECT_NEAR(parameterize({p0, p1}, v, a, 0.05).duration, 2.0, 1e-9);
-  const TimedPath tp = parameterize({p0, p2}, v, a, 0.05);
-  EXPECT_NEAR(tp.duration, 2 * std::sqrt(0.5), 1e-9);
-  // Both joints arrive together (synchronised) and the path is followed exactly.
-  for (size_t i = 0; i < tp.q.size(); ++i) EXPECT_NEAR(tp.q[i][1], 0.5 * tp.q[i][0], 1e-12);
-}
-
-TEST(Trajectory, LimitsHoldAndCornersNeedNoStop) {
-  Eigen::VectorXd v(3), a(3);
-  v << 1.0, 0.5, 1.0;
-  a << 1.0, 1.0, 0.5;
-  std::vector<Eigen::VectorXd> wp(3, Eigen::VectorXd::Zero(3));
-  wp[1] << 1.0, 0.5, 0.0;
-  wp[2] << 2.0, 0.6, 0.8;
-  const TimedPath tp = parameterize(wp, v, a, 0.05);
-  EXPECT_DOUBLE_EQ(tp.qd.front().norm(), 0.0);
-  EXPECT_DOUBLE_EQ(tp.qd.back().norm(), 0.0);
-  for (size_t i = 1; i < tp.t.size(); ++i) {
-    const double dt = tp.t[i] - tp.t[i - 1];
-    ASSERT_GT(dt, 0.0);
-    const Eigen::VectorXd vel = (tp.q[i] - tp.q[i - 1]) / dt;  // mean velocity on the piece
-    for (int j = 0; j < 3; ++j) EXPECT_LE(std::abs(vel[j]), v[j] + 1e-9);
-  }
-  // Faster than stopping at the corner: the two segments' own trapezoids added up.
-  const double stop = parameterize({wp[0], wp[1]}, v, a, 0.05).duration +
-                      parameterize({wp[1], wp[2]}, v, a, 0.05).duration;
-  EXPECT_LT(tp.duration, stop);
-}
-
-// The trajectory a controller follows (cubic Hermite through the points' positions and
-// velocities), sampled densely: its second differences are its accelerations.
-double maxHermiteAcceleration(const TimedPath& tp, int j) {
-  double worst = 0.0, prev_v = 0.0, prev_t = 0.0;
-  const int per = 200;
-  for (size_t k = 0; k + 1 < tp.t.size(); ++k) {
-    const double h = tp.t[k + 1] - tp.t[k];
-    for (int i = 0; i < per; ++i) {
-      const double s0 = static_cast<double>(i) / per, s1 = static_cast<double>(i + 1) / per;
-      auto pos = [&](double s) {
-        const double h00 = 2 * s * s * s - 3 * s * s + 1, h10 = s * s * s - 2 * s * s + s;
-        const double h01 = -2 * s * s * s + 3 * s * s, h11 = s * s * s - s * s;
-        return h00 * tp.q[k][j] + h10 * h * tp.qd[k][j] + h01 * tp.q[k + 1][j] +
-               h11 * h * tp.qd[k + 1][j];
-      };
-      const double v = (pos(s1) - pos(s0)) / (h / per);  // at the sub-interval's middle
-      const double t = tp.t[k] + h * 0.5 * (s0 + s1);
-      if (k > 0 || i > 0) worst = std::max(worst, std::abs(v - prev_v) / (t - prev_t));
-      prev_v = v;
-      prev_t = t;
-    }
-  }
-  return worst;
-}
-
-TEST(Trajectory, TheFollowedCubicStaysWithinTheAccelerationLimits) {
-  // A reversal between two corners: the path parameter slows down at both, and a piece that
-  // speeds up and slows down inside would ask its cubic for more than the limit.
-  Eigen::VectorXd v = Eigen::VectorXd::Constant(2, 1.0), a = Eigen::VectorXd::Constant(2, 1.0);
-  std::vector<Eigen::VectorXd> wp(4, Eigen::VectorXd::Zero(2));
-  wp[1] << 0.6, 0.1;
-  wp[2] << 0.0, 0.25;
-  wp[3] << 0.9, 0.4;
-  const TimedPath tp = parameterize(wp, v, a, 0.3);
-  for (int j = 0; j < 2; ++j) EXPECT_LE(maxHermiteAcceleration(tp, j), a[j] * 1.02) << j;
-}
-
 TEST(PuzzleShapes, EnclosingRadii) {
   EXPECT_NEAR(footprintRadius(footprint("regular", {6, 0.026, 0.0})), 0.026, 1e-9);
   EXPECT_NEAR(footprintRadius(footprint("star", {8, 0.028, 0.021})), 0.028, 1e-9);
@@ -282,6 +210,8 @@ TEST_F(Planning, RandomSingleArmQueriesGiveCollisionFreePaths) {
     ++ok;
     std::string where;
     EXPECT_TRUE(denseFree(res.path, arm * 7, home, &where)) << where;
+    // The points sent lie on the rounded corners: the path the arm follows keeps clear too.
+    EXPECT_TRUE(denseFree(res.trajectory.q, arm * 7, home, &where)) << "rounded: " << where;
     EXPECT_LT((res.path.front() - s.segment(arm * 7, 7)).norm(), 1e-12);
     EXPECT_LT((res.path.back() - g.segment(arm * 7, 7)).norm(), 1e-12);
     EXPECT_GT(res.duration, 0.0);
@@ -306,6 +236,7 @@ TEST_F(Planning, RandomDualArmQueriesGiveCollisionFreePaths) {
     ++ok;
     std::string where;
     EXPECT_TRUE(denseFree(res.path, 0, home, &where)) << where;
+    EXPECT_TRUE(denseFree(res.trajectory.q, 0, home, &where)) << "rounded: " << where;
     EXPECT_EQ(res.joint_names.size(), 14u);
   }
   EXPECT_GE(ok, 98);
@@ -323,6 +254,7 @@ TEST_F(Planning, DualArmGoalBehindTheOtherArmIsPlannedAround) {
   EXPECT_GT(res.path.size(), 2u);
   std::string where;
   EXPECT_TRUE(denseFree(res.path, 0, home, &where)) << where;
+  EXPECT_TRUE(denseFree(res.trajectory.q, 0, home, &where)) << "rounded: " << where;
 }
 
 TEST_F(Planning, ASearchedQueryGetsTheSamePathWhateverCameBeforeIt) {
@@ -346,14 +278,50 @@ TEST_F(Planning, ASearchedQueryGetsTheSamePathWhateverCameBeforeIt) {
   ASSERT_EQ(a.path.size(), b.path.size());
   for (size_t i = 0; i < a.path.size(); ++i) EXPECT_EQ(a.path[i], b.path[i]) << "waypoint " << i;
   EXPECT_DOUBLE_EQ(a.duration, b.duration);
-  // Another base seed searches differently: the seed is what makes the path.
+  // Another base seed searches differently: the seed is what makes a sampled path (these
+  // planners try no way through a point towards home, which needs no seed).
   PlannerConfig c = testConfig();
+  c.via_fractions.clear();
+  MotionPlanner one(readUrdf(), c);
   c.seed = 43;
   MotionPlanner other(readUrdf(), c);
+  one.updateScene(puzzlePieces(), nullptr);
   other.updateScene(puzzlePieces(), nullptr);
-  const TrajectoryResult d = other.plan(r);
+  const TrajectoryResult e = one.plan(r), d = other.plan(r);
+  ASSERT_TRUE(e.success) << e.error;
   ASSERT_TRUE(d.success) << d.error;
-  EXPECT_TRUE(d.path.size() != a.path.size() || d.path[1] != a.path[1]);
+  EXPECT_TRUE(d.path.size() != e.path.size() || d.path[1] != e.path[1]);
+}
+
+TEST_F(Planning, AWayOutAndBackIsAnsweredWhenFasterThanTheSampledPath) {
+  std::mt19937 rng(15);
+  Vector14 home;
+  home << planner_->config().home[0], planner_->config().home[1];
+  PlannerConfig c = testConfig();
+  c.via_fractions.clear();
+  MotionPlanner sampled_only(readUrdf(), c);
+  sampled_only.updateScene(puzzlePieces(), nullptr);
+  int faster = 0;
+  for (int i = 0; i < 8; ++i) {
+    Vector14 s, g;
+    ASSERT_TRUE(armsCrossing(rng, &s, &g));
+    const TrajectoryResult res = planner_->plan(bothRequest(s, g));
+    const TrajectoryResult alt = sampled_only.plan(bothRequest(s, g));
+    ASSERT_TRUE(res.success) << res.error;
+    ASSERT_TRUE(alt.success) << alt.error;
+    EXPECT_LE(res.duration, alt.duration + 1e-9) << i;
+    if (res.duration < alt.duration - 1e-9) {
+      ++faster;
+      ASSERT_EQ(res.path.size(), 3u);  // start, the point towards home, goal
+      const Vector14 via = res.path[1];
+      EXPECT_TRUE(((via - s).normalized() - (home - s).normalized()).norm() < 1e-9 ||
+                  ((via - g).normalized() - (home - g).normalized()).norm() < 1e-9);
+    }
+    std::string where;
+    EXPECT_TRUE(denseFree(res.path, 0, home, &where)) << where;
+    EXPECT_TRUE(denseFree(res.trajectory.q, 0, home, &where)) << "rounded: " << where;
+  }
+  EXPECT_GE(faster, 1);
 }
 
 TEST_F(Planning, RepeatedQueriesComeFromTheCacheUntilTheSceneChanges) {

@@ -75,6 +75,7 @@ class StepLog(RunObserver):
         t0 = self._t0 if self._t0 is not None else float(self.now())
         t1 = float(self.now())
         self._t0 = None
+        trajs = [seg for seg in step.segments if seg.trajectory is not None]
         self.records.append(
             {
                 "event": "step",
@@ -88,7 +89,16 @@ class StepLog(RunObserver):
                 "expected": round(float(step.cost), 4),
                 "executed": round(t1 - t0, 4),
                 "ok": bool(ok),
-                "motions": [_motion(seg) for seg in step.segments if seg.trajectory is not None],
+                "motions": [_motion(seg) for seg in trajs],
+                # The bound of the step's motions as one move (first start to last end): what a
+                # move through a stop costs beyond the direct move's least time.
+                "bound": (
+                    round(
+                        rest_to_rest_bound(trajs[0].trajectory.start, trajs[-1].trajectory.end), 4
+                    )
+                    if trajs and trajs[0].trajectory.points
+                    else 0.0
+                ),
             }
         )
 
