@@ -1,6 +1,7 @@
 """Time profiles of straight moves under velocity and acceleration limits (pure Python and numpy): the
 one home of the rest-to-rest trapezoid on the Python side (on a straight joint line the C++ motion
-planner's ``trajectory.cpp`` gives the same profile; it also slows down at a path's corners).
+planner's ``trajectory.cpp`` gives the same profile; a path with corners it rounds and times near
+time-optimally along the rounded path).
 
 - :func:`trapezoid_time`: the duration alone; :func:`joint_move_time` of a joint-space move (its
   slowest joint's);

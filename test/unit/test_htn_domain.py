@@ -209,87 +209,37 @@ def test_m23_only_for_the_framework(planner, strategy):
     assert "move_j_both" not in [s.op for s in p.steps]
 
 
-# ---- the fastest way between two configurations (htn/realise.py) ----------------------------
+# ---- a move is the motion the geometry answers (htn/realise.py) --------------------------------
 
 
-def _line(a, b, duration, n=5, detour=0.0):
-    """A trajectory from a to b in n points; ``detour`` bends its inner points off the line (on the
-    first joint)."""
+def test_a_move_is_the_one_motion_the_geometry_answers():
+    """The motion planner answers the fastest way it finds (out of the way and back through a
+    rounded corner included): a move step carries that one motion, costed as its duration, and
+    plans nothing else."""
+    from dual_arm_htn.htn.geometry import MotionResult
     from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
-
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    pts = []
-    for i in range(n):
-        s = i / (n - 1)
-        q = a + s * (b - a)
-        if 0 < i < n - 1:
-            q[0] += detour
-        pts.append(TrajectoryPoint(tuple(q), (0.0,) * len(q), s * duration))
-    return Trajectory(tuple(f"j{k}" for k in range(len(a))), tuple(pts))
-
-
-def _motion(traj):
-    from dual_arm_htn.htn.geometry import MotionResult
-
-    return MotionResult(True, "", traj.duration, traj)
-
-
-def test_a_detour_gives_way_to_two_straight_moves_through_a_stop_towards_home():
-    from dual_arm_htn.htn.realise import VIA_FRACTIONS, _fastest_way
-    from dual_arm_htn.profiles import joint_move_time
-
-    start, end, home = (1.0, 0.0), (0.0, 1.0), (0.0, 0.0)
-    calls = []
-
-    def plan(a, b):
-        calls.append((a, b))
-        return _motion(_line(a, b, joint_move_time(a, b)))
-
-    # The sampled path around something takes 6 s; the stops on the way home are free.
-    direct = _motion(_line(start, end, 6.0, detour=0.3))
-    moves = _fastest_way(plan, direct, home)
-    assert len(moves) == 2
-    via = tuple(np.asarray(start) + VIA_FRACTIONS[0] * (np.asarray(home) - np.asarray(start)))
-    np.testing.assert_allclose(moves[0].trajectory.start, start)
-    np.testing.assert_allclose(moves[0].trajectory.end, via)
-    np.testing.assert_allclose(moves[1].trajectory.end, end)
-    assert sum(m.duration for m in moves) < direct.duration
-    # A straight line is the fastest there is: nothing else is planned.
-    calls.clear()
-    straight = _motion(_line(start, end, joint_move_time(start, end)))
-    assert _fastest_way(plan, straight, home) == [straight] and not calls
-
-
-def test_a_detour_stays_when_the_stops_are_slower_or_blocked():
-    from dual_arm_htn.htn.geometry import MotionResult
-    from dual_arm_htn.htn.realise import _fastest_way
-
-    start, end, home = (1.0, 0.0), (0.0, 1.0), (0.0, 0.0)
-    direct = _motion(_line(start, end, 2.0, detour=0.1))
-    slow = _fastest_way(lambda a, b: _motion(_line(a, b, 5.0)), direct, home)
-    blocked = _fastest_way(lambda a, b: MotionResult(False, "collides"), direct, home)
-    assert slow == [direct] and blocked == [direct]
-
-
-def test_a_move_through_a_stop_is_one_step_of_two_trajectories():
-    """The operators cost a two-move way as the sum of its moves, and the step carries both."""
     from dual_arm_htn.htn.realise import run_spec
-    from dual_arm_htn.profiles import joint_move_time
 
     start, goal = tuple(np.asarray(HOME["picker"]) + 0.8), tuple(np.asarray(HOME["picker"]) - 0.8)
+    calls = []
 
     class AroundSomething:
-        """The straight line from start to goal collides: the sampled path takes 9 s."""
+        """Every motion bends off the straight line (on the first joint) and takes 9 s."""
 
         def plan(self, arm, a, goal=None, goal_poses=None, other_joints=None):
-            if np.allclose(a, start) and np.allclose(goal, goal_):
-                return _motion(_line(a, goal, 9.0, detour=0.2))
-            return _motion(_line(a, goal, joint_move_time(a, goal)))
+            calls.append((arm, a, goal))
+            a, b = np.asarray(a, dtype=float), np.asarray(goal, dtype=float)
+            pts = []
+            for i in range(5):
+                q = a + i / 4 * (b - a)
+                q[0] += 0.2 if 0 < i < 4 else 0.0
+                pts.append(TrajectoryPoint(tuple(q), (0.0,) * len(q), i / 4 * 9.0))
+            traj = Trajectory(tuple(f"j{k}" for k in range(len(a))), tuple(pts))
+            return MotionResult(True, "", traj.duration, traj)
 
-    goal_ = goal
     spec = {"kind": "move", "targets": {"picker": ("joints", goal)}}
     out = run_spec(spec, {"picker": start, "catcher": tuple(HOME["catcher"])}, AroundSomething())
     assert out.success, out.error
-    assert [s.kind for s in out.segments] == ["trajectory", "trajectory"]
-    assert out.cost == pytest.approx(sum(s.duration for s in out.segments)) and out.cost < 9.0
+    assert [s.kind for s in out.segments] == ["trajectory"] and len(calls) == 1
+    assert out.cost == pytest.approx(9.0)
     np.testing.assert_allclose(out.joints["picker"], goal)
