@@ -2,11 +2,15 @@
 """htn/plan over ROS on the real motion planner and perception: a plan from the shell's point of view,
 and clear errors for bad requests."""
 
+import os
+import signal
+import time
 import unittest
 
 import rospy
 import rostest
 
+from dual_arm_htn.ros.liveness import node_pid
 from dual_arm_htn.srv import HtnPlan
 
 TIMEOUT = 60.0  # wall s for the services to appear
@@ -71,6 +75,21 @@ class HtnPlanService(unittest.TestCase):
         self.assertFalse(r.success)
         self.assertIn("dodecagon", r.error)
         self.assertTrue(self.plan(strategy="F", pieces=[], observe=False).success)
+
+    def test_a_respawned_perception_is_waited_for(self):
+        """perception killed (SIGKILL) just before a request that observes: roslaunch respawns it
+        and htn/plan waits for the new node instead of failing on the dead connection."""
+        self.assertTrue(self.plan(strategy="F", pieces=[], observe=True).success)
+        old = node_pid("/perception")
+        self.assertIsNotNone(old)
+        os.kill(old, signal.SIGKILL)
+        r = self.plan(strategy="F", pieces=[], observe=True)
+        self.assertTrue(r.success, r.error)
+        self.assertEqual(len(r.order), 5)
+        deadline = time.monotonic() + 10.0
+        while node_pid("/perception") in (None, old) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        self.assertNotIn(node_pid("/perception"), (None, old), "perception was not respawned")
 
     def test_unknown_piece_is_a_clear_error(self):
         r = self.plan(strategy="F", pieces=["99"], observe=False)

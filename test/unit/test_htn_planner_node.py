@@ -3,7 +3,8 @@
 import pytest
 
 from dual_arm_htn.config import ConfigError, load_puzzle
-from dual_arm_htn.ros.htn_planner_node import arm_joints
+from dual_arm_htn.ros import htn_planner_node
+from dual_arm_htn.ros.htn_planner_node import arm_joints, read_params
 from dual_arm_htn.ros.kit import parse_kit
 from dual_arm_htn.wam import joint_names
 
@@ -43,3 +44,19 @@ def test_joint_states_give_each_arm_whose_seven_joints_they_name():
     assert arm_joints(list(joint_names("catcher")), range(7)) == {"catcher": list(range(7))}
     # An arm with a joint missing is not taken.
     assert arm_joints(both[:13], range(13)) == {"picker": list(range(7))}
+
+
+def test_node_params_keep_the_waits_apart_from_the_planners(monkeypatch):
+    """timeout, startup_timeout and reconnect are the node's (reconnect 0: no wait for a respawned
+    server); the rest goes to the planner's config; a bad value is a clear error."""
+    given = {"timeout": 5, "reconnect": 0, "examine": {"min_sim": 0.7}}
+    monkeypatch.setattr(htn_planner_node.rospy, "get_param", lambda name, default=None: given)
+    p = read_params()
+    assert (p["timeout"], p["startup_timeout"], p["reconnect"]) == (5.0, 60.0, 0.0)
+    assert p["cfg"].min_sim == 0.7
+    given = {"reconnect": -1}
+    with pytest.raises(ConfigError, match="reconnect"):
+        read_params()
+    given = {"timeout": 0}
+    with pytest.raises(ConfigError, match="timeout"):
+        read_params()

@@ -10,8 +10,9 @@ user can plan from the shell::
     rosservice call /htn/plan "{strategy: 'F', pieces: [], observe: true}"
 
 Parameters (private, config/htn.yaml): the planner's thresholds and costs (see that file), plus
-``timeout`` (wall s per service call) and ``startup_timeout`` (wall s to wait for perception's and
-the motion planner's services before offering ``htn/plan``);
+``timeout`` (wall s per service call), ``startup_timeout`` (wall s to wait for perception's and
+the motion planner's services before offering ``htn/plan``) and ``reconnect`` (wall s a call waits
+for a perception or motion planner node that died to be respawned before it is made again);
 ``kit`` in the launch namespace (:mod:`dual_arm_htn.ros.kit`).
 """
 
@@ -35,7 +36,7 @@ from dual_arm_htn.ros.kit import read_kit
 from dual_arm_htn.srv import HtnPlan, HtnPlanResponse, Observe
 from dual_arm_htn.wam import joint_names
 
-NODE_KEYS = ("timeout", "startup_timeout")
+NODE_KEYS = ("timeout", "startup_timeout", "reconnect")
 
 
 def read_params() -> Dict[str, float]:
@@ -50,12 +51,14 @@ def read_params() -> Dict[str, float]:
             flat.update(v)
         else:
             flat[k] = v
-    node = {"timeout": 10.0, "startup_timeout": 60.0}
+    node = {"timeout": 10.0, "startup_timeout": 60.0, "reconnect": 30.0}
     for k in NODE_KEYS:
         if k in flat:
             node[k] = float(flat.pop(k))
-            if not node[k] > 0:
-                raise ConfigError(f"htn_planner: {k} must be > 0")
+    if not (node["timeout"] > 0 and node["startup_timeout"] > 0):
+        raise ConfigError("htn_planner: timeout and startup_timeout must be > 0")
+    if not node["reconnect"] >= 0:  # 0: a dead server fails the call at once
+        raise ConfigError("htn_planner: reconnect must be >= 0")
     return {"cfg": HtnConfig.from_dict(flat), **node}
 
 
@@ -67,6 +70,17 @@ def arm_joints(names, positions) -> Dict[str, List[float]]:
         for arm in ARMS
         if all(n in pos for n in joint_names(arm))
     }
+
+
+def observation(response) -> Observation:
+    """The :class:`~dual_arm_htn.perception.book.Observation` of a perception/observe response."""
+    n, m = len(response.S.rows), len(response.S.cols)
+    return Observation(
+        list(response.blobs),
+        list(response.S.rows),
+        list(response.S.cols),
+        np.array(response.S.data, dtype=float).reshape(n, m),
+    )
 
 
 def joined(plan_step) -> Optional[Trajectory]:
@@ -93,12 +107,23 @@ class HtnPlannerNode:
 
     def __init__(self, params: Dict):
         self.timeout = params["timeout"]
-        self.observe = Service("perception/observe", Observe, self.timeout, persistent=True)
+        # A respawned perception node is waited for and asked again (it keeps nothing this node
+        # gave it: each observation is a request of its own).
+        self.observe = Service(
+            "perception/observe",
+            Observe,
+            self.timeout,
+            persistent=True,
+            reconnect=params["reconnect"],
+        )
         # htn/plan is offered only once perception and the motion planner answer.
         self.observe.wait(params["startup_timeout"])
-        self.planner = Planner(
-            params["cfg"], RosGeometry(timeout=self.timeout, wait=params["startup_timeout"])
+        geometry = RosGeometry(
+            timeout=self.timeout,
+            wait=params["startup_timeout"],
+            reconnect=params["reconnect"],
         )
+        self.planner = Planner(params["cfg"], geometry)
         self.shapes = load_puzzle().shape_names
         self._joints: Dict[str, Optional[List[float]]] = {a: None for a in ARMS}
         self._all_joints = threading.Event()  # set once every arm's joint states came in
@@ -146,15 +171,7 @@ class HtnPlannerNode:
                     resp.success, resp.error = False, f"perception/observe: {obs.error}"
                     return resp
                 self._last_obs, self._last_kit = obs, kit
-            obs = self._last_obs
-            n, m = len(obs.S.rows), len(obs.S.cols)
-            seen = Observation(
-                list(obs.blobs),
-                list(obs.S.rows),
-                list(obs.S.cols),
-                np.array(obs.S.data, dtype=float).reshape(n, m),
-            )
-            blobs, S = book.similarity(seen)
+            blobs, S = book.similarity(observation(self._last_obs))
             try:
                 state = State.from_observation(blobs, S, dict(self._joints))
             except ValueError as e:
