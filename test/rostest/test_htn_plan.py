@@ -10,6 +10,8 @@ import unittest
 import rospy
 import rostest
 
+from dual_arm_htn.config import load_world
+from dual_arm_htn.ros.geometry_client import RosGeometry
 from dual_arm_htn.ros.liveness import node_pid
 from dual_arm_htn.srv import HtnPlan
 
@@ -90,6 +92,19 @@ class HtnPlanService(unittest.TestCase):
         while node_pid("/perception") in (None, old) and time.monotonic() < deadline:
             time.sleep(0.1)
         self.assertNotIn(node_pid("/perception"), (None, old), "perception was not respawned")
+
+    def test_the_geometry_client_is_connected_before_its_first_query(self):
+        """RosGeometry opens its persistent connections once the services are there, so that a
+        plan's first queries do not each wait for a connection; they then work as usual."""
+        g = RosGeometry(timeout=10.0, wait=TIMEOUT)
+        services = (g._ik, g._plan, g._cart, g._check, g._scene)
+        self.assertTrue(all(s._proxy is not None and s._proxy.transport for s in services))
+        opened = g._check._proxy.transport
+        home = load_world()["arms"]
+        r = g.check(home["picker"]["home"], home["catcher"]["home"])
+        self.assertTrue(r.success, r.error)
+        self.assertFalse(r.in_collision, r.contacts)
+        self.assertIs(g._check._proxy.transport, opened)  # the call went over that connection
 
     def test_unknown_piece_is_a_clear_error(self):
         r = self.plan(strategy="F", pieces=["99"], observe=False)

@@ -20,6 +20,7 @@ from typing import Any, Callable, Optional
 
 import rosgraph
 import rospy
+from rospy.impl.tcpros_base import TCPROSTransport
 
 #: Wall seconds a call waits for a server that already did not come back once (its first wait was
 #: ``reconnect``): a planner asks hundreds of queries, each may not wait that long again.
@@ -92,6 +93,31 @@ class Service:
             rospy.wait_for_service(self.name, timeout=max(deadline - time.monotonic(), 0.1))
         except rospy.ROSException:
             raise CallError(f"{self.name}: not available after {timeout:.0f} s") from None
+
+    def connect(self) -> bool:
+        """Open the persistent connection now rather than at the first call (a master lookup, a
+        TCP connection and the header exchange: tens of milliseconds on a loaded machine, which
+        the first call would otherwise spend). A service that cannot be reached now is left to the
+        first call, which connects (or fails) as usual.
+
+        :returns: whether a connection is open.
+        """
+        if not self.persistent:
+            return False
+        proxy = self._get()
+        if proxy.transport is not None:
+            return True
+        try:
+            # rospy connects a persistent proxy in its first call only; these are the same steps.
+            uri = proxy._get_service_uri(proxy.request_class())
+            host, port = rospy.core.parse_rosrpc_uri(uri)
+            transport = TCPROSTransport(proxy.protocol, proxy.resolved_name)
+            transport.buff_size = proxy.buff_size
+            transport.connect(host, port, uri)
+        except (rospy.ServiceException, rospy.exceptions.TransportException, OSError):
+            return False
+        proxy.transport = transport
+        return True
 
     def lookup(self) -> str:
         """The server's address as the master has it now ("" when none offers the service)."""

@@ -66,7 +66,8 @@ class RosGeometry(Geometry):
     :param ns: namespace of the motion planner's services.
     :param timeout: wall seconds per call.
     :param time_limit: planning time limit passed to motion/plan (0 = the node's default).
-    :param wait: wall seconds to wait for the services at construction (0: do not wait).
+    :param wait: wall seconds to wait for the services at construction, then connected to them
+        (0: neither: each connects at its first call).
     :param reconnect: wall seconds a call waits for a motion planner that went away to be back
         (respawned) before it is made again; 0: the call fails.
     :raises CallError: the services did not appear within ``wait``.
@@ -106,6 +107,9 @@ class RosGeometry(Geometry):
         if wait > 0:
             for s in (self._ik, self._plan, self._cart, self._check, self._scene):
                 s.wait(wait)
+            # Connected now, so that the first plan does not spend its first queries on it.
+            for s in (self._ik, self._plan, self._cart, self._check, self._scene):
+                s.connect()
 
     def _connected(self, server: str) -> None:
         """A connection to ``server`` was made: when it is another motion planner than the one the
