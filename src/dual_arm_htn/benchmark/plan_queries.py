@@ -8,7 +8,7 @@ memo (:class:`~dual_arm_htn.htn.memo.CachedGeometry`) answered or passed on to t
 
 - ``asked`` / ``hits`` / ``sent`` per kind (ik, plan, cart, check, scene);
 - of the queries sent, how many repeat an earlier one but for the scene (``same_but_scene``) and
-  how many are within 1e-3 rad of an earlier one in the same scene (``near``);
+  how many are within 1e-3 rad of an earlier one in the same scene (``near``); the failures;
 - ``ros_s`` wall seconds waiting for the motion planner's answers, ``server_s`` of it spent in the
   motion planner (its own ``planning_time``/``solve_time``), and the plan's wall time;
 - the functions with most own time (cProfile's ``tottime``).
@@ -65,13 +65,10 @@ class Recorder:
             server = float(getattr(r, "planning_time", getattr(r, "solve_time", 0.0)) or 0.0)
             if kind == "scene":
                 self.scene += 1
-            # A move tried through a stop (realise._fastest_way) or the move itself.
-            via = _called_from("_fastest_way")
             traj = getattr(r, "trajectory", None)
             self.calls.append(
                 dict(
                     kind=kind,
-                    via=via,
                     wall=wall,
                     server=server,
                     scene=self.scene,
@@ -85,18 +82,6 @@ class Recorder:
             return r
 
         return call
-
-
-def _called_from(function: str, depth: int = 16) -> bool:
-    """Whether ``function`` is among the callers of the caller (``depth`` frames up)."""
-    frame = sys._getframe(1)
-    for _ in range(depth):
-        if frame is None:
-            return False
-        if frame.f_code.co_name == function:
-            return True
-        frame = frame.f_back
-    return False
 
 
 def _plain(kind: str, req: dict) -> tuple:
@@ -237,8 +222,6 @@ def compute(out: Path, strategies: str, scenario: str, seed: int) -> dict:
             hits=memo.hits,
             sent=dict(sent),
             repeats=repeats(rec.calls),
-            via_plans=sum(1 for c in rec.calls if c["via"]),
-            via_server_s=round(sum(c["server"] for c in rec.calls if c["via"]), 3),
             failed=dict(Counter(c["kind"] for c in rec.calls if not c["success"])),
             failed_server_s=round(sum(c["server"] for c in rec.calls if not c["success"]), 3),
         )
