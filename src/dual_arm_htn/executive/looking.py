@@ -6,7 +6,7 @@ them (:mod:`~dual_arm_htn.executive.clearing`) before looking again.
 
 :class:`Looking` is a part of :class:`~dual_arm_htn.executive.runner.Executive`: it uses the
 executive's ``robot``, ``perception``, ``planner``, ``_progress``, ``_notify``, ``_replanned``,
-``_watch``, ``_inserted`` and ``_home``/``_home_by_arm``.
+``_watch``, ``_inserted``, ``_seen``/``_remember`` and ``_home``/``_home_by_arm``.
 """
 
 from __future__ import annotations
@@ -33,11 +33,14 @@ class Looking:
         (:mod:`~dual_arm_htn.executive.releases`).
 
         The arms may hide pieces from the ceiling camera: when fewer pieces are seen than there
-        must be, the arms that hide where they were last seen move out of the view as far as
-        uncovers them (:meth:`_clear_view`), or both go home, and the camera looks again.
+        must be and the last plan ended as planned, the pieces predicted hidden by the arms are
+        taken as last seen (:meth:`_fill_hidden`); otherwise the arms that hide where they were
+        last seen move out of the view as far as uncovers them (:meth:`_clear_view`), or both go
+        home, and the camera looks again.
         """
         obs = self.perception.observe()
         self._settle(obs, m, book)
+        obs = self._fill_hidden(obs, m)
         # First only the arms predicted to hide where the missing pieces were, only as far as
         # uncovers them; then, if pieces are still missing, both arms home.
         for spots in (self._missing_spots(obs, m), ()):
@@ -54,6 +57,29 @@ class Looking:
         m.pieces = max(m.pieces, m.inserted + len(m.vanished) + len(obs.rows))
         self._watch.saw((blob_id(b), _position(b)) for b in obs.blobs)
         return obs
+
+    def _fill_hidden(self, obs: Observation, m: Metrics) -> Observation:
+        """The view with the pieces the arms hide added as last seen, when the last plan ended as
+        planned (:meth:`~dual_arm_htn.executive.memory.SeenBlobs.complete`); else the view as is."""
+        short = m.pieces - m.inserted - len(m.vanished) - len(obs.rows)
+        watch = self._watch
+        missing = [
+            b
+            for b in self._missing_spots(obs, m, blobs=True)
+            if b not in watch.provisional and b not in watch.pending
+        ]
+        full = self._seen.complete(
+            obs,
+            missing if self._remember and short > 0 and len(missing) == short else [],
+            [watch.seen_at[b] for b in missing],
+            self.robot.joints(),
+            getattr(self.perception, "hidden_by", None),
+        )
+        if full is not obs:
+            self._progress(
+                "observe", "", f"{', '.join(missing)} hidden by the arms: as last seen", m
+            )
+        return full
 
     def _note_vanished(self, obs: Observation, m: Metrics) -> None:
         """Fewer pieces than there must be in a view from home (no arm hides one), none of them

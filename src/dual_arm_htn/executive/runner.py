@@ -33,6 +33,7 @@ import numpy as np
 from dual_arm_htn.config import load_puzzle, load_world
 from dual_arm_htn.executive import grasps, inhand
 from dual_arm_htn.executive.looking import Looking
+from dual_arm_htn.executive.memory import SeenBlobs
 from dual_arm_htn.executive.metrics import Metrics, RunResult
 from dual_arm_htn.executive.observer import RunObserver
 from dual_arm_htn.executive.releases import ReleaseWatch
@@ -123,6 +124,9 @@ class Executive(Looking):
         self._watch = ReleaseWatch()
         #: Blobs seen to have gone in (a view showed their spot empty).
         self._inserted = set()
+        #: The last view of every blob, and whether the pieces the arms hide may be taken from it
+        #: (the last plan ended as planned: nothing seen went astray).
+        self._seen, self._remember = SeenBlobs(), False
         rng = random.Random(seed)
         result = RunResult(m, False, "")
         obs = self.perception.observe()
@@ -207,6 +211,7 @@ class Executive(Looking):
             )
             outcome = self._execute(plan, state, book, m)
             holding = outcome.holding
+            self._remember = outcome.kind == "done"
             if outcome.kind == "error":
                 result.reason = outcome.message
                 self._progress("failed", piece, outcome.message, m)
