@@ -1,5 +1,5 @@
 """The domain of paper §V: the operators (§V-B, :mod:`.operators`) and the methods m1..m18 of
-Fig. 3 plus m19..m23 (:mod:`.methods`), bound here to one strategy's options.
+Fig. 3 plus m19..m24 (:mod:`.methods`), bound here to one strategy's options.
 
 Task hierarchy for one piece (methods tried in order, cheapest first)::
 
@@ -15,8 +15,9 @@ Task hierarchy for one piece (methods tried in order, cheapest first)::
     robot_at(arm, p)     m6  (empty: at[arm] = p)
                          m7  move_j_one(arm, p)
                          m8  move_j_one(arm, home), move_j_one(arm, p)
-                         m21 move_j_both(arm -> p, other arm -> home)     (extra: the other arm is
-                         m22 robots_at(home, home), robot_at(arm, p)       in the way)
+                         m24 move_j_both(arm -> p, other arm -> aside 50)  (extra: the other arm
+                         m21 move_j_both(arm -> p, other arm -> home)      is in the way; aside:
+                         m22 robots_at(home, home), robot_at(arm, p)       half its way home)
     tool_ready()         m9  (empty: gripper open and empty)
                          m10 open_tool()  (Fig. 3 writes close_tool: with this gripper, closing grasps,
                                            so "ready" means open)
@@ -99,6 +100,7 @@ class HtnDomain(Operators, Methods):
         d.method("robot_at", "m6", self.m6)
         d.method("robot_at", "m7", self.m7)
         d.method("robot_at", "m8", self.m8)
+        d.method("robot_at", "m24", self.m24)
         d.method("robot_at", "m21", self.m21)
         d.method("robot_at", "m22", self.m22)
         d.method("tool_ready", "m9", self.m9)

@@ -1,4 +1,4 @@
-"""The methods of paper Fig. 3 (m1..m20) and the three this set-up adds (m21, m22, m23), as the HTN
+"""The methods of paper Fig. 3 (m1..m20) and the four this set-up adds (m21..m24), as the HTN
 domain tries them: each returns its subtasks for a task, or a string saying why it does not apply.
 Methods never change the state.
 """
@@ -6,6 +6,9 @@ Methods never change the state.
 from __future__ import annotations
 
 from dual_arm_htn.htn.state import CLOSE_LOOK, HOME, PoseId, State, examination_passes, pose_text
+
+#: Where m24 sends the arm in the way: half its way home.
+ASIDE: PoseId = ("aside", 50)
 
 
 class Methods:
@@ -122,6 +125,20 @@ class Methods:
         if state.at.get(other) == HOME or state.at.get(arm) == pid:
             return f"{other} already home"
         p1, p2 = (pid, HOME) if arm == "picker" else (HOME, pid)
+        return [("move_j_both", p1, p2)]
+
+    def m24(self, state: State, arm: str, pid: PoseId):
+        """robot_at -> move_j_both: the arm to the pose while the other backs off half its way home
+        (extra, tried before m21: the catcher's sphere over the piece the picker is to grasp is
+        often out of the way half way home, and the way back to the next cavity is shorter)."""
+        other = state.other(arm)
+        if not (self.options.dual_arm and self.options.geometric):
+            return "strategy moves one arm at a time"
+        if pid == HOME or state.at.get(arm) == pid:
+            return "going home / already there"
+        if state.at.get(other) == HOME or state.at.get(other, ("",))[0] == "aside":
+            return f"{other} already home or aside"
+        p1, p2 = (pid, ASIDE) if arm == "picker" else (ASIDE, pid)
         return [("move_j_both", p1, p2)]
 
     def m22(self, state: State, arm: str, pid: PoseId):

@@ -15,7 +15,9 @@ Pose ids (tuples):
 - ``("pre-ungrasp", "insert-pose", shape)``: picker tool z down, the held piece's base ``approach``
   above the cavity opening, tool x along the cavity x (modulo the symmetry);
 - ``("post-insert", shape)``: the same pose, after the insertion;
-- ``("above-location", x_mm, y_mm)``: ``approach`` above a free spot of the table (put-down).
+- ``("above-location", x_mm, y_mm)``: ``approach`` above a free spot of the table (put-down);
+- ``("aside", percent)``: ``percent`` of the arm's straight joint-space way from where it is (in
+  the state) to home: out of the other arm's way without going all the way home.
 """
 
 from __future__ import annotations
@@ -329,6 +331,12 @@ class Poses:
         kind = pose_id[0]
         if kind == "home":
             return "joints", self.home[arm]
+        if kind == "aside":
+            q = state.joints.get(arm)
+            if q is None:
+                raise KeyError(f"{arm}'s joints unknown for {pose_id}")
+            f = int(pose_id[1]) / 100.0
+            return "joints", tuple(a + f * (h - a) for a, h in zip(q, self.home[arm]))
         if arm == "catcher":
             if kind == "show-cavity":
                 return "pose", self.show_cavity(pose_id[1])[0]
