@@ -209,6 +209,50 @@ def test_m23_only_for_the_framework(planner, strategy):
     assert "move_j_both" not in [s.op for s in p.steps]
 
 
+def _catcher_presenting(planner, shape="square"):
+    """three_pieces() with the catcher still showing ``shape``'s cavity."""
+    s = three_pieces()
+    pose, _ = planner.poses.show_cavity(shape)
+    s.joints["catcher"] = planner.geometry.ik(
+        "catcher", pose, HOME["catcher"], HOME["picker"]
+    ).joints
+    s.at["catcher"] = ("show-cavity", shape)
+    return s
+
+
+def _without_m23(planner):
+    methods = planner.domain("F").domain.methods
+    methods["piece_handled"] = [(n, m) for n, m in methods["piece_handled"] if n != "m23"]
+    return planner
+
+
+def test_m24_the_catcher_backs_off_half_way_while_the_picker_approaches():
+    # The picker alone cannot reach the piece past the presented sphere (m7, m8 refused).
+    planner = _without_m23(
+        Planner(
+            HtnConfig.load(), ScriptedGeometry(lambda a, s, g: COLLISION if a == "picker" else "")
+        )
+    )
+    s = _catcher_presenting(planner)
+    start = np.asarray(s.joints["catcher"])
+    p = planner.plan_piece(s, "1", "F")
+    assert p.success, p.error
+    assert "m7 rejected" in p.tree and "m8 rejected" in p.tree and "<m24>" in p.tree
+    first = p.steps[0]
+    assert first.text() == "move_j_both(pre-grasp 1, aside 50)"
+    end = np.asarray(first.segments[-1].trajectory.end[7:])
+    assert np.allclose(end, (start + np.asarray(HOME["catcher"])) / 2, atol=1e-6)
+
+
+@pytest.mark.parametrize("strategy", ["A", "B", "C"])
+def test_m24_only_for_the_framework(planner, strategy):
+    s = three_pieces()
+    s.at["catcher"] = ("show-cavity", "square")
+    s.joints = {"picker": None, "catcher": None}
+    p = planner.plan_piece(s, "1", strategy)
+    assert "aside" not in " ".join(st.text() for st in p.steps)
+
+
 # ---- a move is the motion the geometry answers (htn/realise.py) --------------------------------
 
 
