@@ -118,3 +118,24 @@ def test_complete_needs_known_blobs_and_every_spot_hidden():
     assert seen.complete(now, [], [], {}, all_hidden) is now
     new = Observation([_blob(5, 0.4)], ["5"], ["hexagon"], [[0.9]])
     assert seen.complete(new, ["2"], spot, {}, all_hidden) is new, "a blob never seen before"
+
+
+def test_a_hidden_blob_whose_neighbour_went_in_is_isolated_again():
+    seen = SeenBlobs()
+    # Blob 2 lay 1 cm from blob 1 (not isolated); blob 1 went in since, blob 3 is far.
+    seen.saw(
+        Observation(
+            [_blob(1, 0.4, isolation=0.01), _blob(2, 0.468, isolation=0.01), _blob(3, 0.9)],
+            ["1", "2", "3"],
+            ["hexagon"],
+            [[0.9], [0.8], [0.7]],
+        )
+    )
+    now = Observation([_blob(3, 0.9)], ["3"], ["hexagon"], [[0.7]])
+    full = seen.fill(now, ["2"])
+    r = 1.15 * np.sqrt(0.002 / np.pi)
+    then, later = 0.068 - 2 * r, 0.432 - 2 * r
+    assert np.isclose(full.blobs[1]["isolation"], 0.01 + later - then)
+    # Alone on the table: nothing near it at all.
+    alone = seen.fill(Observation([], [], ["hexagon"], np.zeros((0, 1))), ["2"])
+    assert alone.blobs[0]["isolation"] == float("inf")

@@ -52,6 +52,14 @@ def _radius(blob) -> float:
     return 1.15 * math.sqrt(area / math.pi) if area > 0 else 0.03
 
 
+def _gap(blob, others) -> float:
+    """The estimated outline gap from ``blob`` to the nearest of ``others`` (m; inf: none)."""
+    return min(
+        (math.dist(_xy(blob), _xy(o)) - _radius(blob) - _radius(o) for o in others),
+        default=math.inf,
+    )
+
+
 def _with_isolation(blob, isolation: float):
     """A copy of ``blob`` (dict or message) with another ``isolation``."""
     out = copy.copy(blob)
@@ -68,6 +76,8 @@ class SeenBlobs:
     def __init__(self):
         self.blobs: Dict[str, object] = {}
         self.rows: Dict[str, Dict[str, float]] = {}
+        #: blob -> its outline gap to the nearest other blob of its view, estimated (m).
+        self.gaps: Dict[str, float] = {}
 
     def saw(self, obs: Observation) -> None:
         """Remember every blob of ``obs`` as it shows it."""
@@ -77,6 +87,7 @@ class SeenBlobs:
             if r in by_id:
                 self.blobs[r] = by_id[r]
                 self.rows[r] = {c: float(S[i, j]) for j, c in enumerate(obs.cols)}
+                self.gaps[r] = _gap(by_id[r], [b for k, b in by_id.items() if k != r])
 
     def complete(self, obs: Observation, missing, spots, joints, hidden_by) -> Observation:
         """Remember ``obs``; then ``obs`` with the ``missing`` blobs added as last seen
@@ -98,8 +109,9 @@ class SeenBlobs:
 
     def fill(self, obs: Observation, hidden: Sequence[str]) -> Observation:
         """``obs`` with the ``hidden`` blobs added as last seen (their S rows; zeros for the
-        shapes of other colours), and the isolation of every blob of the view no larger than its
-        outline's distance to a hidden one (the view alone cannot see a hidden neighbour)."""
+        shapes of other colours), the isolation of every blob of the view no larger than its
+        outline's distance to a hidden one (the view alone cannot see a hidden neighbour), and
+        that of a hidden one moved by the change of its nearest neighbour's distance since."""
         hidden = [h for h in hidden if h in self.blobs and h not in obs.rows]
         cols: List[str] = list(obs.cols)
         for h in hidden:
@@ -113,12 +125,16 @@ class SeenBlobs:
         blobs = []
         for b in obs.blobs:
             iso = float(_field(b, "isolation", math.inf))
-            for h in hidden:
-                hb = self.blobs[h]
-                gap = math.dist(_xy(b), _xy(hb)) - _radius(b) - _radius(hb)
-                iso = min(iso, gap)
-            blobs.append(_with_isolation(b, iso))
-        blobs += [self.blobs[h] for h in hidden]
+            blobs.append(_with_isolation(b, min(iso, _gap(b, [self.blobs[h] for h in hidden]))))
+        # A hidden blob's isolation as its view measured it, moved by how much nearer or farther
+        # its nearest neighbour is now (one seen then may have gone in since).
+        for h in hidden:
+            others = blobs + [self.blobs[k] for k in hidden if k != h]
+            now, then = _gap(self.blobs[h], others), self.gaps.get(h, math.inf)
+            iso = float(_field(self.blobs[h], "isolation", math.inf))
+            if math.isfinite(then) and math.isfinite(iso):
+                iso = iso + now - then if math.isfinite(now) else math.inf
+            blobs.append(_with_isolation(self.blobs[h], iso))
         return Observation(blobs, list(obs.rows) + hidden, cols, S, obs.stamp)
 
 
