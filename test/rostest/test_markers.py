@@ -7,7 +7,8 @@ records every ``viz/markers`` MarkerArray, the joint states and TF (robot_state_
 the URDF). At the end of the run it checks:
 
 - every MarkerArray's pieces against the observation before it: one marker per blob, within
-  :data:`POSE_TOLERANCE` of the blob's estimated position, in its colour of config/puzzle.yaml;
+  :data:`POSE_TOLERANCE` of the blob's estimated position, in its colour of config/puzzle.yaml
+  (a piece the arms hide, which the executive plans with as last seen, at its last blob's);
 - every cavity: a marker on the sphere (the ``catcher_tool`` frame, which TF puts where the
   catcher's forward kinematics does) at its pose from config/puzzle.yaml;
 - every highlighted step's tool path: it starts at the arm's tool (the forward kinematics of its
@@ -206,13 +207,20 @@ class Markers(unittest.TestCase):
             self.assertTrue(seen, f"pieces of an image at {min(stamps)} s that nobody observed")
             k = seen[-1]
             blobs = {b.id: b for b in self.observations[k][1].blobs}
+            # A piece the arms hide in this view is planned with (and shown) as its last view saw
+            # it (executive/memory.py): its blob as the latest earlier observation answered it.
+            earlier = {}
+            for _, o in self.observations[:k]:
+                earlier.update({b.id: b for b in o.blobs})
             if k not in first:
                 # The first picture after an observation shows every blob of it.
                 first[k] = sorted(pieces)
-                self.assertEqual(first[k], sorted(blobs), f"observation {k}")
+                self.assertLessEqual(set(blobs), set(pieces), f"observation {k}")
             for i, m in pieces.items():
-                self.assertIn(i, blobs, f"observation {k}: a marker for no blob")
-                b = blobs[i]
+                self.assertTrue(
+                    i in blobs or i in earlier, f"observation {k}: a marker for no blob"
+                )
+                b = blobs.get(i) or earlier[i]
                 d = np.linalg.norm(_xyz(m.pose.position) - _xyz(b.position))
                 self.assertLessEqual(d, POSE_TOLERANCE, f"blob {i}: marker {d * 1000:.1f} mm off")
                 self.assertEqual(m.header.frame_id, "world")
