@@ -96,6 +96,18 @@ def close_pairs(layout, puzzle, gap: float = CLOSE_GAP):
     return out
 
 
+def _table_view(world, perceiver, layout, seed: int):
+    """The ceiling camera's view of ``layout`` as the perceiver sees it afresh, the wall
+    milliseconds its observation took, and the camera."""
+    world.reset(layout, seed)
+    rgb, depth, K, T = world.render_camera()
+    cam = Camera(K, T, rgb.shape[1], rgb.shape[0])
+    perceiver.reset()
+    t0 = time.perf_counter()
+    obs = perceiver.observe(rgb, depth, cam, stamp=0.0)
+    return obs, (time.perf_counter() - t0) * 1e3, cam
+
+
 def clutter(layouts: int, world, perceiver) -> dict:
     """The table view on cluttered layouts: close same-colour pairs and how many are split
     right (see the module docstring)."""
@@ -103,13 +115,8 @@ def clutter(layouts: int, world, perceiver) -> dict:
     errors, t_obs = [], []
     for seed in range(CLUTTER_SEED, CLUTTER_SEED + layouts):
         layout = generate(seed, pieces=N_PIECES, clutter=True, puzzle=world.puzzle)
-        world.reset(layout, seed)
-        rgb, depth, K, T = world.render_camera()
-        cam = Camera(K, T, rgb.shape[1], rgb.shape[0])
-        perceiver.reset()
-        t0 = time.perf_counter()
-        obs = perceiver.observe(rgb, depth, cam, stamp=0.0)
-        t_obs.append((time.perf_counter() - t0) * 1e3)
+        obs, ms, _ = _table_view(world, perceiver, layout, seed)
+        t_obs.append(ms)
         missed += max(0, len(layout.pieces) - len(obs.blobs))
         merged += sum(bool(b.merged) for b in obs.blobs)
         for pair in close_pairs(layout, world.puzzle):
@@ -150,13 +157,8 @@ def run(
     tolerance = float(world.params["insertion"]["yaw_tolerance_deg"])
     for seed in range(first_seed, first_seed + layouts):
         layout = generate(seed, pieces=N_PIECES, puzzle=world.puzzle)
-        world.reset(layout, seed)
-        rgb, depth, K, T = world.render_camera()
-        cam = Camera(K, T, rgb.shape[1], rgb.shape[0])
-        perceiver.reset()
-        t0 = time.perf_counter()
-        obs = perceiver.observe(rgb, depth, cam, stamp=0.0)
-        t_obs.append((time.perf_counter() - t0) * 1e3)
+        obs, ms, cam = _table_view(world, perceiver, layout, seed)
+        t_obs.append(ms)
         truth = world.world_state()["pieces"]
         missed += max(0, len(truth) - len(obs.blobs))
         for piece in truth:
