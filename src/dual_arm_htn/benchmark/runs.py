@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
-from dual_arm_htn.ros.launching import free_port, ros_env, stop_launch
+from dual_arm_htn.ros.launching import LAUNCH_MARK, free_port, marked, ros_env, stop_launch
 from dual_arm_htn.sim import scenarios
 
 # The keys of a run's metrics line (metrics.json, as the referee finishes it), in its order.
@@ -143,7 +143,8 @@ class Launch:
     own, ``ROS_HOME`` in the run's folder), its output copied into ``<out>/roslaunch.log``.
 
     Use as a context manager; leaving it stops the launch (SIGINT to its process group, SIGKILL
-    after :data:`STOP_GRACE`). :attr:`env` is the environment of a client of that master.
+    after :data:`STOP_GRACE`, then every process of the launch still there: its nodes live in
+    sessions of their own). :attr:`env` is the environment of a client of that master.
 
     :param out: the run's folder.
     :param launch: the launch file of the package (of the sourced workspace).
@@ -172,18 +173,22 @@ class Launch:
         self.cmd += ["dual_arm_htn", launch]
         self.cmd += [f"{k}:={v}" for k, v in args]
         self.proc: Optional[subprocess.Popen] = None
+        self.mark: Optional[str] = None
         self._log = None
         self._drained: Optional[threading.Thread] = None
 
     def __enter__(self) -> "Launch":
         self._log = open(self.log_path, "w")
+        # The launch's processes carry a mark of their own (not its clients): its stop finds them.
+        env = marked(self.env)
+        self.mark = env[LAUNCH_MARK]
         self.proc = subprocess.Popen(
             self.cmd,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
             start_new_session=True,
-            env=self.env,
+            env=env,
         )
         return self
 
@@ -211,7 +216,7 @@ class Launch:
                 pass
 
     def __exit__(self, *exc) -> None:
-        stop_launch(self.proc, STOP_GRACE)
+        stop_launch(self.proc, STOP_GRACE, self.mark)
         if self._drained is not None:
             self._drained.join(STOP_GRACE)  # the output's end (the process is gone) is in the log
         self._log.close()

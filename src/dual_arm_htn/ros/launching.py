@@ -12,8 +12,10 @@ import os
 import signal
 import socket
 import subprocess
+import time
+import uuid
 from pathlib import Path
-from typing import Dict, Mapping, Optional
+from typing import Dict, List, Mapping, Optional
 
 from dual_arm_htn.config import share_dir
 
@@ -27,6 +29,15 @@ DEFAULT_MASTER_PORT = 11311
 #: on every interface whatever ROS_IP says. The launch files preload it into the roscpp nodes they
 #: start; :func:`ros_env` into a launch's own processes (rosout among them).
 LOOPBACK_BIND_LIBRARY = "libdual_arm_htn_loopback_bind.so"
+
+#: An environment variable that marks every process of one launch started here (:func:`marked`):
+#: roslaunch starts each node, the master too, in a session of its own (``os.setsid``), so neither
+#: its process group nor, once it has gone, its process tree still finds them; an environment is
+#: inherited by every child and stays in ``/proc/<pid>/environ`` whoever its parent becomes.
+LAUNCH_MARK = "DUAL_ARM_HTN_LAUNCH"
+
+#: How long the processes of a launch left after roslaunch ended get for SIGTERM before SIGKILL (s).
+LEFTOVER_GRACE = 1.0
 
 
 def free_port() -> int:
@@ -86,14 +97,74 @@ def launch_file(name: str) -> Path:
     return share_dir() / "launch" / name
 
 
-def stop_launch(proc: subprocess.Popen, grace: float = 20.0) -> None:
-    """Stop a roslaunch started with ``start_new_session=True`` and its nodes: SIGINT to its process
-    group (roslaunch then shuts its nodes down), SIGKILL if it is still there after ``grace`` s."""
-    if proc.poll() is not None:
-        return
-    os.killpg(proc.pid, signal.SIGINT)
+def marked(env: Mapping[str, str]) -> Dict[str, str]:
+    """``env`` with a new :data:`LAUNCH_MARK` of its own: start a launch with it and pass
+    ``env[LAUNCH_MARK]`` to :func:`stop_launch`, which then ends every process of that launch."""
+    return {**env, LAUNCH_MARK: uuid.uuid4().hex}
+
+
+def marked_processes(mark: str) -> List[int]:
+    """The live processes (not zombies) whose environment carries :data:`LAUNCH_MARK` ``mark``
+    (Linux /proc; only processes this user may read), this process excluded."""
+    needle = f"{LAUNCH_MARK}={mark}".encode()
+    found = []
+    for entry in os.scandir("/proc"):
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            with open(f"/proc/{entry.name}/environ", "rb") as f:
+                if needle not in f.read().split(b"\0"):
+                    continue
+            if _zombie(int(entry.name)):
+                continue
+        except OSError:  # gone meanwhile, or another user's
+            continue
+        found.append(int(entry.name))
+    return found
+
+
+def _zombie(pid: int) -> bool:
+    """Whether a process has exited and waits to be reaped (state Z in /proc/<pid>/stat)."""
+    with open(f"/proc/{pid}/stat") as f:
+        return f.read().rpartition(")")[2].split()[0] in ("Z", "X")
+
+
+def end_processes(pids: List[int], grace: float = LEFTOVER_GRACE) -> None:
+    """SIGTERM to each process, SIGKILL to those still there after ``grace`` s."""
+    for sig, wait in ((signal.SIGTERM, grace), (signal.SIGKILL, 0.0)):
+        for pid in pids:
+            try:
+                os.kill(pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + wait
+        while pids and time.monotonic() < deadline:
+            pids = [p for p in pids if _running(p)]
+            time.sleep(0.02)
+        pids = [p for p in pids if _running(p)]
+
+
+def _running(pid: int) -> bool:
     try:
-        proc.wait(grace)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
+        return not _zombie(pid)
+    except OSError:
+        return False
+
+
+def stop_launch(proc: subprocess.Popen, grace: float = 20.0, mark: Optional[str] = None) -> None:
+    """Stop a roslaunch started with ``start_new_session=True`` and its nodes: SIGINT to its process
+    group (roslaunch then shuts its nodes down), SIGKILL if it is still there after ``grace`` s.
+
+    With ``mark`` (the launch's :data:`LAUNCH_MARK`, :func:`marked`), every process of the launch
+    still alive once roslaunch has ended is ended too (:func:`end_processes`): roslaunch killed
+    before it stopped its nodes, or ended by itself, leaves them running in their own sessions
+    (a master and a driver that would hold their ports and a CPU for good)."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(grace)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    if mark:
+        end_processes(marked_processes(mark))
