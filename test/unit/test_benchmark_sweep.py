@@ -83,6 +83,37 @@ def test_a_sweep_keeps_every_run_in_order_and_streams_them(tmp_path, monkeypatch
         sweep.Sweep(tmp_path, results, jobs=0)
 
 
+def test_runs_added_by_more_start_before_the_others_end(tmp_path, monkeypatch):
+    # A sweep's later runs (the best orders, once every order is computed) join it while the
+    # first runs go on: no slot waits for the first batch's last run.
+    first = [RunSpec("s1_five_pieces", "F", seed, tag="orders", kind="orders") for seed in (0, 1)]
+    first += [RunSpec("s2_ten_pieces", "F", seed) for seed in range(3)]
+    started = {}
+    lock = threading.Lock()
+
+    def fake(spec, root, timeout):
+        with lock:
+            started[spec.name] = time.monotonic()
+        time.sleep(0.01 if spec.kind == "orders" else 0.15)
+        r = record(spec.scenario, spec.strategy, spec.seed, tag=spec.tag)
+        return dict(r, kind=spec.kind)
+
+    def more(done):
+        orders_done = [r for r in done.values() if r.get("kind") == "orders"]
+        if len(orders_done) == 2 and not added:
+            added.extend(RunSpec("s1_five_pieces", "F", s, tag="order_0-1") for s in (0, 1))
+            return list(added)
+        return []
+
+    added = []
+    monkeypatch.setattr(sweep, "perform", fake)
+    out = sweep.Sweep(tmp_path / "runs", tmp_path / "r.jsonl", jobs=2).run(first, more)
+    assert [r.get("tag") for r in out] == ["orders"] * 2 + [""] * 3 + ["order_0-1"] * 2
+    last_first_batch = max(started[s.name] for s in first)
+    assert started[added[0].name] < last_first_batch + 0.15  # before s2 F seed 2 ended
+    assert len((tmp_path / "r.jsonl").read_text().splitlines()) == 7
+
+
 def test_progress_counts_failures_and_estimates_what_is_left():
     stream = io.StringIO()
     bar = sweep.Progress(4, stream)
@@ -148,8 +179,10 @@ def test_bench_runs_the_papers_experiment():
     fixed = bench.executed_order_specs([("3-0-1-2-4", 80.0), ("0-1-2-3-4", 81.0)], 2)
     assert [dict(s.args)["order"] for s in fixed] == ["3,0,1,2,4"] * 2 + ["0,1,2,3,4"] * 2
     assert fixed[0].tag == "order_3-0-1-2-4"
-    ordered = sweep.longest_first(specs, bench.expected_wall)
-    assert ordered[0].scenario == "s2_ten_pieces"
+    ordered = sweep.longest_first(specs + bench.order_specs(5), bench.expected_wall)
+    # s3 E plans longest; the order computations come before the short runs of s1.
+    assert (ordered[0].scenario, ordered[0].strategy) == ("s3_push_required", "E")
+    assert ordered.index(bench.order_specs(5)[0]) < ordered.index(specs[0])  # s1 A seed 0
 
 
 def test_a_run_is_told_its_kit_and_caches_its_bytecode(tmp_path, monkeypatch):
@@ -182,3 +215,38 @@ def test_a_run_is_told_its_kit_and_caches_its_bytecode(tmp_path, monkeypatch):
     with pytest.raises(Stop):
         runs.run_system("s1_five_pieces", "F", 0, tmp_path / "run", args=[("sim", "false")])
     assert not [a for a in seen["cmd"] if a.startswith("kit:=")]
+
+
+def test_runs_added_by_more_go_to_the_cluster_too(tmp_path, monkeypatch):
+    # The same on a Dask cluster (in this process: its worker threads run the fake runs).
+    distributed = pytest.importorskip("distributed")
+
+    def fake(spec, root, timeout):
+        return dict(record(spec.scenario, spec.strategy, spec.seed, tag=spec.tag), kind=spec.kind)
+
+    def more(done):
+        if len(done) == 2 and not added:
+            added.append(RunSpec("s1_five_pieces", "F", 0, tag="order_0-1"))
+            return list(added)
+        return []
+
+    added = []
+    monkeypatch.setattr(sweep, "perform", fake)
+    specs = [RunSpec("s1_five_pieces", s, 0) for s in "DF"]
+    with distributed.LocalCluster(
+        host="127.0.0.1",
+        protocol="tcp://",
+        n_workers=1,
+        threads_per_worker=2,
+        processes=False,
+        dashboard_address=None,
+    ) as cluster:
+        out = sweep.Sweep(
+            tmp_path / "runs", tmp_path / "r.jsonl", scheduler=cluster.scheduler_address
+        ).run(specs, more)
+    assert [(r["strategy"], r.get("tag")) for r in out] == [
+        ("D", ""),
+        ("F", ""),
+        ("F", "order_0-1"),
+    ]
+    assert out[2]["run"] == added[0].as_dict()

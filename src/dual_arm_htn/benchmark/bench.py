@@ -39,17 +39,24 @@ ORDER_SCENARIO = "s1_five_pieces"
 #: The strategy whose domain plans the orders and runs them (D, E, F share the framework's).
 ORDER_STRATEGY = "F"
 
-#: Rough wall seconds of a run, to start the longest first (the paper's execution times over the
-#: simulation's speed, plus start-up): only the order of the runs depends on it.
-_PIECES = {"s1_five_pieces": 5, "s2_ten_pieces": 10, "s3_push_required": 6}
-_PER_PIECE = {"A": 3.0, "B": 4.0, "C": 3.5, "D": 2.5, "E": 3.0, "F": 2.0}
+#: Rough wall seconds of a run (run_s of a five-seed make bench, two at once: start-up included),
+#: to start the longest first: only the order of the runs depends on it.
+_RUN_S = {
+    "s1_five_pieces": {"A": 12.0, "B": 16.0, "C": 12.0, "D": 11.0, "E": 12.0, "F": 12.0},
+    "s2_ten_pieces": {"A": 22.0, "B": 27.0, "C": 23.0, "D": 20.0, "E": 30.0, "F": 20.0},
+    "s3_push_required": {"A": 17.0, "B": 22.0, "C": 19.0, "D": 20.0, "E": 47.0, "F": 16.0},
+}
+#: ... of an order computation (120 orders planned), and of a run with a fixed order.
+_ORDERS_S, _FIXED_ORDER_S = 25.0, 10.0
 
 
 def expected_wall(spec: RunSpec) -> float:
     """A rough guess of a run's wall seconds (for the order of the sweep only)."""
     if spec.kind == "orders":
-        return 25.0
-    return 6.0 + _PIECES.get(spec.scenario, 8) * _PER_PIECE.get(spec.strategy, 3.0)
+        return _ORDERS_S
+    if spec.tag.startswith("order_"):
+        return _FIXED_ORDER_S
+    return _RUN_S.get(spec.scenario, {}).get(spec.strategy, 20.0)
 
 
 def table_specs(seeds: int, scenarios: Sequence[str], strategies: str = "") -> List[RunSpec]:
@@ -166,15 +173,22 @@ def main(argv=None) -> int:
         bar.update,
         {"orders": order_results},
     )
-    records = recorded.run(longest_first(first, expected_wall))
+    # The best orders' real runs join the sweep as soon as every order is computed (the order
+    # computations, among the longest, start first), while Table I's runs go on.
+    ranked: List = []
+
+    def best_orders(done: Dict[int, dict]) -> List[RunSpec]:
+        computed = [r for r in done.values() if r.get("kind") == "orders"]
+        if not do_orders or ranked or len(computed) < args.seeds:
+            return []
+        ranked.append(best_order.rank(order_tables(out / "runs", computed)))
+        return longest_first(executed_order_specs(ranked[0], args.seeds), expected_wall)
+
+    records = recorded.run(longest_first(first, expected_wall), best_orders)
     optimal = None
     if do_orders:
         tables = order_tables(out / "runs", records)
-        ranked = best_order.rank(tables)
-        executed = recorded.run(
-            longest_first(executed_order_specs(ranked, args.seeds), expected_wall)
-        )
-        records += executed
+        executed = [r for r in records if str(r.get("tag", "")).startswith("order_")]
         optimal = best_order.summary(tables, executed)
         (out / "orders.json").write_text(json.dumps(optimal, indent=1) + "\n")
     runs = [r for r in records if r.get("kind") != "orders"]

@@ -23,7 +23,14 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
-from dual_arm_htn.ros.launching import LAUNCH_MARK, free_port, marked, ros_env, stop_launch
+from dual_arm_htn.ros.launching import (
+    LAUNCH_MARK,
+    core_env,
+    free_port,
+    marked,
+    ros_env,
+    stop_launch,
+)
 from dual_arm_htn.sim import scenarios
 
 # The keys of a run's metrics line (metrics.json, as the referee finishes it), in its order.
@@ -168,6 +175,8 @@ class Launch:
         # atomically: runs side by side may share it).
         self.env.pop("PYTHONDONTWRITEBYTECODE", None)
         self.env.setdefault("PYTHONPYCACHEPREFIX", str(self.out.parent / ".pycache"))
+        # roscore's launch file with its two commands run once for every run beside this one.
+        self.env.update(core_env(self.out.parent / ".ros_etc", self.env))
         # The log folder is the run's own, new: no need to measure its size first.
         self.cmd = ["roslaunch", "-p", str(self.port), "--screen", "--skip-log-check"]
         self.cmd += ["dual_arm_htn", launch]

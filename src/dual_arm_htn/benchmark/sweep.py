@@ -18,7 +18,7 @@ import sys
 import tempfile
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from pathlib import Path
 from typing import Callable, Dict, Iterable, List, Optional, Sequence, TextIO
 
@@ -175,50 +175,81 @@ class Sweep:
                 self.on_record(record)
         return record
 
-    def run(self, specs: Sequence[RunSpec]) -> List[dict]:
-        """Every run's record, in the order of ``specs`` (the file gets them as they end)."""
+    def run(
+        self,
+        specs: Sequence[RunSpec],
+        more: Optional[Callable[[Dict[int, dict]], Sequence[RunSpec]]] = None,
+    ) -> List[dict]:
+        """Every run's record, in the order of ``specs`` and then of the runs ``more`` added (the
+        file gets them as they end).
+
+        :param more: called after each record with every record so far (index in that order ->
+            record); the runs it returns join the sweep behind those still waiting. Runs that
+            depend on others' results (the best orders, once every order is computed) then start
+            while the rest still run, with no pause for the last ones to end.
+        """
         self.root.mkdir(parents=True, exist_ok=True)
         for path in [self.results, *self.results_by_kind.values()]:
             path.parent.mkdir(parents=True, exist_ok=True)
+        specs = list(specs)
         if not specs:
             return []
         if self.scheduler:
-            done = self._on_cluster(specs)
+            done = self._on_cluster(specs, more)
         else:
-            done = self._here(specs)
+            done = self._here(specs, more)
             wait_stopped()  # nothing a sweep started outlives it
         return [done[i] for i in range(len(specs))]
 
-    def _here(self, specs: Sequence[RunSpec]) -> Dict[int, dict]:
+    def _here(self, specs: List[RunSpec], more) -> Dict[int, dict]:
         done: Dict[int, dict] = {}
         with ThreadPoolExecutor(max_workers=self.jobs) as pool:
-            futures = {
-                pool.submit(perform, s, self.root, self.timeout): i for i, s in enumerate(specs)
-            }
-            for fut in as_completed(futures):
-                i = futures[fut]
-                try:
-                    record = fut.result()
-                except Exception as e:  # noqa: BLE001  (a bug in one run must not lose the others)
-                    record = failed_record(specs[i], f"benchmark: {type(e).__name__}: {e}")
-                done[i] = self._record(specs[i], record)
+
+            def submit(first: int) -> None:
+                for i in range(first, len(specs)):
+                    pending[pool.submit(perform, specs[i], self.root, self.timeout)] = i
+
+            pending: Dict[object, int] = {}
+            submit(0)
+            while pending:
+                finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    i = pending.pop(fut)
+                    try:
+                        record = fut.result()
+                    except Exception as e:  # noqa: BLE001  (a bug in one run loses no other)
+                        record = failed_record(specs[i], f"benchmark: {type(e).__name__}: {e}")
+                    done[i] = self._record(specs[i], record)
+                    n = len(specs)
+                    specs.extend(more(done) if more else ())
+                    submit(n)
         return done
 
-    def _on_cluster(self, specs: Sequence[RunSpec]) -> Dict[int, dict]:
+    def _on_cluster(self, specs: List[RunSpec], more) -> Dict[int, dict]:
         # Optional dependency (PyPI distributed): only a sweep on a cluster needs it.
         from distributed import Client
         from distributed import as_completed as dask_completed
 
         done: Dict[int, dict] = {}
         with Client(self.scheduler, timeout=30) as client:
-            futures = {}
-            for i, s in enumerate(specs):
-                fut = client.submit(
-                    remote_run, s, self.timeout, key=f"run-{i}-{s.name}", pure=False
-                )
-                futures[fut.key] = (i, fut)
-            for fut in dask_completed([f for _, f in futures.values()]):
-                i, _ = futures[fut.key]
+            index = {}
+            arrived = dask_completed([])
+
+            def submit(first: int) -> None:
+                for i in range(first, len(specs)):
+                    fut = client.submit(
+                        remote_run,
+                        specs[i],
+                        self.timeout,
+                        key=f"run-{i}-{specs[i].name}",
+                        pure=False,
+                    )
+                    index[fut.key] = i
+                    arrived.add(fut)
+
+            submit(0)
+            for fut in arrived:
+                i = index[fut.key]
                 try:
                     answer = fut.result()
                     _store(self.root, specs[i], answer["files"])
@@ -229,6 +260,9 @@ class Sweep:
                 except Exception as e:  # noqa: BLE001  (a worker lost, a run's error: recorded)
                     record = failed_record(specs[i], f"cluster: {type(e).__name__}: {e}")
                 done[i] = self._record(specs[i], record)
+                n = len(specs)
+                specs.extend(more(done) if more else ())
+                submit(n)
         return done
 
 

@@ -9,11 +9,13 @@ and services to the whole network.
 from __future__ import annotations
 
 import os
+import shlex
 import signal
 import socket
 import subprocess
 import time
 import uuid
+import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Dict, List, Mapping, Optional
 
@@ -90,6 +92,56 @@ def _loopback_bind_library(env: Mapping[str, str]) -> Optional[str]:
         if folder and (Path(folder) / LOOPBACK_BIND_LIBRARY).is_file():
             return str(Path(folder) / LOOPBACK_BIND_LIBRARY)
     return None
+
+
+def core_env(folder: Path, base: Optional[Mapping[str, str]] = None) -> Dict[str, str]:
+    """``ROS_ETC_DIR`` for a roslaunch that loads roscore's launch file without running its
+    commands: ``folder`` becomes a copy of the ROS configuration folder (``ROS_ETC_DIR``, else
+    /etc/ros: roscore.xml and rospy's logging configuration) in which each ``<param command=...>``
+    of roscore.xml has the value the command printed here (``rosversion roslaunch``, ``rosversion
+    -d``: two Python starts, ~0.2 s, on every launch's way up before any node starts; the same
+    values for every launch on this machine). The master, its parameters and rosout come up as
+    before.
+
+    Written once per folder (a launch started meanwhile never reads half a file); {} when roscore's
+    file cannot be read or a command fails (the launch then does as it always did).
+
+    :param folder: where the copy goes (e.g. beside a sweep's runs).
+    :param base: the environment to start from (default: this process's).
+    """
+    env = os.environ if base is None else base
+    etc = Path(env.get("ROS_ETC_DIR", "/etc/ros"))
+    folder = Path(folder)
+    target = folder / "roscore.xml"
+    if target.is_file():
+        return {"ROS_ETC_DIR": str(folder)}
+    source = etc / "roscore.xml"
+    if not source.is_file():
+        source = Path("/usr/share/roslaunch/resources/roscore.xml")
+    try:
+        tree = ET.parse(source)
+        for param in tree.iter("param"):
+            command = param.attrib.pop("command", None)
+            if command is not None:
+                printed = subprocess.run(
+                    shlex.split(command), capture_output=True, text=True, check=True, timeout=30
+                ).stdout
+                param.set("value", printed.strip())
+        folder.mkdir(parents=True, exist_ok=True)
+        for conf in ("python_logging.conf", "python_logging.yaml"):
+            if (etc / conf).is_file():
+                _write_whole(folder / conf, (etc / conf).read_bytes())
+        _write_whole(target, ET.tostring(tree.getroot()))
+    except (OSError, ET.ParseError, subprocess.SubprocessError):
+        return {}
+    return {"ROS_ETC_DIR": str(folder)}
+
+
+def _write_whole(path: Path, data: bytes) -> None:
+    """Write a file under another name first, then rename it: readers never see half of it."""
+    part = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}")
+    part.write_bytes(data)
+    part.replace(path)
 
 
 def launch_file(name: str) -> Path:
