@@ -37,7 +37,7 @@ CATKIN_MAKE := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_
        -u PKG_CONFIG_PATH catkin_make -j$(JOBS)
 
 .PHONY: all setup build lint format test test-unit test-gtest test-rostest test-system demo demo-rviz demo-world bench-sim bench-markers bench-motion \
-        bench-perception bench-plan bench bench-table bench-worker soak urdf clean
+        bench-perception bench-plan bench-startup bench bench-table bench-worker soak urdf clean
 
 all: build
 
@@ -131,6 +131,10 @@ bench-perception: build
 
 bench-plan: build
 	$(RUN) python3 -m dual_arm_htn.benchmark.plan --out $(OUT)/bench
+
+# Where one run's wall time goes (s1 with F alone): each process's start and CPU seconds, one JSON line.
+bench-startup: build
+	$(RUN) python3 -m dual_arm_htn.benchmark.startup --out $(OUT)/bench/startup
 
 # Table I as the paper ran it (SEEDS seeds) and the best order of s1: out/bench/results.jsonl,
 # table1.md, table1.png; JOBS runs at once (each its own master), or on a Dask cluster.

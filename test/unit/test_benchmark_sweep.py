@@ -233,14 +233,8 @@ def test_runs_added_by_more_go_to_the_cluster_too(tmp_path, monkeypatch):
     added = []
     monkeypatch.setattr(sweep, "perform", fake)
     specs = [RunSpec("s1_five_pieces", s, 0) for s in "DF"]
-    with distributed.LocalCluster(
-        host="127.0.0.1",
-        protocol="tcp://",
-        n_workers=1,
-        threads_per_worker=2,
-        processes=False,
-        dashboard_address=None,
-    ) as cluster:
+    in_process = {"processes": False, "protocol": "tcp://", "host": "127.0.0.1"}
+    with distributed.LocalCluster(dashboard_address=None, **in_process) as cluster:
         out = sweep.Sweep(
             tmp_path / "runs", tmp_path / "r.jsonl", scheduler=cluster.scheduler_address
         ).run(specs, more)
