@@ -24,12 +24,15 @@ from dual_arm_htn.benchmark.runs import run_system, wait_stopped
 _TICK = os.sysconf("SC_CLK_TCK")
 
 
-def _environ_has(pid: int, needle: bytes) -> bool:
+def _environ_has(pid: int, needle: bytes) -> Optional[bool]:
+    """Whether a process's environment holds ``needle``; None while it cannot tell (unreadable, or
+    empty: a process in the middle of its exec has no environment yet)."""
     try:
         with open(f"/proc/{pid}/environ", "rb") as f:
-            return needle in f.read().split(b"\0")
+            env = f.read()
     except OSError:
-        return False
+        return None
+    return (needle in env.split(b"\0")) if env else None
 
 
 def _cpu_s(pid: int) -> Optional[float]:
@@ -93,8 +96,10 @@ class Watcher:
             if pid in self.rejected:
                 continue
             if pid not in self.procs:
-                if not _environ_has(pid, self.needle):
-                    self.rejected.add(pid)
+                ours = _environ_has(pid, self.needle)
+                if not ours:
+                    if ours is False:  # another process for good (None: look again next time)
+                        self.rejected.add(pid)
                     continue
                 self.procs[pid] = {"name": _name(pid), "pid": pid, "seen_s": round(now, 2)}
             cpu = _cpu_s(pid)

@@ -218,5 +218,10 @@ def stop_launch(proc: subprocess.Popen, grace: float = 20.0, mark: Optional[str]
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-    if mark:
-        end_processes(marked_processes(mark))
+    # Looked for again after each ending: a process in the middle of its exec (a node roslaunch
+    # was respawning) shows no environment yet.
+    for _ in range(3 if mark else 0):
+        left = marked_processes(mark)
+        if not left:
+            break
+        end_processes(left)
