@@ -105,6 +105,8 @@ class Watcher:
             cpu = _cpu_s(pid)
             if cpu is not None:
                 self.procs[pid]["cpu_s"] = cpu
+                # A child first seen between fork and exec bears its parent's command line.
+                self.procs[pid]["name"] = _name(pid)
 
     def _loop(self) -> None:
         while not self._stop.is_set():
