@@ -244,3 +244,30 @@ def test_runs_added_by_more_go_to_the_cluster_too(tmp_path, monkeypatch):
         ("F", "order_0-1"),
     ]
     assert out[2]["run"] == added[0].as_dict()
+
+
+def test_bench_runs_the_best_orders_even_when_an_order_computation_failed(tmp_path, monkeypatch):
+    # The best orders join the sweep once every order computation has a record, a failed one too.
+    ran = []
+
+    def fake(spec, root, timeout):
+        ran.append(spec)
+        if spec.kind == "orders" and spec.seed == 1:
+            raise RuntimeError("a bug in one order computation")
+        if spec.kind == "orders":
+            (root / spec.name).mkdir(parents=True, exist_ok=True)
+            costs = {"0-1-2-3-4": 70.0, "1-0-2-3-4": 71.0, "2-0-1-3-4": 72.0, "3-0-1-2-4": 75.0}
+            (root / spec.name / "orders.json").write_text(json.dumps({"costs": costs}))
+            return dict(
+                record(spec.scenario, spec.strategy, spec.seed), kind="orders", tag="orders"
+            )
+        return record(spec.scenario, spec.strategy, spec.seed, tag=spec.tag)
+
+    monkeypatch.setattr(sweep, "perform", fake)
+    monkeypatch.setattr(bench, "_chart", lambda *a: None)
+    bench.main(["--out", str(tmp_path), "--seeds", "2", "--scenarios", "s1_five_pieces"])
+    fixed = [s for s in ran if s.tag.startswith("order_")]
+    assert {dict(s.args)["order"] for s in fixed} == {"0,1,2,3,4", "1,0,2,3,4", "2,0,1,3,4"}
+    assert len(fixed) == 3 * 2 and ran[-len(fixed) :] == fixed
+    best = json.loads((tmp_path / "orders.json").read_text())["best"]
+    assert [b["order"] for b in best] == ["0-1-2-3-4", "1-0-2-3-4", "2-0-1-3-4"]

@@ -178,7 +178,8 @@ def main(argv=None) -> int:
     ranked: List = []
 
     def best_orders(done: Dict[int, dict]) -> List[RunSpec]:
-        computed = [r for r in done.values() if r.get("kind") == "orders"]
+        # By what was run: a computation that failed has a record of no kind.
+        computed = [r for r in done.values() if r["run"]["kind"] == "orders"]
         if not do_orders or ranked or len(computed) < args.seeds:
             return []
         ranked.append(best_order.rank(order_tables(out / "runs", computed)))
