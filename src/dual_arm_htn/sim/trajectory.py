@@ -116,10 +116,38 @@ def hermite_coeffs(t0, t1, q0, q1, v0, v1):
     return a, b, c, d, t0, h
 
 
-def sample_reference(times: np.ndarray, qs, vs, dt: float) -> Tuple[np.ndarray, np.ndarray]:
+#: The gap between where an arm's motors hold it and where its measured joints are (their
+#: steady-state error under load, a few 1e-4 rad) is carried by a motion's reference at its start
+#: and blended out over at least this long (s) ...
+START_BLEND_MIN = 0.1
+#: ... and over long enough that blending it out adds at most this acceleration (rad/s^2) to the
+#: trajectory's own, or over the whole trajectory when it is shorter.
+START_BLEND_ACCELERATION = 0.02
+#: The largest second derivative of the quintic smoothstep 10 u^3 - 15 u^4 + 6 u^5 (10 / sqrt 3).
+_SMOOTHSTEP_MAX_ACCEL = 10.0 / math.sqrt(3.0)
+
+
+def start_blend(gap: np.ndarray, duration: float) -> float:
+    """How long (s) a motion blends out the ``gap`` (rad, per joint) between its start and its
+    trajectory's first point: at least :data:`START_BLEND_MIN`, long enough that the blend adds
+    at most :data:`START_BLEND_ACCELERATION`, at most ``duration``."""
+    worst = float(np.max(np.abs(gap))) if len(gap) else 0.0
+    need = math.sqrt(_SMOOTHSTEP_MAX_ACCEL * worst / START_BLEND_ACCELERATION)
+    return min(float(duration), max(START_BLEND_MIN, need))
+
+
+def sample_reference(
+    times: np.ndarray, qs, vs, dt: float, start: Optional[np.ndarray] = None
+) -> Tuple[np.ndarray, np.ndarray]:
     """The reference (positions, velocities), (ticks, joints) each, at every physics tick after the
     start (t = dt, 2 dt, ... up to the last point, the last tick clamped to it): the whole Hermite
-    spline at once, so that a tick only indexes it."""
+    spline at once, so that a tick only indexes it.
+
+    :param start: where the motion starts (rad; default the first point): the difference from
+        the first point is added to the spline and blended out with a quintic smoothstep over
+        :func:`start_blend` seconds, so that the reference leaves ``start`` smoothly instead of
+        the first segment taking up the difference (a short segment turns a tenth of a
+        millimetre into an acceleration over the limit)."""
     n_ticks = int(math.ceil(times[-1] / dt - 1e-9))
     tk = np.minimum(np.arange(1, n_ticks + 1) * dt, times[-1])
     seg = np.clip(np.searchsorted(times, tk, side="left") - 1, 0, len(times) - 2)
@@ -133,6 +161,14 @@ def sample_reference(times: np.ndarray, qs, vs, dt: float) -> Tuple[np.ndarray, 
     sv = (tk[:, None] - t0) / h
     ref_q = a_ + sv * (b_ + sv * (c_ + sv * d_))
     ref_qd = (b_ + sv * (2.0 * c_ + 3.0 * sv * d_)) / h
+    if start is not None:
+        gap = np.asarray(start, dtype=float) - np.asarray(qs[0], dtype=float)
+        if np.any(gap != 0.0):
+            span = start_blend(gap, float(times[-1]))
+            u = np.minimum(tk / span, 1.0)[:, None]
+            rest = 1.0 - u**3 * (10.0 - 15.0 * u + 6.0 * u**2)  # 1 at the start, 0 from span on
+            ref_q = ref_q + gap * rest
+            ref_qd = ref_qd - gap * (30.0 * u**2 * (1.0 - u) ** 2) / span
     return ref_q, ref_qd
 
 
@@ -255,8 +291,8 @@ class Motion:
 
     :param arm: the arm.
     :param times: the points' times from the start (s), the first 0.
-    :param qs: the points' positions (rad), in the arm's joint order; the first is replaced by the
-        arm's state when the motion begins.
+    :param qs: the points' positions (rad), in the arm's joint order; the first is the arm's
+        state when the trajectory was checked (:meth:`begin` starts from where it is held).
     :param vs: the points' velocities (rad/s), in the same order.
     :param start: simulated time of the start (s).
     :param tolerances: what it keeps to.
@@ -273,6 +309,7 @@ class Motion:
         self.duration = float(times[-1])
         self.phase = WAITING
         self._times, self._qs, self._vs, self._dt = times, list(qs), list(vs), dt
+        self._start_q = np.asarray(qs[0], dtype=float)  # where it starts (begin: where held)
         #: a path tolerance is checked (every step: the joint states are read)
         self.check_path = bool(
             np.isfinite(tolerances.path_position).any()
@@ -282,12 +319,20 @@ class Motion:
         self.k = 0  # reference ticks commanded
         self._settled = 0  # ticks spent settling
 
-    def begin(self, now: float, current: np.ndarray) -> None:
-        """Start from ``current`` at simulated time ``now``: the reference is sampled, and the ticks
-        between the start time and ``now`` (a start in the past) are skipped, as a controller that
-        receives a trajectory late starts it where it should be by then."""
-        self._qs[0] = np.asarray(current, dtype=float)
-        self.ref_q, self.ref_qd = sample_reference(self._times, self._qs, self._vs, self._dt)
+    def begin(self, now: float, held: np.ndarray) -> None:
+        """Start at simulated time ``now`` from ``held``, the positions the arm's motors hold (the
+        last target they were given), as joint_trajectory_controller starts a trajectory from its
+        desired state rather than the measured one: a loaded joint rests a little short of its
+        target, and a reference that began where it was measured would move the motors' target
+        by that error at once, a jolt the joint follows within a step. The difference from the
+        trajectory's first point (the state when it was checked) is blended out
+        (:func:`sample_reference`). The reference is sampled, and the ticks between the start
+        time and ``now`` (a start in the past) are skipped, as a controller that receives a
+        trajectory late starts it where it should be by then."""
+        self._start_q = np.array(held, dtype=float)
+        self.ref_q, self.ref_qd = sample_reference(
+            self._times, self._qs, self._vs, self._dt, start=self._start_q
+        )
         self.ql, self.qdl = self.ref_q.tolist(), self.ref_qd.tolist()
         self.n = len(self.ql)
         self.k = min(self.n, max(0, int(round((now - self.start) / self._dt))))
@@ -299,7 +344,7 @@ class Motion:
             return self.ref_q[self.k - 1], self.ref_qd[self.k - 1]
         if self.phase is SETTLING:
             return self.goal, np.zeros(N_JOINTS)
-        return self._qs[0], np.zeros(N_JOINTS)
+        return self._start_q, np.zeros(N_JOINTS)
 
     def stepped(self, robot: Robot, now: float) -> Optional[Outcome]:
         """After a physics step of the running or settling motion (a running one's step counted

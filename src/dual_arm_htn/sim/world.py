@@ -334,7 +334,7 @@ class World(BlockingCalls):
             if m.phase is WAITING:
                 if now < m.start - self._half_dt:
                     continue
-                m.begin(now, robot.joint_positions(m.arm))
+                m.begin(now, robot.hold.get(m.arm, robot.joint_positions(m.arm)))
                 if m.phase is SETTLING:  # begun after its end: it holds its goal
                     robot.hold[m.arm] = m.goal
                     robot.command(m.arm, m.goal, np.zeros(len(m.goal)))
