@@ -12,10 +12,12 @@ time (the arm holds still until then; goals with the same stamp start in the sam
 stamp in the past from its beginning at once, or with the goal of the same stamp that started
 already (:class:`~dual_arm_htn.sim.trajectory.StampedStarts`: no jump; a real controller, whose
 time is the wall's, would start it where it should be by now), one older than the trajectory's
-duration is refused (``OLD_HEADER_TIMESTAMP``). A new goal preempts the arm's current one. Tolerances follow
-control_msgs (0: the driver's default of config/sim.yaml, -1: unchecked); acceleration tolerances
-are not checked (the simulation gives no joint accelerations). A collision stops the arm and aborts
-with ``PATH_TOLERANCE_VIOLATED``.
+duration is refused (``OLD_HEADER_TIMESTAMP``). A trajectory starts from the positions the arm's
+motors hold, its desired state, not from the measured joints (a loaded joint rests a little short of
+its target; :meth:`~dual_arm_htn.sim.trajectory.Motion.begin`). A new goal preempts the arm's
+current one. Tolerances follow control_msgs (0: the driver's default of config/sim.yaml, -1:
+unchecked); acceleration tolerances are not checked (the simulation gives no joint
+accelerations). A collision stops the arm and aborts with ``PATH_TOLERANCE_VIOLATED``.
 
 Gripper command: ``position`` is the gap between the fingers (m). Narrower than the piece between
 the fingers, the gripper holds it: the goal succeeds with ``stalled`` true, ``reached_goal`` false,
