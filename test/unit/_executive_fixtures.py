@@ -9,6 +9,7 @@ from dual_arm_htn.config import load_world
 from dual_arm_htn.executive.observer import PIECE_EVENTS, RunObserver
 from dual_arm_htn.executive.robot import GripperOutcome
 from dual_arm_htn.executive.runner import Executive
+from dual_arm_htn.htn import engine
 from dual_arm_htn.htn.geometry import MotionResult
 from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
 from dual_arm_htn.perception.belief import Belief
@@ -50,6 +51,7 @@ class FakeWorld:
         self.misalign = set(misalign)
         self.trajectories: List[Trajectory] = []
         self.view = None  # what the camera sees past the arms (None: everything)
+        self.put_downs: List[str] = []  # blobs put down on the table (not at the sphere)
 
     # Robot
     def now(self):
@@ -77,6 +79,9 @@ class FakeWorld:
         blob, self.held = self.held, ""
         if not blob:
             return GripperOutcome(True)  # opening an empty gripper
+        if self.cavity is None:  # put down on the table (FakeDomain's release)
+            self.put_down(blob)
+            return GripperOutcome(True)
         if self.truth[blob] != self.cavity:
             self.mistakes += 1
             self.on_table.append(blob)  # falls back to the table
@@ -86,6 +91,11 @@ class FakeWorld:
         else:
             self.inserted.append(blob)
         return GripperOutcome(True)
+
+    def put_down(self, blob):
+        """A held piece let go over the table lies there again (where it was)."""
+        self.put_downs.append(blob)
+        self.on_table.append(blob)
 
     # Perception: blob 1 (octagram) looks like a hexagon from the ceiling, and 2 like an octagram.
     def observe(self):
@@ -124,8 +134,33 @@ class FakeGeometry:
 
 
 class FakeDomain:
+    """The domain's scene sync, and its ``tool_ready`` with a piece held (m11: put it down on the
+    table, one 2 s step): the release tells the world the piece goes to the table."""
+
+    def __init__(self, world=None):
+        self.world = world
+        self.domain = engine.Domain()
+        self.domain.method("tool_ready", "m11", self._m11)
+        self.domain.operator("release", self._release)
+
     def sync_scene(self, state):
         pass
+
+    def _m11(self, state):
+        if state.holding is None:
+            return "nothing to put down"
+        return [("release", state.holding)]
+
+    def _release(self, state, blob):
+        new = state.copy()
+        new.holding, new.cost = None, state.cost + 2.5
+        if self.world is not None:
+            self.world.cavity = None
+        segs = [
+            Segment("trajectory", "picker", TRAJ, duration=2.0),
+            Segment("gripper", command="open", duration=0.5),
+        ]
+        return new, Step("release", (blob,), "picker", 2.5, blob, segs)
 
 
 class FakePlanner:
@@ -139,7 +174,7 @@ class FakePlanner:
         self.states = []
 
     def domain(self, strategy):
-        return FakeDomain()
+        return FakeDomain(self.world)
 
     def examination_passes(self, belief: Belief, blob, shape):
         return belief.best(blob) == shape and belief.s(blob, shape) > 0.6
@@ -166,7 +201,9 @@ class FakePlanner:
                     ],
                 )
             )
-        if self.examine and (strategy != "C" or blob in state.must_examine):
+        # m14: a blob verified as this shape (a held piece after its close look) is not looked at.
+        looked = state.verified.get(blob) == shape
+        if self.examine and not looked and (strategy != "C" or blob in state.must_examine):
             steps.append(
                 Step(
                     "examine",

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 
 from dual_arm_htn.executive.clearing import clearing_goal
 from dual_arm_htn.executive.metrics import Metrics
@@ -51,10 +52,11 @@ class Looking:
                 obs = self.perception.observe()
             if moved or self._at_home():
                 self._settle(obs, m, book, in_view=self._at_home())
-        self._note_vanished(obs, m)
+        self._note_vanished(obs, m, book)
         # More pieces than counted: two that lay close and were seen as one blob came apart (a
-        # push, a failed grasp): the run has that many more to insert.
-        m.pieces = max(m.pieces, m.inserted + len(m.vanished) + len(obs.rows))
+        # push, a failed grasp): the run has that many more to insert. Never more than the kit
+        # holds: more blobs of a colour than its shapes left are one piece seen as two.
+        m.pieces = max(m.pieces, m.inserted + len(m.vanished) + self._pieces_in_view(obs, book))
         self._watch.saw((blob_id(b), _position(b)) for b in obs.blobs)
         return obs
 
@@ -81,17 +83,21 @@ class Looking:
             )
         return full
 
-    def _note_vanished(self, obs: Observation, m: Metrics) -> None:
+    def _note_vanished(self, obs: Observation, m: Metrics, book: BeliefBook) -> None:
         """Fewer pieces than there must be in a view from home (no arm hides one), none of them
         released, and nothing seen within ``VANISHED_CLEARANCE`` of where the missing ones lay:
         someone took them away. The run goes on without them (as many of the missing
         blobs as the count lacks: a piece moved far has a new id, and its old one is missing
-        too)."""
+        too). The view must lack a piece of the missing blob's colour too: when it shows as many
+        blobs of that colour as the kit has pieces of it left, the missing id is a piece seen under
+        another (moved, or seen as two blobs), not one taken away."""
         short = m.pieces - m.inserted - len(m.vanished) - len(obs.rows)
         if short <= 0 or not self._at_home() or self._watch.pending or self._watch.provisional:
             return
         # A blob seen near its spot may be it and a neighbour seen as one (clutter): not gone.
         seen = [_position(b) for b in obs.blobs]
+        in_view = Counter(_colour(b) for b in obs.blobs)
+        gone = Counter(self._colour_of(v) for v in m.vanished)
         empty = [
             blob
             for blob in self._missing_spots(obs, m, blobs=True)
@@ -99,10 +105,37 @@ class Looking:
                 math.dist(self._watch.seen_at[blob][:2], xyz[:2]) > VANISHED_CLEARANCE
                 for xyz in seen
             )
+            and in_view[self._colour_of(blob)]
+            < self._left_of(self._colour_of(blob), book) - gone[self._colour_of(blob)]
         ]
         for blob in empty[:short]:
             m.vanished.append(blob)
             self._progress("observe", blob, f"piece {blob} is gone from the table: not inserted", m)
+
+    def _left_of(self, colour: str, book: BeliefBook) -> float:
+        """How many pieces of ``colour`` the kit has that are not in yet (infinite for a colour the
+        puzzle does not know: no bound)."""
+        shapes = self._colour_shapes.get(colour)
+        if shapes is None:
+            return math.inf
+        return sum(
+            1
+            for s in shapes
+            if (book.in_play is None or s in book.in_play) and s not in book.inserted_shapes
+        )
+
+    def _colour_of(self, blob: str) -> str:
+        """The colour a blob was last seen with ("" if never seen)."""
+        seen = self._seen.blobs.get(blob)
+        return _colour(seen) if seen is not None else ""
+
+    def _pieces_in_view(self, obs: Observation, book: BeliefBook) -> int:
+        """How many pieces the blobs of ``obs`` can be: per colour, no more than the kit's pieces
+        of that colour not in yet (a piece on its side, or cut by an arm's edge, may be seen as two
+        blobs)."""
+        rows = set(obs.rows)
+        per = Counter(_colour(b) for b in obs.blobs if blob_id(b) in rows)
+        return int(sum(min(n, self._left_of(c, book)) for c, n in per.items()))
 
     def _missing_spots(self, obs: Observation, m: Metrics, blobs: bool = False) -> list:
         """Where the pieces not seen now were last seen (the pieces known to be in, or gone,
@@ -232,6 +265,13 @@ class Looking:
         ok, err = self.robot.execute(res.trajectory)
         self._progress("observe", "", what if ok else f"clearing the view failed: {err}", m)
         return ok
+
+
+def _colour(blob) -> str:
+    """A blob's colour from a dict or a Blob message ("" when it has none)."""
+    return str(
+        (blob.get("colour") if isinstance(blob, dict) else getattr(blob, "colour", "")) or ""
+    )
 
 
 def _position(blob) -> tuple:

@@ -31,7 +31,7 @@ from typing import Callable, Iterable, List, Optional, Sequence
 import numpy as np
 
 from dual_arm_htn.config import load_puzzle, load_world
-from dual_arm_htn.executive import grasps, inhand
+from dual_arm_htn.executive import grasps, inhand, regrasp
 from dual_arm_htn.executive.looking import Looking
 from dual_arm_htn.executive.memory import SeenBlobs
 from dual_arm_htn.executive.metrics import Metrics, RunResult
@@ -73,11 +73,14 @@ class Executive(Looking):
         self.progress = progress or (lambda *a: None)
         self.max_rounds = max_rounds
         self.observers = list(observers)
-        shapes = load_puzzle().shapes
+        puzzle = load_puzzle()
+        shapes = puzzle.shapes
         arms = load_world()["arms"]
         self._home = tuple(arms["picker"]["home"]) + tuple(arms["catcher"]["home"])
         self._home_by_arm = {a: tuple(arms[a]["home"]) for a in ("picker", "catcher")}
         self._symmetry = lambda s: shapes[s].symmetry if s in shapes else 0
+        #: colour -> its shapes (a colour has at most that many pieces: Looking's counts).
+        self._colour_shapes = {c: tuple(puzzle.shapes_of(c)) for c in puzzle.colours}
         #: The robot's clock when the current run started (s), and the run's metrics so far.
         self.start_time: Optional[float] = None
         self.metrics: Optional[Metrics] = None
@@ -130,7 +133,7 @@ class Executive(Looking):
         rng = random.Random(seed)
         result = RunResult(m, False, "")
         obs = self.perception.observe()
-        m.pieces = len(obs.rows)
+        m.pieces = self._pieces_in_view(obs, book)
         self._progress("observe", "", f"{m.pieces} pieces on the table", m)
         holding: Optional[str] = None
         rounds = 0
@@ -164,7 +167,11 @@ class Executive(Looking):
             except ValueError as e:
                 result.reason = f"executive: cannot build the planning state: {e}"
                 break
-            state.must_examine = tuple(b for b in book.misfits if b in state.objects)
+            # A piece that did not fit, or whose own ceiling view fits no shape well (its shape in P
+            # is what the other rows left it), gets a close look before it is inserted.
+            state.must_examine = tuple(
+                b for b in dict.fromkeys(book.misfits + book.faint(S)) if b in state.objects
+            )
             if holding is not None and holding in book.examined:
                 # The close look is the best evidence there is: looking again would see the same, so
                 # the re-plan takes its verdict (m14 succeeds for the shape it points to; the book
@@ -189,7 +196,7 @@ class Executive(Looking):
                 for b in choice.push:
                     state.objects[b] = replace(state.objects[b], isolation=0.0)
             t0 = time.perf_counter()
-            plan: Plan = self.planner.plan_next(state, strategy, pieces=pieces, rng=rng)
+            plan: Plan = self._plan(state, strategy, pieces, rng, book, m)
             dt = time.perf_counter() - t0
             m.plan_s += dt
             if holding is not None:
@@ -230,6 +237,25 @@ class Executive(Looking):
         self._notify("finished", m.as_dict())
         return result
 
+    def _plan(self, state: State, strategy: str, pieces, rng, book: BeliefBook, m: Metrics) -> Plan:
+        """The next plan: the planner's, or putting the held piece down when its hold is in doubt
+        (:mod:`~dual_arm_htn.executive.regrasp`; if that cannot be planned, the planner's)."""
+        held = state.holding
+        if held is not None and book.hold_in_doubt(held):
+            book.put_down(held)
+            plan = regrasp.put_down_plan(self.planner, state, strategy)
+            if plan.success:
+                self._progress(
+                    "plan",
+                    held,
+                    f"{held} fitted no cavity as its close look saw it and that look confirms no "
+                    "shape: putting it down to grasp it again",
+                    m,
+                )
+                return plan
+            self._progress("plan", held, plan.error, m)
+        return self.planner.plan_next(state, strategy, pieces=pieces, rng=rng)
+
     def _replanned(self, m: Metrics, piece: str, why: str) -> None:
         if m.replans is not None:
             m.replans += 1
@@ -265,6 +291,9 @@ class Executive(Looking):
                 # before grasping (a planned observation, not a re-plan).
                 return Outcome("look", f"pushed {step.piece}: observe again", ctx.holding)
         let_go = ", ".join(f"{blob} at the {shape} cavity" for blob, shape in ctx.released)
+        put = [s.piece for s in plan.steps if s.op == "release"]
+        if put and not let_go:
+            return Outcome("done", f"put {', '.join(put)} down on the table", ctx.holding)
         return Outcome("done", f"released {let_go or 'nothing'}", ctx.holding)
 
     def _run_step(self, ctx: PlanContext, step) -> Optional[Outcome]:

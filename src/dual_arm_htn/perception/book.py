@@ -16,6 +16,9 @@ observation into the blobs and S to plan with (:meth:`BeliefBook.similarity`):
   a close look however certain it seems (a close look made after the release is believed as is);
 - how a held blob sits in the hand after a close look that did not confirm its shape;
 - where a grasp of a blob closed on nothing (two pieces seen as one blob, grasped between them);
+- which blobs did not go in although they were inserted as a close look saw them: their hold itself
+  is wrong (a piece held on its side), so the next grasp of theirs is put down and made again
+  (:meth:`BeliefBook.hold_in_doubt`);
 - that a held blob after a decisive close look is what that look saw best (:func:`_held_as_seen`).
 
 The executive keeps one book per run; the htn_planner node keeps one for the kit in play.
@@ -41,6 +44,13 @@ HELD_OTHERS = 1e-4
 #: A close look is decisive when its best similarity is at least this (config/htn.yaml's min_sim,
 #: the examination's own bar) and the next one at most half of it.
 DECISIVE = 0.6
+#: A ceiling row whose best similarity is below this fits no shape of its colour well (a correct
+#: match scores ~0.3-1 from the ceiling): an outline cut by a touching neighbour, a piece on its side.
+#: Its shape in P then comes from the other rows through the scaling, not from its own view.
+FAINT = 0.3
+#: Times a piece is put down to be grasped again after its hold proved wrong (:meth:`BeliefBook.
+#: hold_in_doubt`); beyond that it is inserted as its close look saw it.
+MAX_PUT_DOWNS = 2
 
 
 @dataclass
@@ -78,6 +88,9 @@ class BeliefBook:
     :ivar in_hand: held blob -> (close-look tool pose, view yaw) of a close look that did not confirm
         the shape it examined: the re-plan inserts the shape it saw, corrected by that view's yaw.
     :ivar empty_grasps: blob -> the table spots (x, y, m) where a grasp of it closed on nothing.
+    :ivar looked_misfits: blob -> releases that did not put it in although a close look of it
+        preceded them (the insertion followed that look's shape and in-hand yaw).
+    :ivar put_downs: blob -> times it was put down to be grasped again.
     """
 
     in_play: Optional[List[str]] = None
@@ -87,6 +100,8 @@ class BeliefBook:
     misfits: List[str] = field(default_factory=list)
     in_hand: Dict[str, tuple] = field(default_factory=dict)
     empty_grasps: Dict[str, List[Tuple[float, float]]] = field(default_factory=dict)
+    looked_misfits: Dict[str, int] = field(default_factory=dict)
+    put_downs: Dict[str, int] = field(default_factory=dict)
     doubt: float = DOUBT
 
     def grasped_nothing(self, blob: str, spot: Sequence[float]) -> None:
@@ -115,9 +130,43 @@ class BeliefBook:
         closely next time (the close view that led there, if any, is spent)."""
         per = self.doubted.setdefault(blob, {})
         per[shape] = per.get(shape, 0) + 1
-        self.examined.pop(blob, None)
+        if self.examined.pop(blob, None) is not None:
+            self.looked_misfits[blob] = self.looked_misfits.get(blob, 0) + 1
         if blob not in self.misfits:
             self.misfits.append(blob)
+
+    def hold_in_doubt(self, held: str) -> bool:
+        """Whether the held blob is to be put down and grasped again rather than inserted: its close
+        look did not confirm a shape (:attr:`in_hand`) and an insertion that followed such a look
+        already did not go in. The same insertion again would fail again whatever the look's shape
+        and yaw (how it sits in the hand is what is wrong: a piece held on its side looks like no
+        shape); on the table, a new grasp holds it anew. At most :data:`MAX_PUT_DOWNS` times a
+        blob."""
+        return (
+            held in self.in_hand
+            and self.looked_misfits.get(held, 0) > 0
+            and self.put_downs.get(held, 0) < MAX_PUT_DOWNS
+        )
+
+    def put_down(self, held: str) -> None:
+        """``held`` is being put down to be grasped again: its close look and its failed
+        insertions after looks are spent (a new grasp, a new look)."""
+        self.put_downs[held] = self.put_downs.get(held, 0) + 1
+        self.looked_misfits.pop(held, None)
+        self.in_hand.pop(held, None)
+        self.examined.pop(held, None)
+
+    def faint(self, S: dict) -> List[str]:
+        """The rows of ``S`` (as :meth:`similarity` returns it) whose own ceiling view hardly fits any
+        shape (best similarity below :data:`FAINT`) while more than one shape is possible: whatever
+        P says of them (the scaling hands them what the other rows leave), their shape is worth a
+        close look. Rows of a close look are not the ceiling's and are left out."""
+        data = np.asarray(S["data"], dtype=float).reshape(len(S["rows"]), len(S["cols"]))
+        return [
+            r
+            for r, row in zip(S["rows"], data)
+            if r not in self.examined and row.max(initial=0.0) < FAINT and (row > 0).sum() > 1
+        ]
 
     def similarity(self, obs: Observation, held: Optional[str] = None) -> Tuple[list, dict]:
         """The blobs to plan with and S as a LabeledMatrix-like dict (``rows``, ``cols``, ``data``).
