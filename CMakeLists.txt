@@ -86,7 +86,6 @@ install(PROGRAMS
   scripts/generate_urdf
   scripts/htn_planner
   scripts/perception_node
-  scripts/referee
   scripts/rviz_screenshots
   scripts/scenario_kit
   scripts/wam_driver

@@ -1,11 +1,10 @@
-# Parameters of the referee node (scripts/referee): the simulator's side of a run's record and
-# pictures. Wall seconds.
-startup_timeout: 60.0        # waiting for the driver (sim/world_state, joint_states) at start-up
-run_timeout: 3600.0          # the longest a run may take before the referee ends it as not completed
-liveness_period: 0.5         # how often the executive is checked to be alive
+# Parameters of the simulator's referee of a run (src/dual_arm_htn/ros/sim_referee.py), a part of
+# the wam_driver node, loaded into its ~referee namespace: the scene pictures, the safety verdict and
+# the simulator's mistake count in the run's metrics.json. Wall seconds.
+startup_timeout: 60.0        # an executive not registered within this after start-up counts as dead
+liveness_period: 0.5         # how often the executive is checked to be alive (when roslaunch does not
+                             # end the run at its death: rostests, demo_rviz.launch)
 metrics_wait: 5.0            # after the last progress, how long to wait for the executive's metrics.json
-# The arms' trajectory controllers whose results are watched for collisions they reported.
-controllers: [picker/arm_controller, catcher/arm_controller]
 # The safety invariants' measurement margins (src/dual_arm_htn/sim/safety.py): the tracking of the
 # position-controlled joints, measured on published joint states, not a licence to pass a limit.
 safety:

@@ -14,6 +14,10 @@
     <arg name="seed" value="$(arg seed)"/>
     <arg name="rviz" value="true"/>
     <arg name="executive" value="false"/>
+    <!-- The driver referees the run of the executive below (scene pictures, the record). -->
+    <arg name="referee" value="true"/>
+    <arg name="strategy" value="$(arg strategy)"/>
+    <arg name="out" value="$(arg out)"/>
   </include>
   <!-- The simulated robot moves in real time, as a robot to be watched (and photographed) does. -->
   <param name="wam_driver/driver/realtime_factor" value="1.0"/>
@@ -28,17 +32,9 @@
       <arg name="required" value="false"/>
     </include>
   </group>
-  <!-- The simulator's side of the record (scene pictures, the mistakes in metrics.json). -->
-  <include file="$(find dual_arm_htn)/launch/inc/referee.launch.xml">
-    <arg name="scenario" value="$(arg scenario)"/>
-    <arg name="seed" value="$(arg seed)"/>
-    <arg name="strategy" value="$(arg strategy)"/>
-    <arg name="out" value="$(arg out)"/>
-    <arg name="required" value="false"/>
-  </include>
   <node pkg="dual_arm_htn" type="rviz_screenshots" name="rviz_screenshots" output="screen" required="true">
     <param name="out" value="$(arg out)"/>
-    <!-- After the last picture, wait for the referee to finish the record before ending. -->
-    <rosparam param="wait_for">[referee]</rosparam>
+    <!-- After the last picture, wait for the driver to finish the run's record before ending. -->
+    <param name="wait_for" value="$(arg out)/metrics.json"/>
   </node>
 </launch>

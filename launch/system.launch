@@ -13,7 +13,8 @@
   <arg name="out" default="$(eval optenv('ROS_HOME', env('HOME') + '/.ros') + '/dual_arm_htn/run')"
        doc="folder for metrics.json, plan.txt and pictures (default: dual_arm_htn/run in ROS_HOME, ~/.ros unless set)"/>
   <arg name="executive" default="true" doc="false: bring the system up without running a strategy"/>
-  <arg name="required" default="true" doc="the launch ends when the run is over: when the referee has the simulator's side of the record (sim:=true) or when the executive ends (sim:=false); false in rostests"/>
+  <arg name="required" default="true" doc="the launch ends when the run is over (the executive ends; in simulation the driver then finishes the run's record); false in rostests"/>
+  <arg name="referee" default="$(arg executive)" doc="in simulation, the driver referees the run in out (scene pictures, the simulator's mistakes and the safety verdict in metrics.json); true when a run is made (by the executive of this launch or one started beside it)"/>
   <arg name="kit" default=""
        doc="the shapes in play, as the user tells the robot which puzzle it faces: a YAML list ([circle, hexagon]) or comma-separated names; empty: in simulation the scenario's shapes (scripts/scenario_kit), on a real cell every shape of the puzzle"/>
   <arg name="urdf" default="$(find dual_arm_htn)/urdf/dual_arm_setup.urdf"
@@ -38,8 +39,11 @@
   <include if="$(arg sim)" file="$(find dual_arm_htn)/launch/inc/wam_driver.launch.xml">
     <arg name="scenario" value="$(arg scenario)"/>
     <arg name="seed" value="$(arg seed)"/>
-    <!-- With a run, its death ends the run: the executive and the referee write why, then end it. -->
+    <!-- With a run, its death ends the run: the executive writes why, then ends it. -->
     <arg name="required" value="$(eval not executive)"/>
+    <arg name="out" value="$(eval out if referee else '')"/>
+    <arg name="strategy" value="$(arg strategy)"/>
+    <arg name="output" value="$(eval 'screen' if referee else 'log')"/>
   </include>
   <include file="$(find dual_arm_htn)/launch/inc/motion_planner.launch.xml">
     <arg name="seed" value="$(arg seed)"/>
@@ -56,16 +60,10 @@
     <arg name="seed" value="$(arg seed)"/>
     <arg name="out" value="$(arg out)"/>
     <arg name="order" value="$(arg order)"/>
-    <!-- In simulation the referee ends the launch, once it has the simulator's side of the record. -->
-    <arg name="required" value="$(eval required and not sim)"/>
+    <!-- Its end ends the launch, as on a real cell (in simulation roslaunch then stops the driver,
+         which finishes the record first). -->
+    <arg name="required" value="$(arg required)"/>
     <arg name="camera" value="$(arg camera)"/>
     <arg name="depth" value="$(arg depth)"/>
-  </include>
-  <include if="$(eval sim and executive)" file="$(find dual_arm_htn)/launch/inc/referee.launch.xml">
-    <arg name="scenario" value="$(arg scenario)"/>
-    <arg name="seed" value="$(arg seed)"/>
-    <arg name="strategy" value="$(arg strategy)"/>
-    <arg name="out" value="$(arg out)"/>
-    <arg name="required" value="$(arg required)"/>
   </include>
 </launch>

@@ -35,9 +35,9 @@ from dual_arm_htn.msg import Progress
 from dual_arm_htn.ros.liveness import node_alive, node_pid
 from dual_arm_htn.srv import WorldState
 
-#: The driver's death must end the run (record written, executive and referee gone) within this (s).
+#: The driver's death must end the run (record written, executive gone) within this (s).
 END_WITHIN_S = 10.0
-#: Wall seconds the record may take after the run's end (the referee draws scene_after.png first).
+#: Wall seconds the record may take after the run's end (the driver draws scene_after.png first).
 RECORD_WAIT_S = 30.0
 #: The service that says a respawned node is ready, and what the executive logs when it resumed.
 READY = {
@@ -59,13 +59,14 @@ def _poll(predicate, timeout: float, period: float = 0.02):
     return None
 
 
-def _record(path: Path):
-    """metrics.json once the referee has set its mistakes, else None."""
+def _record(path: Path, simulator: bool = True):
+    """metrics.json once the driver has set its mistakes (``simulator``; else the executive's
+    record as it is: a dead driver adds nothing), else None."""
     try:
         m = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    return m if m.get("mistakes") is not None else None
+    return m if m.get("mistakes") is not None or not simulator else None
 
 
 class Fault(unittest.TestCase):
@@ -192,7 +193,8 @@ class Fault(unittest.TestCase):
 
     @classmethod
     def _report(cls):
-        record = _poll(lambda: _record(cls.out / "metrics.json"), RECORD_WAIT_S) or {}
+        simulator = cls.victim != "wam_driver"
+        record = _poll(lambda: _record(cls.out / "metrics.json", simulator), RECORD_WAIT_S) or {}
         cls.record = record
         t0 = cls.t.get("kill", 0.0)
         fault = {k: round(v, 3) for k, v in cls.t.items() if k != "kill"}
@@ -243,7 +245,7 @@ class Fault(unittest.TestCase):
         self.assertEqual(ws.mistakes, 0)
         self.assertTrue(all(p.inserted for p in ws.pieces), [p.id for p in ws.pieces])
         r = self.record
-        self.assertTrue(r, "no record with the referee's mistakes")
+        self.assertTrue(r, "no record with the simulator's mistakes")
         self.assertEqual((r["completed"], r["error"], r["mistakes"]), (True, "", 0))
         self.assertTrue(r["safety"]["ok"], r["safety"]["violations"])
         self.assertGreater(r["safety"]["samples"], 10)
@@ -254,12 +256,13 @@ class Fault(unittest.TestCase):
         self.assertIn(self.victim, end.message)
         self.assertLess(t_end - self.t["kill"], END_WITHIN_S, "the run did not end at once")
         r = self.record
-        self.assertTrue(r, "no record with the referee's part")
+        self.assertTrue(r, "no record")
         self.assertFalse(r["completed"])
         self.assertIn(f"/{self.victim} died", r["error"])
-        self.assertIn("safety", r)
-        # The executive and the referee are gone: with required referee the launch ends with it.
-        for node in ("/executive", "/referee"):
+        # The simulator died with its count: the record cannot say (and does not guess).
+        self.assertIsNone(r["mistakes"])
+        # The executive is gone: with the required executive the launch ends with it.
+        for node in ("/executive",):
             left = END_WITHIN_S - (time.monotonic() - self.t["kill"])
             gone = _poll(lambda n=node: node_alive(n) is not True, max(left, 0.1))
             self.assertTrue(gone, f"{node} still runs {END_WITHIN_S} s after the kill")

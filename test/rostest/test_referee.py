@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""rostest client of the referee (see referee.test): this node plays the executive of one referee
-(a run with one mistake, its metrics.json, its last progress); a node it starts and kills plays the
-executive of the other."""
+"""rostest client of the driver's referee (referee.test, referee_executive_died.test): with ``~case``
+``run`` this node plays the executive (a run with one mistake, its metrics.json, its last
+progress); with ``death`` a node it starts and kills plays the executive."""
 
 import json
 import os
@@ -40,8 +40,8 @@ class TestReferee(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node("test_referee")
         cls.out = Path(rospy.get_param("~out"))
-        for sub in ("run", "death"):
-            (cls.out / sub / "metrics.json").unlink(missing_ok=True)
+        cls.case = rospy.get_param("~case")
+        (cls.out / "metrics.json").unlink(missing_ok=True)  # a record of an earlier test
         cls.sim = SimClient(timeout=WAIT)
         cls.local = World("s1_five_pieces", seed=0)
         cls.progress = rospy.Publisher("htn/progress", Progress, queue_size=2, latch=True)
@@ -53,8 +53,14 @@ class TestReferee(unittest.TestCase):
         self.assertTrue(res.success, res.error)
         self.local.set_joint_positions(arm, goal)
 
-    def test_a_run_ends_with_the_simulators_mistake_count_in_its_record(self):
-        self.assertTrue(wait_until(lambda: (self.out / "run" / "scene_before.png").exists(), WAIT))
+    def test_the_record(self):
+        if self.case == "run":
+            self._a_run_ends_with_the_simulators_mistake_count_in_its_record()
+        else:
+            self._a_dead_executive_leaves_a_record_that_says_so()
+
+    def _a_run_ends_with_the_simulators_mistake_count_in_its_record(self):
+        self.assertTrue(wait_until(lambda: (self.out / "scene_before.png").exists(), WAIT))
         # One mistake: the octagram released at the hexagon's cavity.
         pre, q = ref.grasp_configs(self.local, "1")
         self.move("picker", pre)
@@ -84,9 +90,9 @@ class TestReferee(unittest.TestCase):
             "error": "gave up",
             "wall_s": 5.0,
         }
-        (self.out / "run" / "metrics.json").write_text(json.dumps(mine) + "\n")
+        (self.out / "metrics.json").write_text(json.dumps(mine) + "\n")
         self.progress.publish(Progress(phase="stopped", message="gave up"))
-        path = self.out / "run" / "metrics.json"
+        path = self.out / "metrics.json"
         self.assertTrue(
             wait_until(lambda: (record(path) or {}).get("mistakes") is not None, WAIT), record(path)
         )
@@ -98,12 +104,16 @@ class TestReferee(unittest.TestCase):
         self.assertEqual((verdict["collisions"], verdict["limit_violations"]), (0, 0), verdict)
         self.assertEqual(verdict["forbidden_mistakes"], 1)
         self.assertFalse(verdict["ok"])
-        self.assertTrue((self.out / "run" / "scene_after.png").exists())
-        # Its work done, the referee has exited.
-        master = rosgraph.Master("/test_referee")
-        self.assertTrue(wait_until(lambda: "/referee" not in _nodes(master), WAIT))
+        self.assertGreater(verdict["samples"], 10, verdict)
+        self.assertTrue(verdict["contacts_checked"])
+        self.assertTrue((self.out / "scene_after.png").exists())
+        # The record is written once: a second last message changes nothing; the driver goes on.
+        self.progress.publish(Progress(phase="finished", message="again"))
+        time.sleep(1.0)
+        self.assertEqual(record(path), {**got, "safety": verdict})
+        self.assertTrue(self.sim.world_state().success)
 
-    def test_a_dead_executive_leaves_a_record_that_says_so(self):
+    def _a_dead_executive_leaves_a_record_that_says_so(self):
         doomed = subprocess.Popen(
             ["rostopic", "echo", "/nothing", "__name:=doomed"],
             stdout=subprocess.DEVNULL,
@@ -118,13 +128,16 @@ class TestReferee(unittest.TestCase):
             os.kill(pid, signal.SIGKILL)
         finally:
             doomed.wait(10.0)
-        path = self.out / "death" / "metrics.json"
+        path = self.out / "metrics.json"
         self.assertTrue(wait_until(lambda: record(path) is not None, WAIT), "no record")
         got = record(path)
         self.assertEqual((got["completed"], got["error"]), (False, "executive died"))
         self.assertEqual((got["strategy"], got["pieces"]), ("D", 5))
         self.assertEqual(got["mistakes"], self.sim.world_state().mistakes)
-        self.assertTrue((self.out / "death" / "scene_after.png").exists())
+        self.assertIn("safety", got)
+        self.assertEqual(got["safety"]["forbidden_mistakes"], 0)
+        self.assertTrue((self.out / "scene_before.png").exists())
+        self.assertTrue((self.out / "scene_after.png").exists())
 
 
 def _nodes(master):

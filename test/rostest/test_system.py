@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Whole-system rostest client: waits for the executive's end and the referee's record, then checks
+"""Whole-system rostest client: waits for the executive's end and the driver's record, then checks
 the run against the simulator's ground truth.
 
 Private params: ``timeout`` (wall s), ``expect_solved``, ``max_mistakes``, ``min_mistakes``,
@@ -21,12 +21,13 @@ from dual_arm_htn.msg import Progress
 from dual_arm_htn.sim.referee import KEYS
 from dual_arm_htn.srv import WorldState
 
-#: Wall seconds the referee may take after the executive's end (it draws scene_after.png first).
+#: Wall seconds the driver may take after the executive's end to finish the record (it draws
+#: scene_after.png first).
 RECORD_WAIT_S = 30.0
 
 
 def _final_record(path: Path, timeout: float):
-    """metrics.json once its mistakes is set (the referee's rewrite), or None after ``timeout``."""
+    """metrics.json once its mistakes is set (the driver's rewrite), or None after ``timeout``."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and not rospy.is_shutdown():
         try:
@@ -86,11 +87,11 @@ class SystemRun(unittest.TestCase):
             self.assertTrue(
                 all(p.inserted for p in ws.pieces), [p.id for p in ws.pieces if not p.inserted]
             )
-        # The record: the executive's, with the simulator's mistake count that the referee adds
+        # The record: the executive's, with the simulator's mistake count that the driver adds
         # once the run is over (mistakes stays null until then).
         out = Path(rospy.get_param("~out"))
         metrics = _final_record(out / "metrics.json", RECORD_WAIT_S)
-        self.assertIsNotNone(metrics, f"no metrics.json with the referee's mistakes in {out}")
+        self.assertIsNotNone(metrics, f"no metrics.json with the simulator's mistakes in {out}")
         self.assertEqual(metrics["mistakes"], ws.mistakes)
         for key in KEYS:
             self.assertIn(key, metrics)
@@ -119,11 +120,11 @@ class SystemRun(unittest.TestCase):
         self.assertLessEqual(offered, hidden, "sim/ services the run's nodes could reach")
 
     def test_safety(self):
-        """The referee's verdict on the run, from the joint states the driver published: no
+        """The driver's safety verdict on the run, from the joint states it published: no
         collision, every joint within its position, velocity and acceleration limits, no mistake a
         careful strategy (C-F) must not make."""
         record = _final_record(Path(rospy.get_param("~out")) / "metrics.json", RECORD_WAIT_S)
-        self.assertIn("safety", record or {}, f"the referee did not finish the record: {record}")
+        self.assertIn("safety", record or {}, f"the driver did not finish the record: {record}")
         s = record["safety"]
         self.assertTrue(s["contacts_checked"])
         self.assertGreater(s["samples"], 10, "too few joint states were checked")

@@ -38,7 +38,6 @@ SYSTEM_NODES = {
     "perception",
     "htn_planner",
     "executive",
-    "referee",
 }
 #: Packages other than ours whose nodes the launch files may start.
 OTHER_PACKAGES = {"robot_state_publisher", "rviz"}
@@ -127,13 +126,19 @@ def test_system_launch_brings_up_the_five_nodes():
     assert "<robot" in config.params["/robot_description"].value
     # The executive gets its strategy from the launch args.
     assert config.params["/executive/strategy"].value == "F"
+    # The driver referees the run (its record in out), and the executive's end ends the launch.
+    assert config.params["/wam_driver/referee/out"].value == config.params["/executive/out"].value
+    assert config.params["/wam_driver/referee/strategy"].value == "F"
+    (executive,) = [n for n in config.nodes if n.name == "executive"]
+    assert executive.required
     assert not config.tests
 
 
 def test_system_launch_without_executive():
     """executive:=false leaves the executive out (htn_planner.test relies on it)."""
     config = _load(ROOT / "launch/system.launch", argv=["executive:=false"])
-    assert {n.name for n in config.nodes} == SYSTEM_NODES - {"executive", "referee"}
+    assert {n.name for n in config.nodes} == SYSTEM_NODES - {"executive"}
+    assert config.params["/wam_driver/referee/out"].value == ""  # no run: nothing to referee
 
 
 def test_robot_state_publisher_publishes_the_description_on_loopback():
@@ -152,7 +157,7 @@ def test_system_launch_on_a_real_cell():
     points perception at the camera driver's namespace and depth image."""
     argv = ["sim:=false", "camera:=camera", "depth:=depth_registered"]
     config = _load(ROOT / "launch/system.launch", argv=argv)
-    assert {n.name for n in config.nodes} == SYSTEM_NODES - {"wam_driver", "referee"}
+    assert {n.name for n in config.nodes} == SYSTEM_NODES - {"wam_driver"}
     assert config.params["/use_sim_time"].value is False
     assert "<robot" in config.params["/robot_description"].value
     (perception,) = [n for n in config.nodes if n.name == "perception"]

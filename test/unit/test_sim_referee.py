@@ -3,10 +3,10 @@
 import json
 
 import cv2
-import numpy as np
 import pytest
 
 from dual_arm_htn.sim import referee
+from dual_arm_htn.sim import trajectory as tr
 from dual_arm_htn.sim.world import World
 
 RUN = {"scenario": "s1_five_pieces", "strategy": "F", "seed": 0, "inserted": 2, "pieces": 5}
@@ -77,14 +77,13 @@ def world():
     w.close()
 
 
-def test_the_scene_picture_shows_the_state_it_is_given(world, tmp_path):
-    home = {a: world.world_cfg["arms"][a]["home"] for a in ("picker", "catcher")}
-    st = world.world_state()["pieces"]
-    before = [(p["id"], p["position"], p["quaternion"], False) for p in st]
-    after = [(pid, pos, quat, True) for pid, pos, quat, _ in before]  # every piece inserted
-    a = cv2.imread(str(referee.draw_scene(world, home, before, tmp_path / "before.png")))
+def test_the_pictures_are_of_the_world_itself(world, tmp_path):
+    ref = referee.RunReferee(world, tmp_path, RUN)
+    a = cv2.imread(str(ref.draw("scene_before.png")))
+    for pid in world.pieces:  # every piece away, as if inserted
+        world.set_piece_pose(pid, [0.0, 0.0, -5.0], [0, 0, 0, 1])
+    b = cv2.imread(str(ref.draw("scene_after.png")))
     world.reset("s1_five_pieces", 0)
-    b = cv2.imread(str(referee.draw_scene(world, home, after, tmp_path / "after.png")))
     assert a.shape == b.shape == (720, 960, 3)
 
     # The pieces' colours are in the first picture and gone from the second.
@@ -92,4 +91,48 @@ def test_the_scene_picture_shows_the_state_it_is_given(world, tmp_path):
         return ((im[:, :, 1] > 120) & (im[:, :, 2] < 90) & (im[:, :, 0] < 110)).sum()
 
     assert green(a) > 50 and green(b) < green(a) / 5
-    assert np.abs(a.astype(int) - b.astype(int)).max() > 0
+
+
+def test_a_stale_end_picture_goes_when_a_run_starts(world, tmp_path):
+    (tmp_path / "scene_after.png").write_bytes(b"an earlier run's")
+    referee.RunReferee(world, tmp_path, RUN)
+    assert not (tmp_path / "scene_after.png").exists()
+
+
+def test_the_record_of_a_run_has_the_worlds_mistakes_and_the_safety_verdict(world, tmp_path):
+    world.reset("s1_five_pieces", 0)
+    ref = referee.RunReferee(
+        world, tmp_path, {"scenario": "s1_five_pieces", "strategy": "F", "seed": 0}
+    )
+    names, q, qd, _ = world.joint_state()
+    for k in range(20):
+        world.tick()
+        ref.sample(0.1 * (k + 1), names, q, qd)
+    ref.motion_ended(
+        tr.Outcome("picker", tr.PATH_TOLERANCE, "collision between picker_link_5 and table", 1.0)
+    )
+    ref.motion_ended(tr.Outcome("catcher", tr.GOAL_TOLERANCE, "did not arrive", 1.0))
+    world.hand.mistakes = 1  # a release at another shape's cavity
+    mine = {"exec_s": 30.0, "mistakes": None, "completed": True, "error": ""}
+    rec = ref.finish(mine, died=False)
+    world.reset("s1_five_pieces", 0)
+    assert rec == json.loads((tmp_path / "metrics.json").read_text())
+    assert (tmp_path / "scene_after.png").exists()
+    assert (rec["mistakes"], rec["exec_s"], rec["pieces"], rec["inserted"]) == (1, 30.0, 5, 0)
+    s = rec["safety"]
+    assert (s["samples"], s["collisions"], s["limit_violations"]) == (20, 1, 0)
+    assert s["forbidden_mistakes"] == 1 and not s["ok"] and s["contacts_checked"]
+    # Once written, the record is done: later joint states are not checked.
+    ref.sample(10.0, names, q, qd)
+    assert ref.monitor.samples == 20
+
+
+def test_a_dead_executive_makes_a_record_that_says_so(world, tmp_path):
+    world.reset("s1_five_pieces", 0)
+    ref = referee.RunReferee(
+        world, tmp_path, {"scenario": "s1_five_pieces", "strategy": "D", "seed": 3}
+    )
+    rec = ref.finish(None, died=True)
+    assert (rec["completed"], rec["error"], rec["mistakes"]) == (False, referee.EXECUTIVE_DIED, 0)
+    assert (rec["strategy"], rec["seed"], rec["pieces"]) == ("D", 3, 5)
+    assert not rec["safety"]["ok"]  # no joint state was heard: nothing was checked

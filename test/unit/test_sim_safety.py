@@ -122,20 +122,23 @@ def test_contacts_count_once_per_episode_and_reported_collisions_count():
     assert any(d.startswith("controller:") for d in v["violations"])
 
 
-def test_the_world_contact_check_is_the_drivers_collision_test():
+def test_the_live_contact_check_is_the_drivers_collision_test_of_its_world():
     world = World("s1_five_pieces", 0)
     try:
-        check = safety.world_contact_check(world)
+        check = safety.live_contact_check(world)
         home = {a: world.joint_positions(a) for a in ARMS}
+        world.tick()
         assert check(home) is None
-        down = dict(home)
         q = np.array(home["picker"])
         q[1], q[3] = 2.0, 0.0  # the picker's shoulder down: its wrist in the table
-        down["picker"] = q
-        assert "table" in check(down)
+        world.robot.teleport("picker", q)
+        world.tick()  # the physics' contacts of the new state
+        assert "table" in check({**home, "picker": q})
         m = safety.SafetyMonitor(safety.load_limits(), safety.Margins(), check)
-        m.sample(0.0, NAMES, np.concatenate([home["picker"], home["catcher"]]), ZERO)
-        m.sample(1.0, NAMES, np.concatenate([q, home["catcher"]]), ZERO)
+        m.sample(0.0, NAMES, np.concatenate([q, home["catcher"]]), ZERO)
+        world.robot.teleport("picker", home["picker"])
+        world.tick()
+        m.sample(1.0, NAMES, np.concatenate([home["picker"], home["catcher"]]), ZERO)
         assert m.verdict("F", 0)["collisions"] == 1
     finally:
         world.close()

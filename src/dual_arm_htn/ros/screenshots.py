@@ -15,8 +15,9 @@ taken in a thread of its own a moment after its trigger so that RViz has drawn w
 The executive starts as soon as the system is up, which may be before RViz draws anything: the
 node therefore gates the start of the run. The executive's ``perception/observe`` is remapped to ``~observe`` (launch/demo_rviz.launch),
 which this node advertises only once RViz is up, and forwards to perception. The node ends after
-the last picture and once the nodes of ``~wait_for`` (the referee, which completes the run's record)
-are gone: the launch marks it required, so the launch ends with it.
+the last picture and once the run's record ``~wait_for`` (a ``metrics.json``) is final, its
+``mistakes`` set (the simulated driver completes it after the run's end): the launch marks it
+required, so the launch ends with it.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from visualization_msgs.msg import MarkerArray
 
 from dual_arm_htn.msg import Progress
 from dual_arm_htn.ros.calls import CallError, Service
+from dual_arm_htn.sim.referee import read_metrics
 from dual_arm_htn.srv import Observe, ObserveResponse
 
 MOMENTS = ("first_observation", "dual_arm_move", "close_examination", "end")
@@ -46,7 +48,7 @@ SETTLE = {"first_observation": 0.3, "dual_arm_move": 1.0, "close_examination": 0
 IMPORT_TIMEOUT = 20.0
 RVIZ_TIMEOUT = 90.0
 RVIZ_WARM_UP = 3.0
-#: Wall seconds to wait, after the last picture, for the nodes of ``~wait_for`` to end.
+#: Wall seconds to wait, after the last picture, for the record ``~wait_for`` to be final.
 WAIT_FOR_TIMEOUT = 60.0
 
 
@@ -146,14 +148,6 @@ def _subscribed(topic: str, node_suffix: str) -> bool:
     )
 
 
-def _nodes() -> Optional[set]:
-    """The names of the nodes the master knows (None: it did not answer)."""
-    state = _system_state()
-    if state is None:
-        return None
-    return {n for kind in state for _, ns in kind for n in ns}
-
-
 def _published(topic: str) -> Optional[bool]:
     """Someone publishes ``topic`` (None: the master did not answer)."""
     state = _system_state()
@@ -210,13 +204,12 @@ def main() -> int:
         if seen and up is False:
             shots.trigger("end")
         shots.done.wait(1.0)
-    # Nodes that finish the run's record after its end (the referee): the launch ends with this
-    # node, so it waits for them (bounded).
-    others = {rospy.resolve_name(n) for n in rospy.get_param("~wait_for", [])}
+    # The record the simulated driver finishes after the run's end: the launch ends with this node,
+    # so it waits for it (bounded).
+    record = str(rospy.get_param("~wait_for", ""))
     deadline = time.monotonic() + WAIT_FOR_TIMEOUT
-    while not rospy.is_shutdown() and time.monotonic() < deadline:
-        nodes = _nodes()
-        if nodes is not None and not others & nodes:
+    while record and not rospy.is_shutdown() and time.monotonic() < deadline:
+        if (read_metrics(Path(record)) or {}).get("mistakes") is not None:
             break
         time.sleep(0.2)
     missing = [m for m in MOMENTS if m not in shots.taken]

@@ -1,5 +1,5 @@
 """Conversions between the simulation's numpy values and ROS messages (images without cv_bridge,
-camera info, joint states, poses)."""
+camera info, joint states, poses, the ground truth)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,9 @@ import numpy as np
 import rospy
 from geometry_msgs.msg import Pose
 from sensor_msgs.msg import CameraInfo, Image, JointState
+
+from dual_arm_htn.msg import PieceState
+from dual_arm_htn.srv import WorldStateResponse
 
 
 def rgb_image(rgb: np.ndarray, stamp: rospy.Time, frame_id: str) -> Image:
@@ -114,3 +117,30 @@ def pose_msg(position: Sequence[float], quaternion: Sequence[float]) -> Pose:
         float(v) for v in quaternion
     )
     return p
+
+
+def world_state_response(st: dict) -> WorldStateResponse:
+    """The ``sim/world_state`` answer of :meth:`World.world_state
+    <dual_arm_htn.sim.world.World.world_state>`'s ground truth."""
+    pieces = [
+        PieceState(
+            id=p["id"],
+            shape=p["shape"],
+            colour=p["colour"],
+            pose=pose_msg(p["position"], p["quaternion"]),
+            inserted=p["inserted"],
+            held=p["held"],
+        )
+        for p in st["pieces"]
+    ]
+    return WorldStateResponse(
+        success=True,
+        error="",
+        pieces=pieces,
+        held=st["held"],
+        inserted=st["inserted"],
+        mistakes=st["mistakes"],
+        sim_time=st["sim_time"],
+        scenario=st["scenario"],
+        removed=st["removed"],
+    )

@@ -22,6 +22,10 @@ robot_state_publisher does, from ``robot_description`` and ``joint_states``.
 
 ``/clock`` is 1 s plus the simulated seconds since start-up, so it never runs backwards across resets
 (``sim/world_state`` reports the seconds since the last reset).
+
+With a run to referee (``~referee/out``), the node also holds the run's referee
+(:mod:`dual_arm_htn.ros.sim_referee`): the scene's pictures, the safety invariants checked on the
+joint states it publishes, and the simulator's side of the run's record.
 """
 
 from __future__ import annotations
@@ -39,12 +43,12 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_srvs.srv import Trigger
 
 from dual_arm_htn.config import ARMS
-from dual_arm_htn.msg import PieceState
 from dual_arm_htn.ros import sim_conversions as conv
 from dual_arm_htn.ros.calls import CallError, Service
 from dual_arm_htn.ros.sim_controllers import controllers
 from dual_arm_htn.ros.sim_driver_params import DriverParams
 from dual_arm_htn.ros.sim_publishing import DirectPublisher, stop_hearing_own_clock
+from dual_arm_htn.ros.sim_referee import RefereeParams, RefereeRos
 from dual_arm_htn.sim import scenarios as scen
 from dual_arm_htn.sim.gripper import GripperResult
 from dual_arm_htn.sim.params import SimError
@@ -82,7 +86,7 @@ class _Job:
 class WamDriver:
     """The driver: owns the :class:`World`, simulated time and the ROS interface."""
 
-    def __init__(self, params: DriverParams):
+    def __init__(self, params: DriverParams, referee: Optional[RefereeParams] = None):
         self.params = params
         sim_overrides = {k: v for k, v in params.sim.items() if k != "driver"}
         self.world = World(params.scenario, params.seed, urdf=params.urdf, **sim_overrides)
@@ -119,6 +123,11 @@ class WamDriver:
         self._servers = [c.server for c in self.controllers.values()]
         self._steps = 0
         self._poll = int(self.world.params["control"]["cancel_check_every"])
+        self.referee: Optional[RefereeRos] = None
+        if referee is not None and referee.out is not None:
+            self.referee = RefereeRos(
+                referee, self.world, params.scenario, params.seed, self.inbox.put
+            )
 
     # --- time and state ---------------------------------------------------------------------------
     def now(self) -> rospy.Time:
@@ -143,6 +152,8 @@ class WamDriver:
         self._state_sent = stamp
         names, q, qd, effort = self.world.joint_state()
         self.js_pub.publish(conv.joint_state(names, q, qd, stamp, effort))
+        if self.referee is not None:
+            self.referee.sample(stamp.to_sec(), names, q, qd)
 
     def _publish_images(self) -> None:
         rgb, depth, k, _ = self.world.render_camera()
@@ -216,6 +227,8 @@ class WamDriver:
     def spin(self) -> None:
         """Run the world while something goes on, the queued work as it comes; between, wait."""
         self._at_rest()  # the first clock, joint states and frame (latched)
+        if self.referee is not None:
+            self.referee.start()
         period = 1.0 / self.params.idle_rate
         while not rospy.is_shutdown():
             if self.world.busy():
@@ -278,6 +291,8 @@ class WamDriver:
                 if isinstance(end, GripperResult):
                     self.controllers["gripper"].ended(end)
                 else:
+                    if self.referee is not None:
+                        self.referee.motion_ended(end)
                     self.controllers[end.arm].ended(end)
         if not world.busy():
             self._pace = None
@@ -382,29 +397,13 @@ class WamDriver:
         job = self._run(self.world.world_state, render=False)
         if job.error is not None:
             return WorldStateResponse(success=False, error=job.error)
-        st = job.result
-        pieces = [
-            PieceState(
-                id=p["id"],
-                shape=p["shape"],
-                colour=p["colour"],
-                pose=conv.pose_msg(p["position"], p["quaternion"]),
-                inserted=p["inserted"],
-                held=p["held"],
-            )
-            for p in st["pieces"]
-        ]
-        return WorldStateResponse(
-            success=True,
-            error="",
-            pieces=pieces,
-            held=st["held"],
-            inserted=st["inserted"],
-            mistakes=st["mistakes"],
-            sim_time=st["sim_time"],
-            scenario=st["scenario"],
-            removed=st["removed"],
-        )
+        return conv.world_state_response(job.result)
+
+    def close(self) -> None:
+        """The node ends: the referee's record if it is not written yet, then the world."""
+        if self.referee is not None:
+            self.referee.close()
+        self.world.close()
 
 
 def main() -> None:
@@ -412,7 +411,7 @@ def main() -> None:
     rospy.init_node("wam_driver")
     try:
         params = DriverParams()
-        driver = WamDriver(params)
+        driver = WamDriver(params, RefereeParams())
     except (SimError, ScenarioError) as e:
         rospy.logfatal("wam_driver: %s", e)
         raise SystemExit(1) from None
@@ -422,4 +421,7 @@ def main() -> None:
         params.seed,
         len(driver.world.pieces),
     )
-    driver.spin()
+    try:
+        driver.spin()
+    finally:
+        driver.close()

@@ -1,9 +1,13 @@
 """The referee of a simulated run (no ROS): what it adds to the run's record and the pictures it
 draws. Only the simulator knows how many releases were mistakes; the referee, on the simulator's
 side, writes that count into the executive's ``metrics.json`` once the run is over (a robot could
-not), and draws the scene before and after from the ground truth.
+not), and draws the scene before and after.
 
-The ROS node is :mod:`dual_arm_htn.ros.sim_referee_node`.
+:class:`RunReferee` works in the simulator's own process, on its own :class:`World` (the one whose
+physics the run is): the pictures are drawn from it, the safety invariants
+(:mod:`dual_arm_htn.sim.safety`) are checked on every joint state the simulator publishes, with its
+own collision test of the state it is in, and the mistake count is the world's. Its ROS side is
+:mod:`dual_arm_htn.ros.sim_referee`, a part of the ``wam_driver`` node.
 """
 
 from __future__ import annotations
@@ -12,9 +16,10 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Dict, Iterable, Optional, Sequence, Tuple
+from typing import Dict, Optional
 
-from dual_arm_htn.sim import snapshot
+from dual_arm_htn.sim import safety, snapshot
+from dual_arm_htn.sim import trajectory as tr
 from dual_arm_htn.sim.world import World
 
 #: The executive's last progress phases: the run is over.
@@ -92,13 +97,55 @@ def write_json_atomic(path: Path, record: dict) -> None:
         raise
 
 
-def draw_scene(
-    world: World,
-    joints: Dict[str, Sequence[float]],
-    pieces: Iterable[Tuple[str, Sequence[float], Sequence[float], bool]],
-    path: Path,
-) -> Path:
-    """The oblique picture of a state (arm joints, pieces ``(id, position, quaternion,
-    inserted)``), drawn in ``world`` (a local copy of the scenario), written as a PNG."""
-    snapshot.mirror(world, joints, pieces)
-    return snapshot.save_png(path, snapshot.render_scene(world))
+class RunReferee:
+    """The referee of one run, in the process that owns ``world`` (every method is called from
+    the thread that steps it: PyBullet is not thread-safe).
+
+    :param world: the simulated world of the run (not a copy).
+    :param out: the run's folder (``metrics.json``, the pictures).
+    :param run: ``scenario``, ``strategy``, ``seed`` of the run (for a record the executive did not
+        write, and the safety verdict's strategy).
+    :param margins: the safety check's measurement margins.
+    """
+
+    def __init__(self, world: World, out: Path, run: Dict[str, object], margins=None):
+        self.world = world
+        self.out = Path(out)
+        self.run = dict(run)
+        self.monitor = safety.SafetyMonitor(
+            safety.load_limits(), margins or safety.Margins(), safety.live_contact_check(world)
+        )
+        #: The record, once written: the referee's work is done.
+        self.record: Optional[dict] = None
+        # A picture of an earlier run in the same folder is not this run's end.
+        (self.out / "scene_after.png").unlink(missing_ok=True)
+
+    def draw(self, name: str) -> Path:
+        """The oblique picture of the world now, ``<out>/<name>``."""
+        return snapshot.save_png(self.out / name, snapshot.render_scene(self.world))
+
+    def sample(self, stamp: float, names, positions, velocities) -> None:
+        """A joint state the simulator published (the world is in that state now)."""
+        if self.record is None:
+            self.monitor.sample(stamp, names, positions, velocities)
+
+    def motion_ended(self, outcome: tr.Outcome) -> None:
+        """An arm's motion ended: a collision that stopped it counts."""
+        if outcome.status == tr.PATH_TOLERANCE and "collision" in outcome.error:
+            self.monitor.reported_collision(outcome.error)
+
+    def finish(self, metrics: Optional[dict], died: bool) -> dict:
+        """``scene_after.png`` and the run's record: the executive's ``metrics`` with the world's
+        mistake count and the safety verdict, written atomically to ``<out>/metrics.json``.
+
+        :param metrics: what the executive wrote (None: nothing).
+        :param died: the executive ended without its last progress message.
+        """
+        self.draw("scene_after.png")
+        st = self.world.world_state()
+        run = {**self.run, "inserted": st["inserted"], "pieces": len(st["pieces"])}
+        record = final_record(metrics, st["mistakes"], run, died)
+        record["safety"] = self.monitor.verdict(str(self.run.get("strategy", "")), st["mistakes"])
+        write_json_atomic(self.out / "metrics.json", record)
+        self.record = record
+        return record

@@ -4,9 +4,8 @@ A :class:`SafetyMonitor` is fed the joint states the driver published (stamp, na
 velocities) and checks every sample against the WAM's joint limits: positions within the URDF's
 limits (:data:`dual_arm_htn.wam.WAM_LIMITS`, which the URDF is generated from), velocities and the
 accelerations between samples within ``config/joint_limits.yaml``'s limits; and every published
-configuration against a contact check (in simulation: the driver's own definition of a collision,
-an arm against the other arm or the fixed set-up, in a local copy of the world:
-:func:`world_contact_check`). Collisions the controllers reported (a goal aborted because the
+configuration against a contact check (in simulation: the simulator's own collision test, an arm
+against the other arm or the fixed set-up, of the world it publishes: :func:`live_contact_check`). Collisions the controllers reported (a goal aborted because the
 physics saw a contact between two published samples) are counted too. The verdict
 (:meth:`SafetyMonitor.verdict`) also says whether the run made a mistake it must not make: a
 strategy that reasons about perception (C-F) never releases a piece at another shape's cavity.
@@ -117,12 +116,16 @@ class SafetyMonitor:
     _anchor: Dict[str, Tuple[float, float]] = field(default_factory=dict)
     _last_stamp: Optional[float] = None
 
-    def _note(self, key: Tuple[str, str], violated: bool, text: str) -> None:
-        ep = self._episodes.setdefault(key, _Episode())
+    def _note(self, key: Tuple[str, str], violated: bool, text: str, *args) -> None:
+        """``text.format(*args)`` describes a new episode; it is only formatted for one (most
+        samples violate nothing: formatting every check's text would cost more than the check)."""
+        ep = self._episodes.get(key)
+        if ep is None:
+            ep = self._episodes[key] = _Episode()
         if violated and not ep.active:
             ep.count += 1
             if len(self.details) < MAX_DETAILS:
-                self.details.append(text)
+                self.details.append(text.format(*args))
         ep.active = violated
 
     def sample(
@@ -156,8 +159,12 @@ class SafetyMonitor:
             self._note(
                 (name, "position"),
                 bad,
-                f"t={stamp:.3f} s: {name} at {q:.4f} rad, outside "
-                f"[{lim.lower[name]}, {lim.upper[name]}]",
+                "t={:.3f} s: {} at {:.4f} rad, outside [{}, {}]",
+                stamp,
+                name,
+                q,
+                lim.lower[name],
+                lim.upper[name],
             )
             if v is None:
                 continue
@@ -166,7 +173,11 @@ class SafetyMonitor:
             self._note(
                 (name, "velocity"),
                 not np.isfinite(v) or abs(v) > vmax,
-                f"t={stamp:.3f} s: {name} at {v:.3f} rad/s, limit {lim.velocity[name]}",
+                "t={:.3f} s: {} at {:.3f} rad/s, limit {}",
+                stamp,
+                name,
+                v,
+                lim.velocity[name],
             )
             self._check_acceleration(name, stamp, v)
         if self.contact is not None:
@@ -176,7 +187,7 @@ class SafetyMonitor:
                 if all(n in self._joints for n in joint_names(arm))
             }
             hit = self.contact(joints) if len(joints) == len(ARMS) else None
-            self._note(("robot", "contact"), hit is not None, f"t={stamp:.3f} s: {hit}")
+            self._note(("robot", "contact"), hit is not None, "t={:.3f} s: {}", stamp, hit)
 
     def _check_acceleration(self, name: str, stamp: float, v: float) -> None:
         anchor = self._anchor.get(name)
@@ -192,8 +203,12 @@ class SafetyMonitor:
         self._note(
             (name, "acceleration"),
             abs(a) > amax,
-            f"t={stamp:.3f} s: {name} accelerated at {a:.3f} rad/s^2 over {dt:.3f} s, "
-            f"limit {self.limits.acceleration[name]}",
+            "t={:.3f} s: {} accelerated at {:.3f} rad/s^2 over {:.3f} s, limit {}",
+            stamp,
+            name,
+            a,
+            dt,
+            self.limits.acceleration[name],
         )
         self._anchor[name] = (stamp, v)
 
@@ -232,15 +247,14 @@ class SafetyMonitor:
         }
 
 
-def world_contact_check(world) -> ContactCheck:
-    """The contact check of a local :class:`~dual_arm_htn.sim.world.World`: the arms put at the
-    published joints (no time passes), then the driver's own collision test (an arm against the
-    other, the fixed set-up or its own shoulder; contacts with pieces are grasps, not collisions).
-    Not thread-safe: call it where the world is used."""
+def live_contact_check(world) -> ContactCheck:
+    """The contact check of the :class:`~dual_arm_htn.sim.world.World` whose joint states are
+    checked, in the state it publishes (the joints given are where it is):
+    :meth:`~dual_arm_htn.sim.world.World.contact`, the collision test its physics stops an arm with
+    (an arm against the other, the fixed set-up or its own shoulder; contacts with pieces are
+    grasps, not collisions). Not thread-safe: call it where the world is stepped."""
 
-    def check(joints: Mapping[str, Sequence[float]]) -> Optional[str]:
-        for arm, q in joints.items():
-            world.robot.teleport(arm, np.asarray(q, float))
-        return world.in_collision()
+    def check(_joints: Mapping[str, Sequence[float]]) -> Optional[str]:
+        return world.contact()
 
     return check

@@ -192,6 +192,14 @@ class World(BlockingCalls):
         """The collision of the current configuration, without stepping (None = free)."""
         return self.robot.in_collision()
 
+    def contact(self) -> Optional[str]:
+        """The robot's collision as the physics saw it at its last step (its contacts) and the
+        explicit pairs now, as text (None = free): the test :meth:`tick` stops an arm with. Unlike
+        :meth:`in_collision`, no new collision detection between two steps (it would change the
+        contacts the next step starts from)."""
+        hit = self.robot.collision(0)
+        return hit.text if hit else None
+
     def piece_pose(self, piece_id: str) -> Tuple[np.ndarray, np.ndarray]:
         """(position, quaternion) of a piece's frame: centre of its base face, z along the extrusion."""
         return self.piece_set.pose(piece_id)
