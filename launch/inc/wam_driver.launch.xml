@@ -18,7 +18,8 @@
        doc="the driver's death ends the launch at once; false when an executive ends the run with its record (the driver is the robot: it is never respawned)"/>
   <arg name="output" default="log" doc="screen or log (screen for a run: the final metrics line is printed)"/>
   <arg name="out" default="" doc="folder of the run's metrics.json and scene pictures: the driver referees that run; empty: no run"/>
-  <arg name="strategy" default="" doc="the run's strategy (A..F), for its record and the safety verdict (C-F may make no mistake)"/>
+  <!-- strategy: the run's, for its record and the safety verdict (C-F may make no mistake). -->
+  <arg name="strategy" default="" doc="A..F, the strategies of the paper's section VI: A always believe perception; B never believe perception; C examine when necessary; D lowest cost plan; E lowest cost plan with a longer horizon; F simple position-based heuristic"/>
   <arg name="executive" default="executive" doc="the run's executive node, watched for its death"/>
   <arg name="launch_prefix" default=""
        doc="a command the node is started under (a debugger, or a delay in the start-up tests); empty: none"/>
