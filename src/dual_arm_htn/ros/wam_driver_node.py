@@ -401,9 +401,11 @@ class WamDriver:
 
     def close(self) -> None:
         """The node ends: the referee's record if it is not written yet, then the world."""
-        if self.referee is not None:
-            self.referee.close()
-        self.world.close()
+        try:
+            if self.referee is not None:
+                self.referee.close()
+        finally:
+            self.world.close()
 
 
 def main() -> None:
