@@ -271,3 +271,30 @@ def test_bench_runs_the_best_orders_even_when_an_order_computation_failed(tmp_pa
     assert len(fixed) == 3 * 2 and ran[-len(fixed) :] == fixed
     best = json.loads((tmp_path / "orders.json").read_text())["best"]
     assert [b["order"] for b in best] == ["0-1-2-3-4", "1-0-2-3-4", "2-0-1-3-4"]
+
+
+def test_a_run_whose_driver_died_keeps_the_executives_record(tmp_path, monkeypatch):
+    # The driver finishes a simulated run's record (mistakes, safety); when it died, the launch
+    # ends with the executive's record alone (mistakes null, naming the driver): the run is a
+    # failure with that record and its reason, not "no record".
+    from dual_arm_htn.benchmark import runs
+
+    out = tmp_path / "run"
+    record = dict(scenario="s1_five_pieces", strategy="F", seed=0, plan_s=0.3, exec_s=20.0)
+    record.update(mistakes=None, inserted=2, pieces=5, completed=False, error="wam_driver died")
+
+    def enter(self):
+        (out / "metrics.json").write_text(json.dumps(record))
+        return self
+
+    monkeypatch.setattr(runs.Launch, "__enter__", enter)
+    monkeypatch.setattr(runs.Launch, "lines", lambda self: iter([json.dumps(record)]))
+    monkeypatch.setattr(runs.Launch, "__exit__", lambda self, *exc: None)
+    got = runs.run_system("s1_five_pieces", "F", 0, out, timeout=30.0)
+    assert got["completed"] is False and got["inserted"] == 2 and got["mistakes"] is None
+    assert got["error"].startswith("wam_driver died; ") and runs.NO_SIMULATOR in got["error"]
+    # Even an executive that believed it had finished is a failure without the simulator's count.
+    record.update(completed=True, error="", inserted=5)
+    got = runs.run_system("s1_five_pieces", "F", 0, out, timeout=30.0)
+    assert got["completed"] is False and got["error"] == runs.NO_SIMULATOR
+    assert not runs.solved(got)

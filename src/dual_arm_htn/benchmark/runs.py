@@ -319,12 +319,29 @@ def run_system(
         if not (busy and read_final(metrics_file, sim) is None):
             break
     record = read_final(metrics_file, sim)
+    if record is None and sim:
+        record = _without_simulator(read_final(metrics_file, sim=False))
     if record is None:
         why = "timed out" if time.monotonic() - t0 > timeout else "ended"
         raise RunFailed(
             f"{scenario}/{strategy}/seed {seed}: {why} without a final record after "
             f"{time.monotonic() - t0:.0f} s; see {out / 'roslaunch.log'}"
         )
+    return record
+
+
+#: The error a record gets when the simulator's side of it never came.
+NO_SIMULATOR = "the simulator's side of the record is missing (the driver ended before the run)"
+
+
+def _without_simulator(record: Optional[dict]) -> Optional[dict]:
+    """The executive's record of a simulated run that ended without the simulator's side (its
+    driver died: the executive's record names it), as a failed run: nobody counted its mistakes."""
+    if record is None:
+        return None
+    record = dict(record)
+    record["completed"] = False
+    record["error"] = "; ".join(e for e in (record.get("error") or "", NO_SIMULATOR) if e)
     return record
 
 
