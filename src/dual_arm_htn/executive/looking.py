@@ -50,6 +50,9 @@ class Looking:
             moved = self._clear_view(m, obs, book, strategy, spots)
             if moved:
                 obs = self.perception.observe()
+                # The latest view of what the clearing uncovered (a pushed piece where the push
+                # left it): the next view the arms hide is completed from it.
+                self._seen.saw(obs)
             if moved or self._at_home():
                 self._settle(obs, m, book, in_view=self._at_home())
         self._note_vanished(obs, m, book)

@@ -70,6 +70,11 @@ def _with_isolation(blob, isolation: float):
     return out
 
 
+#: How near a remembered blob must lie to the spot where its piece was last seen (m): the two come
+#: from the same view unless the piece was seen since where this memory did not look.
+SPOT_AGREEMENT = 0.01
+
+
 class SeenBlobs:
     """The last view of every blob: its Blob and its S row (shape -> similarity)."""
 
@@ -94,11 +99,19 @@ class SeenBlobs:
         (:meth:`fill`) when that is sound: every one of them was seen before, so was every blob of
         ``obs``, and each of their ``spots`` (where they lay, world xyz) is predicted hidden by an
         arm in ``joints`` (``hidden_by(joints, spots)`` -> arm -> indices, as
-        :meth:`~dual_arm_htn.executive.robot.Perception.hidden_by`). Otherwise ``obs`` itself.
+        :meth:`~dual_arm_htn.executive.robot.Perception.hidden_by`), and each remembered blob
+        lies within ``SPOT_AGREEMENT`` of its spot. Otherwise ``obs`` itself.
         """
         known = all(r in self.blobs for r in list(obs.rows) + list(missing))
         self.saw(obs)
         if not (missing and known and hidden_by is not None):
+            return obs
+        # A remembered blob away from where it was last seen is the view of an older pose (the
+        # piece was seen elsewhere since, e.g. where a push left it): grasping there grasps air.
+        if any(
+            math.dist(_xy(self.blobs[b]), tuple(s[:2])) > SPOT_AGREEMENT
+            for b, s in zip(missing, spots)
+        ):
             return obs
         who = hidden_by(joints, spots)
         if who is None or len(set(who.get("picker", [])) | set(who.get("catcher", []))) < len(
