@@ -19,7 +19,13 @@ costs:
   symbolic_move_s: 0.0          # per joint-space move (s)
   symbolic_cartesian_s: 0.0     # per Cartesian approach / retreat (s)
 planner:
-  approach: 0.10        # pre-grasp / post-grasp / pre-ungrasp offset above (m)
+  # Each approach is a short straight move from rest to rest, whose time grows with the square root
+  # of its length. At table_approach the TCP is 4.5 cm above the top of a 3 cm piece; the joint
+  # moves to and from these poses are collision-checked against the pieces and the sphere. (4 cm
+  # over the table with 8 cm over the cavity was faster still, but one s2 F run of five then never
+  # fitted a pentagon after a grasp whose close look could not tell it.)
+  approach: 0.10        # pre-ungrasp (insertion) and put-down offset above (m)
+  table_approach: 0.06  # pre-grasp / post-grasp, push descent and lift above a piece on the table (m)
   isolation_min: 0.05   # a blob closer than this to another (outline distance, m) is pushed first
   push_margin: 0.02     # a push moves the piece this much beyond isolation_min (m)
   grasp_yaw: 0.0        # preferred tool yaw of top-down grasps, among a shape's symmetric ones (rad)

@@ -1,5 +1,7 @@
 """The domain of Fig. 3 with the in-process geometry: dual-arm alternatives, push, examine, insert."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from _htn_fixtures import HOME, ScriptedGeometry, at_home, blob, observation, three_pieces
@@ -86,9 +88,11 @@ def test_push_only_when_not_isolated(planner):
     assert p.success, p.error
     assert ops(p)[:3] == ["move_j_one", "push", "move_j_one"]
     assert "m4 rejected: isolation 0.010 m" in p.tree
-    # The push moved the piece before the grasp: the pre-grasp is over the new position.
+    # The push moved the piece before the grasp: the pre-grasp is over the new position (from the
+    # push's end, table_approach above the table, the in-process geometry's straight lines may go
+    # by home).
     push = p.steps[1]
-    pre = p.steps[2]
+    pre = next(s for s in p.steps[2:] if s.op == "move_j_one" and s.args[1] != "home")
     assert pre.text() == "move_j_one(picker, pre-grasp 2)"
     assert push.spec["items"][0][1][-1].position != crowded.objects["2"].position
     assert "push" not in ops(planner.plan_piece(crowded, "1", "F"))
@@ -162,10 +166,16 @@ def _one_clear_circle(x, y):
     )
 
 
-def test_m23_catcher_presents_while_the_picker_picks(planner):
+def test_m23_catcher_presents_while_the_picker_picks():
     """A piece certain without a look: the catcher goes to the cavity during the picker's approach,
-    so after the grasp only the picker moves; cheaper than handling the piece by Fig. 3's m1."""
-    p = planner.plan_piece(_one_clear_circle(0.3, 0.3), "1", "F")
+    so after the grasp only the picker moves; cheaper than handling the piece by Fig. 3's m1.
+
+    With 10 cm approaches over the table and the cavity: the in-process geometry has straight lines
+    only, and the straight line from a lower grasp to a lower insertion pose brushes the sphere
+    (the motion planner goes round).
+    """
+    cfg = dataclasses.replace(HtnConfig.load(), approach=0.10, table_approach=0.10)
+    p = Planner(cfg, LocalGeometry()).plan_piece(_one_clear_circle(0.3, 0.3), "1", "F")
     assert p.success, p.error
     assert "<m23>" in p.tree and "<m1>" not in p.tree
     assert [s.text() for s in p.steps] == [
@@ -178,7 +188,7 @@ def test_m23_catcher_presents_while_the_picker_picks(planner):
     assert p.total_cost == pytest.approx(sum(s.cost for s in p.steps))
     # The same piece by m1 alone (m23 taken out of the domain): the catcher moves only after the
     # grasp, and the piece takes longer.
-    without = Planner(HtnConfig.load(), LocalGeometry())
+    without = Planner(cfg, LocalGeometry())
     methods = without.domain("F").domain.methods
     methods["piece_handled"] = [(n, m) for n, m in methods["piece_handled"] if n != "m23"]
     q = without.plan_piece(_one_clear_circle(0.3, 0.3), "1", "F")

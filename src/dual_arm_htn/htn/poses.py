@@ -3,9 +3,9 @@
 Pose ids (tuples):
 
 - ``("home",)``: the arm's home joints (config/world.yaml);
-- ``("pre-grasp", blob)`` / ``("post-grasp", blob)``: picker tool z down, TCP ``approach`` above the
-  piece's mid-height over its centre, tool x along the piece x (rotated by a multiple of the shape's
-  symmetry, nearest to ``grasp_yaw``);
+- ``("pre-grasp", blob)`` / ``("post-grasp", blob)``: picker tool z down, TCP ``table_approach``
+  above the piece's mid-height over its centre, tool x along the piece x (rotated by a multiple of
+  the shape's symmetry, nearest to ``grasp_yaw``);
 - ``("push-stage", blob, k)``, k = 0..3: the push (above behind the piece, down, along the push
   direction, up);
 - ``("close-look",)``: picker tool z UP at world.yaml close_look;
@@ -79,7 +79,10 @@ class Poses:
     """Pose ids -> targets for one puzzle and set-up.
 
     :param puzzle: config/puzzle.yaml; :param world: config/world.yaml (dict).
-    :param approach: pre-/post- offset above (m).
+    :param approach: offset above the insertion and the put-down (pre-ungrasp, above-location, m).
+    :param table_approach: offset above a piece on the table: the grasp's approach and retreat and
+        the push's descent and lift (m). Lower than ``approach``: each of these short straight moves
+        starts and ends at rest, and its time grows with the square root of its length.
     :param grasp_yaw: preferred tool yaw of top-down grasps (rad, world z).
     :param isolation_min: isolation a grasp needs (m); pushes aim beyond it by ``push_margin``.
     :param geometry: used only to choose, once per shape, a reachable rotation of the presented
@@ -96,9 +99,11 @@ class Poses:
         push_margin: float = 0.02,
         show_cavity_yaws: Sequence[float] = (0.0, math.pi / 2, math.pi, -math.pi / 2),
         geometry: Optional[Geometry] = None,
+        table_approach: Optional[float] = None,
     ):
         self.puzzle, self.world = puzzle, world
         self.approach, self.grasp_yaw = approach, grasp_yaw
+        self.table_approach = approach if table_approach is None else table_approach
         self.isolation_min, self.push_margin = isolation_min, push_margin
         self.show_cavity_yaws = tuple(show_cavity_yaws)
         self.geometry = geometry
@@ -128,9 +133,9 @@ class Poses:
         return tool_down((x, y, self._base_z(obj) + self.h / 2), self.grasp_yaw_of(obj, shape))
 
     def pre_grasp(self, obj: Obj, shape: str) -> Pose:
-        """``approach`` above :meth:`grasp`."""
+        """``table_approach`` above :meth:`grasp`."""
         x, y, _ = obj.position
-        z = self._base_z(obj) + self.h / 2 + self.approach
+        z = self._base_z(obj) + self.h / 2 + self.table_approach
         return tool_down((x, y, z), self.grasp_yaw_of(obj, shape))
 
     def push_plan(self, state: State, blob: str) -> Tuple[List[Pose], np.ndarray, float]:
@@ -190,10 +195,10 @@ class Poses:
         behind = p - direction * (obj.radius + FINGER_REACH + 0.015)
         ahead = behind + direction * (0.015 + dist)
         stages = [
-            tool_down((*behind, z + self.approach), yaw),
+            tool_down((*behind, z + self.table_approach), yaw),
             tool_down((*behind, z), yaw),
             tool_down((*ahead, z), yaw),
-            tool_down((*ahead, z + self.approach), yaw),
+            tool_down((*ahead, z + self.table_approach), yaw),
         ]
         return stages, direction, dist
 

@@ -44,6 +44,7 @@ class HtnConfig:
     symbolic_move_s: float = 0.0
     symbolic_cartesian_s: float = 0.0
     approach: float = 0.10
+    table_approach: float = 0.06
     isolation_min: float = 0.05
     push_margin: float = 0.02
     grasp_yaw: float = 0.0
@@ -74,6 +75,7 @@ class HtnConfig:
             "symbolic_move_s",
             "symbolic_cartesian_s",
             "approach",
+            "table_approach",
             "isolation_min",
             "push_margin",
         ):
@@ -126,6 +128,7 @@ class Planner:
             self.cfg.grasp_yaw,
             self.cfg.isolation_min,
             self.cfg.push_margin,
+            table_approach=self.cfg.table_approach,
             geometry=self.geometry,
         )
         self._domains: Dict[str, HtnDomain] = {}
