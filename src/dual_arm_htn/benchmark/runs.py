@@ -5,8 +5,8 @@ Every run is independent of every other: its own ROS master on a port of its own
 ``ROS_HOME`` (logs) inside its folder, its own output folder. So runs may go side by side on one
 machine or on the workers of a cluster (:mod:`.sweep`).
 
-A run's record is the system's metrics line (``metrics.json``). In simulation the referee finishes
-it with the simulator's mistake count; :func:`run` waits for that final record and, for a run that
+A run's record is the system's metrics line (``metrics.json``). In simulation the driver, as the run's
+referee, finishes it with the simulator's mistake count; :func:`run` waits for that final record and, for a run that
 produced none (it crashed, hung or timed out), makes one that says so (:func:`failed_record`), so
 that a sweep never drops a run.
 """

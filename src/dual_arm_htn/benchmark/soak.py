@@ -40,7 +40,7 @@ def soak_specs(runs: Sequence[tuple] = RUNS, first_seed: int = 1000) -> List[Run
 
 
 def crashed(record: dict) -> bool:
-    """A run whose record says a node died, or that has no final record (the referee's
+    """A run whose record says a node died, or that has no final record (the driver's
     ``mistakes`` never came: the run crashed, hung or timed out)."""
     if record.get("mistakes") is None:
         return True

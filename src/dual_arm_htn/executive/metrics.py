@@ -4,7 +4,7 @@ The metrics object has the keys of the system's metrics line, in its order: ``pl
 seconds spent computing plans and motions, ``exec_s`` the simulated seconds that passed from the
 run's start to its end (thinking costs no simulated time), ``total_s = plan_s + exec_s`` as in the
 paper's Table I. ``mistakes`` (releases at another shape's cavity) is null: no robot knows that, the
-simulator's referee fills it in once the run is over. ``completed`` is true only when every piece
+simulator (the driver, as the run's referee) fills it in once the run is over. ``completed`` is true only when every piece
 went in; ``error`` says why a run stopped ("" when it completed).
 """
 

@@ -220,7 +220,7 @@ class RunRecord:
         print(f"[progress] {phase}  {m.error or 'every piece inserted'}", flush=True)
         print(json.dumps(metrics), flush=True)
         # The last message is latched, but only while this node lives: give the subscribers of
-        # htn/progress (the referee, a test) a moment to receive it before the node exits.
+        # htn/progress (the driver's referee, a test) a moment to receive it before the node exits.
         time.sleep(LAST_WORD_S)
 
 
