@@ -20,19 +20,9 @@ from pathlib import Path
 from typing import Dict, Optional
 
 from dual_arm_htn.benchmark.runs import run_system, wait_stopped
+from dual_arm_htn.ros.launching import environ_has
 
 _TICK = os.sysconf("SC_CLK_TCK")
-
-
-def _environ_has(pid: int, needle: bytes) -> Optional[bool]:
-    """Whether a process's environment holds ``needle``; None while it cannot tell (unreadable, or
-    empty: a process in the middle of its exec has no environment yet)."""
-    try:
-        with open(f"/proc/{pid}/environ", "rb") as f:
-            env = f.read()
-    except OSError:
-        return None
-    return (needle in env.split(b"\0")) if env else None
 
 
 def _cpu_s(pid: int) -> Optional[float]:
@@ -96,7 +86,7 @@ class Watcher:
             if pid in self.rejected:
                 continue
             if pid not in self.procs:
-                ours = _environ_has(pid, self.needle)
+                ours = environ_has(pid, self.needle)
                 if not ours:
                     if ours is False:  # another process for good (None: look again next time)
                         self.rejected.add(pid)

@@ -163,16 +163,27 @@ def marked_processes(mark: str) -> List[int]:
     for entry in os.scandir("/proc"):
         if not entry.name.isdigit() or int(entry.name) == os.getpid():
             continue
+        if not environ_has(int(entry.name), needle):
+            continue
         try:
-            with open(f"/proc/{entry.name}/environ", "rb") as f:
-                if needle not in f.read().split(b"\0"):
-                    continue
             if _zombie(int(entry.name)):
                 continue
-        except OSError:  # gone meanwhile, or another user's
+        except OSError:  # gone meanwhile
             continue
         found.append(int(entry.name))
     return found
+
+
+def environ_has(pid: int, needle: bytes) -> Optional[bool]:
+    """Whether a process's environment holds the entry ``needle`` (``b"NAME=value"``); None while
+    it cannot tell (gone, another user's, or empty: a process in the middle of its exec has no
+    environment yet)."""
+    try:
+        with open(f"/proc/{pid}/environ", "rb") as f:
+            env = f.read()
+    except OSError:
+        return None
+    return (needle in env.split(b"\0")) if env else None
 
 
 def _zombie(pid: int) -> bool:
