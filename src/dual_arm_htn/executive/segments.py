@@ -125,11 +125,13 @@ class SegmentHandlers:
 
     def dwell(self, ctx: PlanContext, step: Step, seg: Segment) -> Optional[Outcome]:
         """Let ``seg.seconds`` pass with the picker held still where it is (a trajectory of one
-        standing point: what a real cell's controller does for a still view)."""
+        standing point: what a real cell's controller does for a still view); a controller that
+        refuses or stops it (the picker is not where its joint states said) means a re-plan from
+        where the arms are, as for any trajectory."""
         ok, err = self.robot.execute(hold(self.robot.joints()["picker"], seg.seconds))
         if ok:
             return None
-        return Outcome("error", f"dwell: {err}", ctx.holding)
+        return Outcome("replan", f"{step.text()}: dwell failed: {err}", ctx.holding)
 
     def examine(self, ctx: PlanContext, step: Step, seg: Segment) -> Optional[Outcome]:
         """The close look: book its row; a shape it does not confirm means a re-plan, a confirmed

@@ -4,6 +4,13 @@
 Every wait runs against a wall-clock deadline (simulated time stands still while the robot is idle).
 The perception client survives a respawned perception node (it gives the new one the run's blob
 tracks).
+
+Each topic and action is a connection of its own, read by a thread of its own: a controller's
+result can be read before the ``/clock`` and ``joint_states`` messages that the driver sent ahead
+of it (a loaded machine showed both 0.6 simulated s behind after a result, and a ``/clock`` that
+said nothing during a run's first seconds). So the robot's time is the latest of ``/clock`` and the
+joint states' stamps, and after a result the client waits for the joint states of the result's
+moment before anything reads them (the next trajectory, a dwell, the step's end time).
 """
 
 from __future__ import annotations
@@ -44,8 +51,8 @@ from dual_arm_htn.wam import joint_names
 
 #: Wall seconds to wait for the depth image of an observation (rendered with its colour image).
 DEPTH_WAIT_S = 2.0
-#: Joint states may lag the clock by up to this (s): the driver publishes them every 0.04 wall s.
-JOINT_STATE_LAG = 0.05
+#: Wall seconds to wait after a result for the joint states stamped at or after it.
+JOINT_STATE_WAIT_S = 2.0
 #: An arm whose joints move less than this (rad) in a two-arm trajectory needs no goal.
 STILL_RAD = 1e-6
 
@@ -141,6 +148,12 @@ class Action:
             raise CallError(f"{self.name}: the action server is gone (its node died?)")
         return self.goal.get_goal_status(), self.goal.get_result()
 
+    def result_stamp(self) -> float:
+        """The stamp (s) of the last goal's result message: the server's time when the goal
+        ended, or was refused (0: no result)."""
+        msg = self.goal.comm_state_machine.latest_result if self.goal is not None else None
+        return msg.header.stamp.to_sec() if msg is not None else 0.0
+
     def status_text(self, state: int) -> str:
         """The goal's terminal state and the server's text, for an error message."""
         text = self.goal.get_goal_status_text() if self.goal is not None else ""
@@ -201,9 +214,12 @@ class RosRobot:
     future (the controllers start them together); an arm that does not move in it gets no goal.
 
     :param params: the node's parameters (:func:`~dual_arm_htn.ros.executive_node.read_params`).
+    :param controllers: arm -> its trajectory client (default: an :class:`ArmController` in each
+        arm's ``params["controllers"]`` namespace); ``gripper``: the gripper's (default: the
+        ``params["gripper"]["action"]`` client). Given, for tests without a master.
     """
 
-    def __init__(self, params: dict):
+    def __init__(self, params: dict, controllers: Optional[Dict] = None, gripper=None):
         self.timeouts = params["timeouts"]
         self.start_delay = params["start_delay"]
         self.gripper_params = params["gripper"]
@@ -211,8 +227,10 @@ class RosRobot:
         self._stamp = 0.0
         self._lock = threading.Lock()
         self._sub = rospy.Subscriber("joint_states", JointState, self._on_joints, queue_size=5)
-        self.controllers = {arm: ArmController(params["controllers"][arm]) for arm in ARMS}
-        self.gripper_action = Action(self.gripper_params["action"], GripperCommandAction)
+        self.controllers = controllers or {
+            arm: ArmController(params["controllers"][arm]) for arm in ARMS
+        }
+        self.gripper_action = gripper or Action(self.gripper_params["action"], GripperCommandAction)
 
     def _on_joints(self, msg: JointState) -> None:
         pos = dict(zip(msg.name, msg.position))
@@ -237,8 +255,11 @@ class RosRobot:
             action.wait(timeout)
 
     def now(self) -> float:
-        """The robot's clock (/clock in simulation), s."""
-        return rospy.get_time()
+        """The robot's clock (/clock in simulation), s: the latest of ``/clock`` and the stamp of
+        the newest joint states (the clock's subscription may lag behind them)."""
+        with self._lock:
+            stamp = self._stamp
+        return max(rospy.get_time(), stamp)
 
     def joints(self) -> Dict[str, Tuple[float, ...]]:
         """The latest joint states of both arms."""
@@ -271,21 +292,40 @@ class RosRobot:
         )
         deadline = time.monotonic() + limit
         errors = []
-        for arm in parts:
-            err = self.controllers[arm].result(deadline)
+        waiting = list(parts)
+        while waiting:
+            # The results in the order they come: a goal refused or stopped while its partner
+            # still moves stops the partner at once, not when the partner's motion is over.
+            if not wait_until(
+                lambda: any(self.controllers[a].ended() for a in waiting),
+                max(0.0, deadline - time.monotonic()),
+            ):
+                done = waiting[0]  # none in time: result() cancels it and says so
+            else:
+                done = next(a for a in waiting if self.controllers[a].ended())
+            waiting.remove(done)
+            err = self.controllers[done].result(deadline)
             if err:
                 errors.append(err)
                 # One arm stopped: stop the other where it is too, then plan again from there.
-                for other in parts:
+                for other in waiting:
                     self.controllers[other].cancel()
-        self._wait_joints_after()
+        self._wait_joints_after(max(self.controllers[a].result_stamp() for a in parts))
         return (not errors), "; ".join(errors)
 
-    def _wait_joints_after(self) -> None:
-        # The controllers publish the final joint states as their goals end; wait until this node
-        # has them, so that the next motion starts from where the arms really are.
-        t = self.now()
-        wait_until(lambda: self._stamp >= t - JOINT_STATE_LAG, 0.5)
+    def _wait_joints_after(self, stamp: float) -> None:
+        """Wait (wall-clock bound) until this node has the joint states stamped at or after
+        ``stamp``, a result's: the driver publishes them before the result, but on another
+        connection, which may be read later; the next motion must start from where the arms
+        are at the end, not from a state of the motion."""
+        if not wait_until(lambda: self._stamp >= stamp - 1e-6, JOINT_STATE_WAIT_S):
+            rospy.logwarn(
+                "executive: no joint states of t=%.3f s within %.1f s of the result (newest: "
+                "%.3f s)",
+                stamp,
+                JOINT_STATE_WAIT_S,
+                self._stamp,
+            )
 
     def gripper(self, command: str) -> GripperOutcome:
         """Open (to ``gripper/open_position``) or close (to 0, pressing with at most
