@@ -59,7 +59,8 @@ driver:
                                     # as it can; 1 = real time, for a robot to be watched (demo-rviz)
   sync_window: 0.05                 # simulated s after a stamped goal starts that time flows at
                                     # the wall rate (a second goal with its stamp may still come;
-                                    # once both arms have their goals: at full speed)
+                                    # once both arms have their goals: at full speed); a second
+                                    # goal that comes later is refused (it would start part-way)
   # Services (std_srvs/Trigger) a sim/reset calls once the new layout is on the table, as the user
   # who puts another puzzle there tells the robot: perception forgets its tracked blobs. One not
   # advertised is skipped (a rostest of the driver alone); each call waits service_call_timeout.

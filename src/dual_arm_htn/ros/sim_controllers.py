@@ -9,10 +9,11 @@ not thread-safe) and answers the goal handles (:meth:`ArmController.on_goal` ...
 Follow joint trajectory, as joint_trajectory_controller does: a goal names the arm's 7 joints in any
 order; ``trajectory.header.stamp`` 0 starts it on arrival, a stamp in the future at that simulated
 time (the arm holds still until then; goals with the same stamp start in the same physics step), a
-stamp in the past from its beginning at once, or with the goal of the same stamp that started
-already (:class:`~dual_arm_htn.sim.trajectory.StampedStarts`: no jump; a real controller, whose
-time is the wall's, would start it where it should be by now), one older than the trajectory's
-duration is refused (``OLD_HEADER_TIMESTAMP``). A trajectory starts from the positions the arm's
+stamp in the past from its beginning at once, or with the other arm's goal of the same stamp that
+started at most ``driver/sync_window`` before
+(:class:`~dual_arm_htn.sim.trajectory.StampedStarts`: no jump; a real controller, whose time is
+the wall's, would start it where it should be by now); a later partner, or a stamp older than the
+trajectory's duration, is refused (``OLD_HEADER_TIMESTAMP``, the error string says which). A trajectory starts from the positions the arm's
 motors hold, its desired state, not from the measured joints (a loaded joint rests a little short of
 its target; :meth:`~dual_arm_htn.sim.trajectory.Motion.begin`). A new goal preempts the arm's
 current one. Tolerances follow control_msgs (0: the driver's default of config/sim.yaml, -1:
@@ -138,7 +139,7 @@ class ArmController:
             duration = points[-1][0] if points else 0.0
             stamp = traj.header.stamp.to_sec()
             start = self.starts.start(
-                stamp - offset if stamp else 0.0, self.world.sim_time, duration
+                stamp - offset if stamp else 0.0, self.world.sim_time, duration, self.arm
             )
             tolerances = tr.Tolerances.defaults(self.world.params["control"]).overridden(
                 self.world.arm_joints[self.arm],

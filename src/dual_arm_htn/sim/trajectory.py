@@ -413,20 +413,26 @@ class StampError(SimError):
 
 class StampedStarts:
     """When goals start (simulated s), so that the goals sent with one stamp, a two-arm motion's,
-    start in one physics step without a jump, even when they arrive after their stamp.
+    start in one physics step without a jump, even when they arrive after it.
 
     A goal without a stamp starts at once; one stamped in the future at its stamp. One stamped in
     the past (its sender was slow, or read an older clock) starts from its beginning at once
-    rather than where it should be by now (which would make the arm jump), unless a goal with the
-    same stamp has already started: then at that start, to stay in step with it. A goal stamped
-    longer ago than its own duration is refused.
+    rather than where it should be by now (which would make the arm jump), unless a goal of the
+    other arm with the same stamp has already started: then at that start, to stay in step with
+    it, when that start is at most ``sync_window`` ago (the partner skips the ticks since, a
+    reference a few milliseconds on). A partner that comes later than that is refused: joining
+    would start it part-way along its trajectory (the arm would jump), and starting it from its
+    beginning would leave it out of step with its partner (the two-arm motion was checked for
+    collisions in step). A second goal of the same arm with a stamp it used is a new motion, not
+    a partner. A goal stamped longer ago than its own duration is refused.
 
     After a stamped start, :attr:`sync_until` says until when simulated time must flow at the wall
     rate (``sync_window`` simulated s later): a second goal sent back to back with the first then
     arrives within a few simulated milliseconds of their start, not the tenths of a second the
     physics would run ahead meanwhile.
 
-    :param sync_window: simulated s after a stamped start that time flows at the wall rate.
+    :param sync_window: simulated s after a stamped start that time flows at the wall rate, and
+        the latest a partner may join it.
     """
 
     #: simulated s after which a stamp's start is forgotten
@@ -435,12 +441,15 @@ class StampedStarts:
     def __init__(self, sync_window: float):
         self.sync_window = float(sync_window)
         self.sync_until = -math.inf
-        self._starts: Dict[float, float] = {}
+        # stamp -> (start, the arms whose goals started with it)
+        self._starts: Dict[float, Tuple[float, frozenset]] = {}
 
-    def start(self, stamp: float, now: float, duration: float) -> float:
-        """The start of a goal stamped ``stamp`` (simulated s; 0: none) received at ``now``.
+    def start(self, stamp: float, now: float, duration: float, arm: str) -> float:
+        """The start of ``arm``'s goal stamped ``stamp`` (simulated s; 0: none) received at
+        ``now``.
 
-        :raises StampError: the stamp lies more than ``duration`` in the past.
+        :raises StampError: the stamp lies more than ``duration`` in the past, or its partner
+            started more than ``sync_window`` ago.
         """
         if stamp == 0.0:
             return now
@@ -449,10 +458,20 @@ class StampedStarts:
                 f"the trajectory was to start at {stamp:.3f} s, {now - stamp:.3f} s ago: longer "
                 f"ago than its duration ({duration:.3f} s)"
             )
-        start = self._starts.get(stamp)
-        if start is None:
-            self._starts = {s: t for s, t in self._starts.items() if t > now - self.MEMORY}
-            start = self._starts[stamp] = max(stamp, now)
+        known = self._starts.get(stamp)
+        if known is not None and arm not in known[1]:
+            start, arms = known
+            if now - start > self.sync_window + 1e-9:
+                raise StampError(
+                    f"the goal of the same stamp ({stamp:.3f} s) started {now - start:.3f} s ago "
+                    f"(> {self.sync_window} s): joining it would start this one part-way along, "
+                    f"starting it now would leave it out of step"
+                )
+            self._starts[stamp] = (start, arms | {arm})
+        else:
+            self._starts = {s: v for s, v in self._starts.items() if v[0] > now - self.MEMORY}
+            start = max(stamp, now)
+            self._starts[stamp] = (start, frozenset({arm}))
         self.sync_until = max(self.sync_until, start + self.sync_window)
         return start
 
