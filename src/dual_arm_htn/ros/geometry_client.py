@@ -20,28 +20,16 @@ from geometry_msgs.msg import Pose as PoseMsg
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from dual_arm_htn.htn.geometry import CheckResult, Geometry, IkResult, MotionResult, Pose
-from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
+from dual_arm_htn.htn.plan import Trajectory
 from dual_arm_htn.msg import SceneObject
 from dual_arm_htn.ros.calls import CallError, Service
-from dual_arm_htn.srv import CheckState, ComputeIK, PlanCartesian, PlanMotion, UpdateScene
+from dual_arm_htn.ros.plan_responses import PlanCartesianPlain, PlanMotionPlain, trajectory_from_msg
+from dual_arm_htn.srv import CheckState, ComputeIK, UpdateScene
 
 
 def pose_msg(p: Pose):
     """geometry_msgs/Pose of a :class:`Pose`."""
     return PoseMsg(Point(*p.position), Quaternion(*p.orientation))
-
-
-def trajectory_from_msg(msg) -> Trajectory:
-    """Plain :class:`Trajectory` of a trajectory_msgs/JointTrajectory."""
-    pts = tuple(
-        TrajectoryPoint(
-            tuple(pt.positions),
-            tuple(pt.velocities) or (0.0,) * len(pt.positions),
-            pt.time_from_start.to_sec(),
-        )
-        for pt in msg.points
-    )
-    return Trajectory(tuple(msg.joint_names), pts)
 
 
 def trajectory_to_msg(traj: Trajectory):
@@ -100,8 +88,9 @@ class RosGeometry(Geometry):
             )
 
         self._ik = service("compute_ik", ComputeIK)
-        self._plan = service("plan", PlanMotion)
-        self._cart = service("plan_cartesian", PlanCartesian)
+        # The trajectories come as plain data straight from the wire (plan_responses).
+        self._plan = service("plan", PlanMotionPlain)
+        self._cart = service("plan_cartesian", PlanCartesianPlain)
         self._check = service("check_state", CheckState)
         self._scene = service("update_scene", UpdateScene)
         if wait > 0:
@@ -164,7 +153,7 @@ class RosGeometry(Geometry):
             return MotionResult(False, f"transport: {e}")
         if not r.success:
             return MotionResult(False, r.error or f"motion/plan {arm}: failed")
-        return MotionResult(True, "", r.duration, trajectory_from_msg(r.trajectory), r.cached)
+        return MotionResult(True, "", r.duration, r.trajectory, r.cached)
 
     def plan_cartesian(self, arm, start, waypoints, other_joints=None, check_collisions=True):
         """See :meth:`Geometry.plan_cartesian`; a partial path (fraction < 1) is a failure."""
@@ -185,7 +174,7 @@ class RosGeometry(Geometry):
                 r.error
                 or f"motion/plan_cartesian {arm}: only " f"{100 * r.fraction:.0f}% of the line",
             )
-        return MotionResult(True, "", r.duration, trajectory_from_msg(r.trajectory), r.cached)
+        return MotionResult(True, "", r.duration, r.trajectory, r.cached)
 
     def check(self, picker_joints, catcher_joints):
         """See :meth:`Geometry.check`."""
