@@ -121,3 +121,32 @@ def test_geometry_client_passes_the_plain_trajectory_on():
     out = geo.plan("both", [0.0] * 14, goal=[0.1] * 14)
     assert out.success and out.trajectory is answer.trajectory
     assert out.duration == answer.duration and out.end == answer.trajectory.points[-1].positions
+
+
+def test_a_response_laid_out_otherwise_is_read_by_genpy_whole():
+    """A field added to the services' answers changes what follows the trajectory: the plain
+    reading then leaves the whole response to genpy rather than misread it."""
+    from dual_arm_htn.ros.plan_responses import floats_after_trajectory
+
+    assert floats_after_trajectory(srv.PlanMotionResponse) == ("duration", "planning_time")
+    assert floats_after_trajectory(srv.PlanCartesianResponse) == (
+        "duration",
+        "fraction",
+        "planning_time",
+    )
+
+    class Other:
+        __slots__ = ["success", "error", "trajectory", "duration", "note", "cached"]
+        _slot_types = ["bool", "string", "trajectory_msgs/JointTrajectory", "float64"]
+        _slot_types += ["string", "bool"]
+
+    assert floats_after_trajectory(Other) is None
+
+    class Unread(PlanMotionPlainResponse):
+        __slots__ = ()
+        _after = None
+
+    data = _wire(_response(srv.PlanMotionResponse, 7, 4, random.Random(6)))
+    got = Unread().deserialize(data)
+    ref, traj = _genpy_reading(srv.PlanMotionResponse, data)
+    assert got.trajectory == traj and got.duration == ref.duration

@@ -7,7 +7,8 @@ hundreds of points. genpy builds a message object per point and a tuple per arra
 The service types here read the same bytes once, the points as one numpy record array, and give the
 plain trajectory itself in the response's ``trajectory`` field (the same values, in the same
 float64 arithmetic as the message path). Points whose arrays differ in length from the first's
-are read by genpy and converted as before.
+are read by genpy and converted as before, and so is a whole response whose fields are no longer
+laid out as read here (:func:`floats_after_trajectory`).
 
 ``PlanMotionPlain`` and ``PlanCartesianPlain`` are drop-in service classes for
 :class:`rospy.ServiceProxy` (same type name and md5sum as ``PlanMotion`` / ``PlanCartesian``).
@@ -16,7 +17,7 @@ are read by genpy and converted as before.
 from __future__ import annotations
 
 import struct
-from typing import Tuple
+from typing import Optional, Tuple
 
 import numpy as np
 
@@ -102,6 +103,22 @@ def read_trajectory(buf: bytes, off: int) -> Tuple[Trajectory, int]:
     return Trajectory(tuple(names), points), off + count * dtype.itemsize
 
 
+def floats_after_trajectory(response_class) -> Optional[Tuple[str, ...]]:
+    """The float64 fields between ``trajectory`` and a final ``cached`` of a response whose
+    fields are ``success``, ``error``, ``trajectory``, float64 ..., ``cached`` (the layout read
+    here); None for any other layout (then genpy reads it all)."""
+    names, types = list(response_class.__slots__), list(response_class._slot_types)
+    head = (
+        ["success", "error", "trajectory"],
+        ["bool", "string", "trajectory_msgs/JointTrajectory"],
+    )
+    if (names[:3], types[:3]) != head or names[-1:] != ["cached"] or types[-1:] != ["bool"]:
+        return None
+    if any(t != "float64" for t in types[3:-1]):
+        return None
+    return tuple(names[3:-1])
+
+
 def _fields_after(buf: bytes, off: int, response, names) -> int:
     """The float64 fields ``names`` and the final ``cached`` bool of a response."""
     for name in names:
@@ -116,12 +133,15 @@ class _PlainTrajectory:
     """A response whose ``trajectory`` is read as a plain :class:`Trajectory` (mixin)."""
 
     __slots__ = ()
-    _after: Tuple[str, ...] = ()
+    #: The float64 fields after the trajectory (None: a layout this does not read).
+    _after: Optional[Tuple[str, ...]] = None
 
     def deserialize(self, str):  # noqa: A002 - genpy's name for the buffer
         """Read the response; the trajectory as plain data."""
         buf = bytes(str)
         try:
+            if self._after is None:
+                raise ValueError("a response layout read by genpy")
             self.success = bool(buf[0])
             self.error, off = _string(buf, 1)
             self.trajectory, off = read_trajectory(buf, off)
@@ -137,14 +157,14 @@ class PlanMotionPlainResponse(_PlainTrajectory, PlanMotionResponse):
     """``PlanMotion``'s response with ``trajectory`` a plain :class:`Trajectory`."""
 
     __slots__ = ()
-    _after = ("duration", "planning_time")
+    _after = floats_after_trajectory(PlanMotionResponse)
 
 
 class PlanCartesianPlainResponse(_PlainTrajectory, PlanCartesianResponse):
     """``PlanCartesian``'s response with ``trajectory`` a plain :class:`Trajectory`."""
 
     __slots__ = ()
-    _after = ("duration", "fraction", "planning_time")
+    _after = floats_after_trajectory(PlanCartesianResponse)
 
 
 class PlanMotionPlain:
