@@ -12,7 +12,7 @@ from _htn_fixtures import PUZZLE, WORLD, three_pieces
 from dual_arm_htn.config import ConfigError
 from dual_arm_htn.htn import HtnConfig, Planner
 from dual_arm_htn.htn.local_geometry import LocalGeometry
-from dual_arm_htn.htn.poses import Poses
+from dual_arm_htn.htn.poses import PUSH_EXITS, Poses
 
 TOP = WORLD["table"]["top_z"]
 
@@ -33,7 +33,7 @@ def test_grasps_and_pushes_approach_the_table_by_table_approach():
     assert math.isclose(poses.pre_grasp(obj, shape).position[2], grasp_z + 0.05)
     stages, _, _ = poses.push_plan(state, "2")
     z = [p.position[2] for p in stages]
-    assert math.isclose(z[0], grasp_z + 0.05) and math.isclose(z[3], grasp_z + 0.05)
+    assert math.isclose(z[0], grasp_z + 0.05) and math.isclose(z[3], grasp_z + PUSH_EXITS[0][2])
     assert math.isclose(z[1], grasp_z) and math.isclose(z[2], grasp_z)
     # Over the sphere the insertion keeps ``approach``.
     cavity = poses.cavity_centre()[2] + PUZZLE.height / 2

@@ -148,8 +148,24 @@ class Operators:
                 s.objects[b] = moved(s.objects[b], isolation=o.isolation + iso_new - est_old[b])
             s.at["picker"] = ("push-stage", blob, 3)
 
-        spec = {"kind": "sequence", "arm": "picker", "items": [("cart", stages[1:], False)]}
-        return self._apply(state, "push", (blob,), "picker", spec, effect)
+        # The first exit after which the picker hides no piece from the camera (after a push the
+        # executive fills in no hidden piece as last seen: it moves the arm away to look), else
+        # the shortest.
+        exits = self.poses.push_exits(stages[2], direction)
+        if not self.options.geometric:
+            exits = exits[:1]
+        res, hiding = "no exit", None
+        for k, out in enumerate(exits):
+            path = self.poses.push_path(stages, out)
+            spec = {"kind": "sequence", "arm": "picker", "items": [("cart", path, False)]}
+            res = self._apply(state, "push", (blob,), "picker", spec, effect)
+            if isinstance(res, str):
+                continue
+            spots = [o.position for b, o in res[0].objects.items() if b != res[0].holding]
+            if k == len(exits) - 1 or self.poses.cover.hides(res[0].joints, spots) is not True:
+                return res
+            hiding = hiding or res
+        return hiding or res
 
     def op_pick(self, state: State, blob: str):
         """Grasp a piece from the table (down, close, up). Pre: holding = none, gripper open,

@@ -7,7 +7,7 @@ Pose ids (tuples):
   above the piece's mid-height over its centre, tool x along the piece x (rotated by a multiple of
   the shape's symmetry, nearest to ``grasp_yaw``);
 - ``("push-stage", blob, k)``, k = 0..3: the push (above behind the piece, down, along the push
-  direction, up);
+  direction, then back along it and up, out of the camera's line to the piece);
 - ``("close-look",)``: picker tool z UP at world.yaml close_look;
 - ``("show-cavity", shape)``: the catcher's tool (sphere centre) pose that puts the shape's cavity at
   world.yaml show_cavity with its normal straight up (rotation about the normal chosen once per shape
@@ -29,6 +29,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from dual_arm_htn.config import Puzzle
+from dual_arm_htn.htn.cover import Cover
 from dual_arm_htn.htn.geometry import Geometry, Pose
 from dual_arm_htn.htn.state import Obj, PoseId, State
 from dual_arm_htn.transforms import quat_tuple, rot_z
@@ -49,6 +50,33 @@ FINGER_REACH = 0.052
 #: (half a finger's 12 mm thickness and a few millimetres of the outline's uncertainty).
 FINGER_OFFSET = 0.046
 FINGER_CLEARANCE = 0.012
+#: Gap between the leading finger and the piece's outline where the push's descent ends (m).
+PUSH_GAP = 0.015
+#: Radius of the arc that joins the push's descent to its stroke (m), below ``PUSH_GAP``: the
+#: finger is down at the piece's mid-height before it meets the piece, and the arm need not stop
+#: at the corner (a stop and a start cost more than the arc).
+PUSH_CORNER = 0.012
+#: The push's exits from the stroke's end, the preferred first: (turn from straight back along the
+#: push, deg; distance back, m; rise, m). Lifted straight up, the hand stays over the piece's edge
+#: and hides the piece from the ceiling camera, and the arm must move away before the camera sees
+#: where the push left it; which way back clears the camera's line to the piece depends on where
+#: the piece lies from the picker's base and the camera (:mod:`~dual_arm_htn.htn.cover`).
+PUSH_EXITS = (
+    (0.0, 0.09, 0.10),
+    (-30.0, 0.12, 0.10),
+    (30.0, 0.12, 0.10),
+    (-30.0, 0.15, 0.15),
+    (30.0, 0.15, 0.15),
+    (-60.0, 0.15, 0.15),
+    (60.0, 0.15, 0.15),
+)
+#: Every exit but the straight lift leaves the piece first straight back and up by this (m): the
+#: leading finger, which touches the piece's face at the stroke's end, clears the piece's top
+#: before the hand turns sideways, so it does not drag the piece along.
+PUSH_RELEASE = 0.02
+#: Points of the descent's arc (each turns the tool's way 90 / N degrees): few enough that each is
+#: one point of the motion planner's straight lines, enough that the joint path follows the arc.
+ARC_POINTS = 8
 
 
 def _segment_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
@@ -115,6 +143,8 @@ class Poses:
         self._cavity: Dict[str, Tuple[Pose, float]] = {}
         self._insert: Dict[str, float] = {}
         self._lock = threading.Lock()
+        #: What the arms would hide from the ceiling camera (a push's exit is chosen with it).
+        self.cover = Cover(world)
 
     # ---- table poses -------------------------------------------------------------------------
     def _base_z(self, obj: Obj) -> float:
@@ -146,8 +176,9 @@ class Poses:
         cannot get between them to push the piece straight away. Of the two sideways directions the
         one whose end point is farther from every other piece (and the table's edges) is taken. The
         tool's x axis points along the push, so the leading finger meets the piece's side at the
-        piece's mid-height, 1.5 cm after the descent; the piece then moves until its centre is far
-        enough from the neighbour's for ``isolation_min`` plus ``push_margin`` of clearance.
+        piece's mid-height, ``PUSH_GAP`` after the descent; the piece then moves until its centre is
+        far enough from the neighbour's for ``isolation_min`` plus ``push_margin`` of clearance. The
+        last stage is the preferred exit (:meth:`push_exits`).
         """
         obj = state.objects[blob]
         p = np.array(obj.position[:2])
@@ -192,15 +223,58 @@ class Poses:
         z = self._base_z(obj) + self.h / 2
         yaw = math.atan2(direction[1], direction[0])
         # The leading finger's front is FINGER_REACH ahead of the TCP along tool x.
-        behind = p - direction * (obj.radius + FINGER_REACH + 0.015)
-        ahead = behind + direction * (0.015 + dist)
+        behind = p - direction * (obj.radius + FINGER_REACH + PUSH_GAP)
+        ahead = behind + direction * (PUSH_GAP + dist)
         stages = [
             tool_down((*behind, z + self.table_approach), yaw),
             tool_down((*behind, z), yaw),
             tool_down((*ahead, z), yaw),
-            tool_down((*ahead, z + self.table_approach), yaw),
         ]
-        return stages, direction, dist
+        return stages + self.push_exits(stages[2], direction)[:1], direction, dist
+
+    def push_exits(self, end: Pose, direction: np.ndarray) -> List[Pose]:
+        """The exits of :data:`PUSH_EXITS` from the stroke's ``end``, then the straight lift by
+        ``table_approach`` (the shortest, which hides the piece)."""
+        out = []
+        for turn, back, rise in PUSH_EXITS:
+            a = math.radians(turn)
+            u = -np.array(
+                [
+                    direction[0] * math.cos(a) - direction[1] * math.sin(a),
+                    direction[1] * math.cos(a) + direction[0] * math.sin(a),
+                ]
+            )
+            x, y, z = end.position
+            out.append(Pose((x + back * u[0], y + back * u[1], z + rise), end.orientation))
+        x, y, z = end.position
+        return out + [Pose((x, y, z + self.table_approach), end.orientation)]
+
+    def push_path(self, stages: Sequence[Pose], exit: Optional[Pose] = None) -> List[Pose]:
+        """The tool's way through the push from stage 0 (:meth:`push_plan`): down, through an arc
+        of radius ``PUSH_CORNER`` into the stroke (the corner is cut only where the finger is
+        still ``PUSH_GAP`` - ``PUSH_CORNER`` short of the piece and above its mid-height), along
+        the push, then ``exit`` (default: stage 3). An exit back is a turn back: the arm stops
+        at the stroke's end."""
+        top, low, end = (np.array(s.position, dtype=float) for s in stages[:3])
+        down = low - top
+        ahead = end - low
+        r = min(PUSH_CORNER, 0.5 * float(np.linalg.norm(down)), 0.5 * float(np.linalg.norm(ahead)))
+        u, v = -down / np.linalg.norm(down), ahead / np.linalg.norm(ahead)
+        rot = stages[1].orientation
+        arc = []
+        for k in range(ARC_POINTS + 1):
+            a = 0.5 * math.pi * k / ARC_POINTS
+            # Centre at low + r (u + v); from it, -v at the arc's start and -u at its end.
+            c = low + r * (u + v)
+            arc.append(
+                Pose(tuple(float(x) for x in c - r * (math.cos(a) * v + math.sin(a) * u)), rot)
+            )
+        out = stages[3] if exit is None else exit
+        release = []
+        if np.linalg.norm(np.array(out.position[:2]) - end[:2]) > 1e-6:
+            back = -ahead / np.linalg.norm(ahead)
+            release = [Pose(tuple(float(x) for x in end + PUSH_RELEASE * (back + [0, 0, 1])), rot)]
+        return arc + [stages[2]] + release + [out]
 
     def push_helps(self, state: State, blob: str) -> bool:
         """Whether a push (:meth:`push_plan`) can give the piece more room than it has."""
@@ -218,7 +292,7 @@ class Poses:
         for k in range(24):
             a = 2 * math.pi * k / 24
             u = np.array([math.cos(a), math.sin(a)])
-            start = p - u * (obj.radius + FINGER_REACH + 0.015)
+            start = p - u * (obj.radius + FINGER_REACH + PUSH_GAP)
             for d in np.arange(0.03, 0.165, 0.01):
                 if not self._push_clear(obj, others, u, start, float(d)):
                     break  # a longer push of this direction sweeps into the same piece
@@ -238,7 +312,7 @@ class Poses:
             c, r = np.array(o.position[:2]), o.radius + FINGER_CLEARANCE
             for off in (-FINGER_OFFSET, FINGER_OFFSET):
                 a = start + u * off
-                if _segment_distance(a, a + u * (d + 0.015), c) < r:
+                if _segment_distance(a, a + u * (d + PUSH_GAP), c) < r:
                     return False
             if _segment_distance(p, p + u * d, c) < r + obj.radius - FINGER_CLEARANCE:
                 return False
