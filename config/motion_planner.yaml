@@ -15,6 +15,11 @@ planner:
   # these shares of the way from its start, and from its goal, towards home (the corner rounded):
   # out of the way and back is often faster than a sampled path around; the faster is answered.
   via_fractions: [0.3]
+  # Before those, a query whose straight line collides tries a few staggered moves: every joint
+  # makes its own fastest rest-to-rest move, some sooner, some later within the slowest joint's
+  # time (the joints moving towards home first; all at once; all late; for both arms each arm
+  # first). The first that is free is answered: no path can be faster.
+  staggered: true
 collision:
   # Clearance every planned state keeps (m): states are checked with each URDF primitive inflated
   # by it (check_state uses the exact primitives). Segments are checked by conservative

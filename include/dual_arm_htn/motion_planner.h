@@ -49,6 +49,9 @@ struct PlannerConfig {
   // A query whose straight line collides also tries the two straight lines through the point
   // these shares of the way from the start (and from the goal) towards home.
   std::vector<double> via_fractions{0.3};
+  // A query whose straight line collides first tries a few staggered moves (every joint its own
+  // fastest move, some sooner, some later: trajectory.h staggered()); a free one is answered.
+  bool staggered = true;
   double cartesian_step = 0.01;      // m between IK points of a straight line
   double cartesian_rot_step = 0.05;  // rad between IK points when the tool turns
   double cartesian_max_joint_step =
@@ -149,6 +152,17 @@ class MotionPlanner {
   // rad where the arcs keep the clearance (ignore_pieces as the polyline was checked), timed.
   TrajectoryResult finish(const std::vector<Vector14>& path, int active, double t0,
                           bool ignore_pieces, double deviation);
+  // The leads of the staggered moves tried from start to goal (the first: the joints moving
+  // towards home first, the others later), each once.
+  std::vector<Eigen::VectorXd> homeFirst(const Vector14& start, const Vector14& goal,
+                                         const Vector14& home, int active) const;
+  // Whether the motion t of the active joints keeps the clearance (its chords within
+  // kArcTolerance checked); if so, *out answers with it.
+  bool curveFree(const TimedPath& t, int active, TrajectoryResult* out, double t0);
+  // The first collision-free staggered move start -> goal of a few (joints moving towards `home`
+  // first, all at once, all late, one arm first), in *out; false if none is free.
+  bool staggeredMove(const Vector14& start, const Vector14& goal, const Vector14& home, int active,
+                     double t0, TrajectoryResult* out);
   // The cache of answers (keyed on the request and the scene version): a hit, stamped with this
   // query's planning time, or false; and storing an answer (the cache is emptied when full).
   bool cacheLookup(const std::string& key, double t0, TrajectoryResult* out) const;

@@ -94,4 +94,39 @@ TimedPath parameterize(const BlendedPath& path, const Eigen::VectorXd& vmax,
 TimedPath parameterize(const std::vector<Eigen::VectorXd>& waypoints, const Eigen::VectorXd& vmax,
                        const Eigen::VectorXd& amax, double step, double deviation);
 
+/** The least time (s) in which one joint goes `distance` rad from rest to rest within `vmax` and
+ * `amax`: a trapezoid, or a triangle when it cannot reach `vmax`. */
+double restToRestTime(double distance, double vmax, double amax);
+
+/**
+ * A move from rest to rest in which every joint makes its own fastest move (restToRestTime), the
+ * whole lasting as long as the slowest joint's: the least time any path from `start` to `goal`
+ * can take. Joint j starts after `lead[j]` (in [0, 1]) of its slack, the time it could wait
+ * (0: at once, 1: so as to arrive at the end), so the path is a curve, not the straight line, but
+ * stays in the box between `start` and `goal`. Between two points every joint's acceleration is
+ * constant (the points fall wherever one changes, and at most `step` rad of any joint apart), so
+ * the cubic Hermite through the points is the motion itself, within the limits exactly.
+ * @throws std::invalid_argument on mismatched sizes, a lead outside [0, 1] or a step <= 0.
+ */
+TimedPath staggered(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                    const Eigen::VectorXd& lead, const Eigen::VectorXd& vmax,
+                    const Eigen::VectorXd& amax, double step);
+
+/**
+ * staggered() by way of `via`: a joint for which the via lies between its start and goal goes
+ * straight (after `lead[j]` of its slack), one that turns back there makes two fastest moves, out
+ * at once and back as late as it can. It lasts as long as the slowest joint's moves.
+ * @throws std::invalid_argument as staggered().
+ */
+TimedPath staggeredVia(const Eigen::VectorXd& start, const Eigen::VectorXd& via,
+                       const Eigen::VectorXd& goal, const Eigen::VectorXd& lead,
+                       const Eigen::VectorXd& vmax, const Eigen::VectorXd& amax, double step);
+
+/**
+ * Points along a timed path whose joint accelerations are constant between its points (as
+ * staggered() makes them), its points included, such that the chords between them stay within
+ * `tol` (rad, joint-space norm) of the motion: a collision check of the chords checks the motion.
+ */
+std::vector<Eigen::VectorXd> chordPoints(const TimedPath& path, double tol);
+
 }  // namespace dual_arm_htn

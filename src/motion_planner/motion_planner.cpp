@@ -14,6 +14,7 @@
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -457,6 +458,72 @@ TrajectoryResult MotionPlanner::finish(const std::vector<Vector14>& path, int ac
   return res;
 }
 
+std::vector<Eigen::VectorXd> MotionPlanner::homeFirst(const Vector14& start, const Vector14& goal,
+                                                      const Vector14& home, int active) const {
+  const int off = offsetOf(active), dim = dimOf(active);
+  // The leads (trajectory.h staggered()) to try, in order: the joints that move towards home
+  // first (out of the way, then in: a straight line that collides often passes too low or too
+  // close to the other arm), all at once, all as late as they can, and for both arms each arm
+  // first.
+  std::vector<Eigen::VectorXd> leads;
+  Eigen::VectorXd lead(dim);
+  for (int j = 0; j < dim; ++j)
+    lead[j] = std::abs(goal[off + j] - home[off + j]) < std::abs(start[off + j] - home[off + j])
+                  ? 0.0
+                  : 1.0;
+  leads.push_back(lead);
+  leads.push_back(Eigen::VectorXd::Zero(dim));
+  leads.push_back(Eigen::VectorXd::Ones(dim));
+  if (active == kActiveBoth) {
+    lead.setZero();
+    lead.tail(kArmJoints).setOnes();
+    leads.push_back(lead);
+    leads.push_back(Eigen::VectorXd::Ones(dim) - lead);
+  }
+  std::vector<Eigen::VectorXd> out;
+  for (const Eigen::VectorXd& l : leads)
+    if (std::find(out.begin(), out.end(), l) == out.end()) out.push_back(l);
+  return out;
+}
+
+bool MotionPlanner::curveFree(const TimedPath& t, int active, TrajectoryResult* out, double t0) {
+  const int off = offsetOf(active), dim = dimOf(active);
+  const std::vector<Eigen::VectorXd> pts = chordPoints(t, kArcTolerance);
+  Vector14 a = base_q_, b = base_q_;
+  // A cheap look first: a few of its states (most curves that collide do so at one of them).
+  for (int k = 1; k < 8; ++k) {
+    a.segment(off, dim) = pts[k * (pts.size() - 1) / 8];
+    if (!stateValid(a, active, false)) return false;
+  }
+  for (size_t k = 0; k + 1 < pts.size(); ++k) {
+    a.segment(off, dim) = pts[k];
+    b.segment(off, dim) = pts[k + 1];
+    if (!segmentFree(a, b, active, false)) return false;
+  }
+  *out = TrajectoryResult();
+  for (int j = 0; j < dim; ++j) out->joint_names.push_back(model_->jointNames()[off + j]);
+  out->path = pts;
+  out->trajectory = t;
+  out->duration = t.duration;
+  out->success = true;
+  out->fraction = 1.0;
+  out->planning_time = now() - t0;
+  return true;
+}
+
+bool MotionPlanner::staggeredMove(const Vector14& start, const Vector14& goal, const Vector14& home,
+                                  int active, double t0, TrajectoryResult* out) {
+  const int off = offsetOf(active), dim = dimOf(active);
+  for (const Eigen::VectorXd& lead : homeFirst(start, goal, home, active)) {
+    const TimedPath t =
+        staggered(start.segment(off, dim), goal.segment(off, dim), lead,
+                  config_.max_velocity.segment(off, dim),
+                  config_.max_acceleration.segment(off, dim), config_.resample_step);
+    if (curveFree(t, active, out, t0)) return true;
+  }
+  return false;
+}
+
 bool MotionPlanner::cacheLookup(const std::string& key, double t0, TrajectoryResult* out) const {
   auto hit = cache_.find(key);
   if (hit == cache_.end()) return false;
@@ -570,12 +637,16 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
   if (segmentFree(start, goal, active, false))
     return remember(finish({start, goal}, active, t0, false, 0.0));
 
-  // Out of the way and back: two straight lines through a point on the way from the start (or
-  // the goal) towards home, the corner rounded, often faster than a sampled path around.
   Vector14 home = base_q_;
   for (int a = 0; a < 2; ++a)
     if (active & (1 << a)) home.segment(a * kArmJoints, kArmJoints) = config_.home[a];
+  // Every joint its own fastest move, some sooner, some later: a free one takes the least time
+  // any path can (the slowest joint's rest-to-rest time), so nothing else is tried.
   TrajectoryResult best;
+  if (config_.staggered && staggeredMove(start, goal, home, active, t0, &best))
+    return remember(best);
+  // Out of the way and back: two straight lines through a point on the way from the start (or
+  // the goal) towards home, the corner rounded, often faster than a sampled path around.
   for (const Vector14* base : {&start, &goal}) {
     for (double f : config_.via_fractions) {
       const Vector14 via = *base + f * (home - *base);
@@ -584,6 +655,14 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
         continue;
       TrajectoryResult r = finish({start, via, goal}, active, t0, false, config_.blend_deviation);
       if (!best.success || r.duration < best.duration) best = r;
+      if (!config_.staggered) continue;
+      // The same way out and back with each joint its own fastest moves: a joint that turns
+      // back at the via stops there anyway, the others need not slow down for it.
+      const TimedPath t = staggeredVia(
+          start.segment(off, dim), via.segment(off, dim), goal.segment(off, dim),
+          homeFirst(start, goal, home, active).front(), config_.max_velocity.segment(off, dim),
+          config_.max_acceleration.segment(off, dim), config_.resample_step);
+      if ((!best.success || t.duration < best.duration) && curveFree(t, active, &r, t0)) best = r;
     }
   }
 

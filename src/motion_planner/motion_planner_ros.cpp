@@ -146,6 +146,7 @@ MotionPlannerServices::MotionPlannerServices(ros::NodeHandle nh, ros::NodeHandle
       if (!(f > 0 && f < 1))
         throw std::runtime_error("parameter " + pnh.resolveName(vp) + ": each share in (0, 1)");
   }
+  cfg.staggered = need<bool>(pnh, "planner/staggered");
   cfg.clearance = positive(pnh, "collision/clearance");
   XmlRpc::XmlRpcValue pairs;
   if (!pnh.getParam("collision/allowed_pairs", pairs) ||

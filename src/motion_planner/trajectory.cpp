@@ -341,4 +341,162 @@ TimedPath parameterize(const std::vector<Eigen::VectorXd>& waypoints, const Eige
   return parameterize(BlendedPath(w, dev), vmax, amax, step);
 }
 
+double restToRestTime(double distance, double vmax, double amax) {
+  const double d = std::abs(distance);
+  return d >= vmax * vmax / amax ? d / vmax + vmax / amax : 2 * std::sqrt(d / amax);
+}
+
+namespace {
+
+// One rest-to-rest move of one joint: from `from` to `to` starting at `t0`, `dur` long, speeding up
+// (and slowing down) for `ramp` at the joint's acceleration limit.
+struct Leg {
+  double t0, from, to, dur, ramp;
+};
+
+Leg legOf(double from, double to, double vmax, double amax) {
+  const double d = std::abs(to - from);
+  return {0.0, from, to, restToRestTime(d, vmax, amax), std::min(vmax / amax, std::sqrt(d / amax))};
+}
+
+// Joint positions, velocities and accelerations (those of the interval after t) of legs.
+void legState(const std::vector<Leg>& legs, double rest, double amax, double t, double* q,
+              double* v, double* a) {
+  *q = rest, *v = 0.0, *a = 0.0;
+  for (const Leg& l : legs) {
+    const double u = t - l.t0, d = std::abs(l.to - l.from), sign = l.to >= l.from ? 1.0 : -1.0;
+    if (u < 0.0) break;  // legs in time order: this one has not started
+    double x = d, vel = 0.0, acc = 0.0;
+    const double peak = amax * l.ramp;
+    if (d <= 0.0 || u >= l.dur) {
+      x = d;
+    } else if (u < l.ramp) {
+      x = 0.5 * amax * u * u, vel = amax * u, acc = amax;
+    } else if (u < l.dur - l.ramp) {
+      x = 0.5 * amax * l.ramp * l.ramp + peak * (u - l.ramp), vel = peak;
+    } else {
+      const double w = l.dur - u;
+      x = d - 0.5 * amax * w * w, vel = amax * w, acc = -amax;
+    }
+    *q = l.from + sign * x, *v = sign * vel, *a = sign * acc;
+    if (u < l.dur) break;
+  }
+}
+
+// The motion of legs per joint: points wherever a joint's acceleration changes and at most
+// `step` rad of any joint apart; the whole lasts `total`.
+TimedPath timeLegs(const std::vector<std::vector<Leg>>& legs, const Eigen::VectorXd& start,
+                   const Eigen::VectorXd& goal, const Eigen::VectorXd& vmax,
+                   const Eigen::VectorXd& amax, double step, double total) {
+  const int dim = static_cast<int>(start.size());
+  std::vector<double> knots{0.0, total};
+  for (const auto& joint : legs)
+    for (const Leg& l : joint)
+      for (double k : {l.t0, l.t0 + l.ramp, l.t0 + l.dur - l.ramp, l.t0 + l.dur})
+        knots.push_back(std::max(0.0, std::min(total, k)));
+  std::sort(knots.begin(), knots.end());
+  const double vfast = vmax.maxCoeff();
+  TimedPath out;
+  auto put = [&](double t) {
+    Eigen::VectorXd q(dim), v(dim), a(dim);
+    for (int j = 0; j < dim; ++j) legState(legs[j], start[j], amax[j], t, &q[j], &v[j], &a[j]);
+    out.q.push_back(q);
+    out.qd.push_back(v);
+    out.qdd.push_back(a);
+    out.t.push_back(t);
+  };
+  put(0.0);
+  for (size_t k = 1; k < knots.size(); ++k) {
+    const double t0 = out.t.back(), h = knots[k] - t0;
+    if (h <= 1e-9) continue;
+    const int n = std::max(1, static_cast<int>(std::ceil(h * vfast / step - 1e-9)));
+    for (int i = 1; i <= n; ++i) put(i == n ? knots[k] : t0 + h * i / n);
+  }
+  out.q.back() = goal;  // exact, as asked
+  out.qd.back().setZero();
+  out.qdd.back().setZero();
+  out.duration = out.t.back();
+  return out;
+}
+
+void checkStaggered(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                    const Eigen::VectorXd& lead, const Eigen::VectorXd& vmax,
+                    const Eigen::VectorXd& amax, double step) {
+  const int dim = static_cast<int>(start.size());
+  if (goal.size() != dim || lead.size() != dim || vmax.size() != dim || amax.size() != dim)
+    throw std::invalid_argument("staggered: sizes differ");
+  if (!(step > 0.0)) throw std::invalid_argument("staggered: step must be positive");
+  for (int j = 0; j < dim; ++j)
+    if (!(lead[j] >= 0.0 && lead[j] <= 1.0))
+      throw std::invalid_argument("staggered: a lead is outside [0, 1]");
+}
+
+}  // namespace
+
+TimedPath staggered(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                    const Eigen::VectorXd& lead, const Eigen::VectorXd& vmax,
+                    const Eigen::VectorXd& amax, double step) {
+  checkStaggered(start, goal, lead, vmax, amax, step);
+  const int dim = static_cast<int>(start.size());
+  std::vector<std::vector<Leg>> legs(dim);
+  double total = 0.0;
+  for (int j = 0; j < dim; ++j) {
+    legs[j] = {legOf(start[j], goal[j], vmax[j], amax[j])};
+    total = std::max(total, legs[j][0].dur);
+  }
+  for (int j = 0; j < dim; ++j) legs[j][0].t0 = lead[j] * (total - legs[j][0].dur);
+  return timeLegs(legs, start, goal, vmax, amax, step, total);
+}
+
+TimedPath staggeredVia(const Eigen::VectorXd& start, const Eigen::VectorXd& via,
+                       const Eigen::VectorXd& goal, const Eigen::VectorXd& lead,
+                       const Eigen::VectorXd& vmax, const Eigen::VectorXd& amax, double step) {
+  checkStaggered(start, goal, lead, vmax, amax, step);
+  const int dim = static_cast<int>(start.size());
+  if (via.size() != dim) throw std::invalid_argument("staggered: sizes differ");
+  std::vector<std::vector<Leg>> legs(dim);
+  double total = 0.0;
+  for (int j = 0; j < dim; ++j) {
+    // A joint for which the via is on its way goes straight; one that turns back there stops.
+    const bool turns = (via[j] - start[j]) * (goal[j] - via[j]) < 0.0;
+    if (turns)
+      legs[j] = {legOf(start[j], via[j], vmax[j], amax[j]),
+                 legOf(via[j], goal[j], vmax[j], amax[j])};
+    else
+      legs[j] = {legOf(start[j], goal[j], vmax[j], amax[j])};
+    double d = 0.0;
+    for (const Leg& l : legs[j]) d += l.dur;
+    total = std::max(total, d);
+  }
+  for (int j = 0; j < dim; ++j) {
+    if (legs[j].size() == 2) {  // out at once, back as late as it can: the longest time away
+      legs[j][1].t0 = total - legs[j][1].dur;
+    } else {
+      legs[j][0].t0 = lead[j] * (total - legs[j][0].dur);
+    }
+  }
+  return timeLegs(legs, start, goal, vmax, amax, step, total);
+}
+
+std::vector<Eigen::VectorXd> chordPoints(const TimedPath& path, double tol) {
+  std::vector<Eigen::VectorXd> out;
+  if (path.q.empty()) return out;
+  out.push_back(path.q.front());
+  for (size_t k = 0; k + 1 < path.q.size(); ++k) {
+    const double h = path.t[k + 1] - path.t[k];
+    if (h <= 0.0) continue;
+    // q(s) = q_k + qd_k s + a s^2 / 2: a chord over time d is at most |a| d^2 / 8 from it.
+    const Eigen::VectorXd a = (path.qd[k + 1] - path.qd[k]) / h;
+    const double an = a.norm();
+    const int n =
+        an > 0.0 ? std::max(1, static_cast<int>(std::ceil(h / std::sqrt(8 * tol / an)))) : 1;
+    for (int i = 1; i < n; ++i) {
+      const double s = h * i / n;
+      out.push_back(path.q[k] + path.qd[k] * s + 0.5 * s * s * a);
+    }
+    out.push_back(path.q[k + 1]);
+  }
+  return out;
+}
+
 }  // namespace dual_arm_htn

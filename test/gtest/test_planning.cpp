@@ -282,6 +282,7 @@ TEST_F(Planning, ASearchedQueryGetsTheSamePathWhateverCameBeforeIt) {
   // planners try no way through a point towards home, which needs no seed).
   PlannerConfig c = testConfig();
   c.via_fractions.clear();
+  c.staggered = false;
   MotionPlanner one(readUrdf(), c);
   c.seed = 43;
   MotionPlanner other(readUrdf(), c);
@@ -298,6 +299,9 @@ TEST_F(Planning, AWayOutAndBackIsAnsweredWhenFasterThanTheSampledPath) {
   Vector14 home;
   home << planner_->config().home[0], planner_->config().home[1];
   PlannerConfig c = testConfig();
+  c.staggered = false;  // the ways out and back and the sampled paths alone
+  MotionPlanner with_via(readUrdf(), c);
+  with_via.updateScene(puzzlePieces(), nullptr);
   c.via_fractions.clear();
   MotionPlanner sampled_only(readUrdf(), c);
   sampled_only.updateScene(puzzlePieces(), nullptr);
@@ -305,7 +309,7 @@ TEST_F(Planning, AWayOutAndBackIsAnsweredWhenFasterThanTheSampledPath) {
   for (int i = 0; i < 8; ++i) {
     Vector14 s, g;
     ASSERT_TRUE(armsCrossing(rng, &s, &g));
-    const TrajectoryResult res = planner_->plan(bothRequest(s, g));
+    const TrajectoryResult res = with_via.plan(bothRequest(s, g));
     const TrajectoryResult alt = sampled_only.plan(bothRequest(s, g));
     ASSERT_TRUE(res.success) << res.error;
     ASSERT_TRUE(alt.success) << alt.error;
@@ -322,6 +326,40 @@ TEST_F(Planning, AWayOutAndBackIsAnsweredWhenFasterThanTheSampledPath) {
     EXPECT_TRUE(denseFree(res.trajectory.q, 0, home, &where)) << "rounded: " << where;
   }
   EXPECT_GE(faster, 1);
+}
+
+// The least time of any path from s to g: the slowest joint's own rest-to-rest time.
+double restToRestBound(const Vector14& s, const Vector14& g, const PlannerConfig& c) {
+  double t = 0.0;
+  for (int j = 0; j < kAllJoints; ++j)
+    t = std::max(t, restToRestTime(g[j] - s[j], c.max_velocity[j], c.max_acceleration[j]));
+  return t;
+}
+
+TEST_F(Planning, MovesWhoseStraightLineCollidesOftenTakeTheLeastTimePossible) {
+  // Dual-arm moves whose straight line makes the arms hit each other: when a staggered move
+  // (each joint its own fastest move, sooner or later) is free, it is answered, and no path can
+  // be faster; a way out and back or a sampled path is slower than that bound.
+  std::mt19937 rng(16);
+  Vector14 home;
+  home << planner_->config().home[0], planner_->config().home[1];
+  int at_bound = 0;
+  const int n = 12;
+  for (int i = 0; i < n; ++i) {
+    Vector14 s, g;
+    ASSERT_TRUE(armsCrossing(rng, &s, &g));
+    ASSERT_FALSE(planner_->segmentFree(s, g, kActiveBoth, false));
+    const TrajectoryResult res = planner_->plan(bothRequest(s, g));
+    ASSERT_TRUE(res.success) << res.error;
+    const double bound = restToRestBound(s, g, planner_->config());
+    EXPECT_GE(res.duration, bound - 1e-9);
+    if (res.duration <= bound + 1e-6) ++at_bound;
+    std::string where;
+    EXPECT_TRUE(denseFree(res.path, 0, home, &where)) << i << " " << where;
+    EXPECT_TRUE(denseFree(res.trajectory.q, 0, home, &where)) << i << " points: " << where;
+    EXPECT_LT((res.trajectory.q.back() - g).norm(), 1e-12);
+  }
+  EXPECT_GE(at_bound, n / 2);
 }
 
 TEST_F(Planning, RepeatedQueriesComeFromTheCacheUntilTheSceneChanges) {

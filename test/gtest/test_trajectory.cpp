@@ -247,3 +247,114 @@ TEST(BlendedPath, BadInputIsRefused) {
   EXPECT_EQ(one.q.size(), 1u);
   EXPECT_DOUBLE_EQ(one.duration, 0.0);
 }
+
+TEST(Staggered, EveryJointMakesItsOwnFastestMoveWithinTheLimits) {
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<double> u(-2.0, 2.0), l(0.0, 1.0);
+  for (int dim : {7, 14}) {
+    const Eigen::VectorXd v = Eigen::VectorXd::Constant(dim, 1.0), a = v;
+    for (int i = 0; i < 50; ++i) {
+      Eigen::VectorXd p(dim), q(dim), lead(dim);
+      for (int j = 0; j < dim; ++j) p[j] = u(rng), q[j] = u(rng), lead[j] = l(rng);
+      if (i % 5 == 0) q[i % dim] = p[i % dim];  // a joint that stays
+      const TimedPath tp = staggered(p, q, lead, v, a, 0.05);
+      // The least time any path can take: the slowest joint's own rest-to-rest time.
+      EXPECT_NEAR(tp.duration, restToRest(p, q, v, a), 1e-9);
+      EXPECT_LT((tp.q.front() - p).norm(), 1e-12);
+      EXPECT_LT((tp.q.back() - q).norm(), 1e-12);
+      EXPECT_DOUBLE_EQ(tp.qd.front().norm(), 0.0);
+      EXPECT_DOUBLE_EQ(tp.qd.back().norm(), 0.0);
+      const auto peaks = followedPeaks(tp, v, a);
+      EXPECT_LE(peaks.first, 1.0 + kLimitSlack) << dim << " " << i;
+      EXPECT_LE(peaks.second, 1.0 + kLimitSlack) << dim << " " << i;
+      // Every joint goes one way only: the motion stays in the box between start and goal.
+      for (size_t k = 1; k < tp.q.size(); ++k) {
+        EXPECT_GT(tp.t[k], tp.t[k - 1]);
+        for (int j = 0; j < dim; ++j)
+          EXPECT_GE((tp.q[k][j] - tp.q[k - 1][j]) * (q[j] - p[j]), -1e-12);
+        EXPECT_LE((tp.q[k] - tp.q[k - 1]).cwiseAbs().maxCoeff(), 0.05 + 1e-9);
+      }
+    }
+  }
+}
+
+TEST(Staggered, LeadsDecideWhenEachJointMoves) {
+  Eigen::VectorXd p = Eigen::VectorXd::Zero(2), q(2);
+  q << 3.0, 0.25;  // joint 0: 4 s (trapezoid); joint 1: 1 s (triangle)
+  const Eigen::VectorXd v = Eigen::VectorXd::Constant(2, 1.0);
+  Eigen::VectorXd early(2), late(2);
+  early << 0.0, 0.0;
+  late << 0.0, 1.0;
+  const TimedPath a = staggered(p, q, early, v, v, 0.05), b = staggered(p, q, late, v, v, 0.05);
+  EXPECT_NEAR(a.duration, 4.0, 1e-12);
+  EXPECT_NEAR(b.duration, 4.0, 1e-12);
+  for (size_t k = 0; k < a.t.size(); ++k) {
+    if (a.t[k] >= 1.0 - 1e-12) EXPECT_NEAR(a.q[k][1], 0.25, 1e-12) << a.t[k];  // done by 1 s
+  }
+  for (size_t k = 0; k < b.t.size(); ++k) {
+    if (b.t[k] <= 3.0 + 1e-12) EXPECT_NEAR(b.q[k][1], 0.0, 1e-12) << b.t[k];  // not before 3 s
+  }
+  EXPECT_THROW(staggered(p, q, Eigen::VectorXd::Constant(2, 1.5), v, v, 0.05),
+               std::invalid_argument);
+  EXPECT_THROW(staggered(p, q, early, v, v, 0.0), std::invalid_argument);
+}
+
+TEST(Staggered, ChordPointsStayWithinTheToleranceOfTheMotion) {
+  Eigen::VectorXd p(3), q(3), lead(3);
+  p << 0.0, 1.0, -0.5;
+  q << 2.0, -0.5, 0.3;
+  lead << 0.0, 1.0, 0.5;
+  const Eigen::VectorXd v = Eigen::VectorXd::Constant(3, 1.0);
+  const TimedPath tp = staggered(p, q, lead, v, v, 0.05);
+  const double tol = 2.5e-4;
+  const std::vector<Eigen::VectorXd> pts = chordPoints(tp, tol);
+  EXPECT_LT((pts.front() - p).norm(), 1e-12);
+  EXPECT_LT((pts.back() - q).norm(), 1e-12);
+  // The motion sampled finely (as the cubic through the points, which is the motion) lies within
+  // tol of the polyline through the chord points.
+  auto distance = [&](const Eigen::VectorXd& x) {
+    double best = 1e9;
+    for (size_t i = 0; i + 1 < pts.size(); ++i) {
+      const Eigen::VectorXd d = pts[i + 1] - pts[i];
+      const double s = std::max(0.0, std::min(1.0, (x - pts[i]).dot(d) / d.squaredNorm()));
+      best = std::min(best, (pts[i] + s * d - x).norm());
+    }
+    return best;
+  };
+  double worst = 0.0;
+  for (size_t k = 0; k + 1 < tp.t.size(); ++k) {
+    const double h = tp.t[k + 1] - tp.t[k];
+    for (int i = 0; i <= 20; ++i) {
+      const double s = i / 20.0;
+      const double h00 = 2 * s * s * s - 3 * s * s + 1, h10 = s * s * s - 2 * s * s + s,
+                   h01 = -2 * s * s * s + 3 * s * s, h11 = s * s * s - s * s;
+      const Eigen::VectorXd x =
+          h00 * tp.q[k] + h10 * h * tp.qd[k] + h01 * tp.q[k + 1] + h11 * h * tp.qd[k + 1];
+      worst = std::max(worst, distance(x));
+    }
+  }
+  EXPECT_LE(worst, tol * (1 + 1e-6));
+  EXPECT_GT(pts.size(), tp.q.size());  // the accelerating stretches are cut finer
+}
+
+TEST(Staggered, ByWayOfAViaOnlyTheJointsThatTurnBackStop) {
+  Eigen::VectorXd p(3), via(3), q(3), lead = Eigen::VectorXd::Zero(3);
+  p << 0.0, 0.0, 0.0;
+  via << 1.0, -0.5, 0.2;  // joint 0 on its way, joint 1 turns back, joint 2 beyond its goal
+  q << 2.0, 0.5, 0.1;
+  const Eigen::VectorXd v = Eigen::VectorXd::Constant(3, 1.0);
+  const TimedPath tp = staggeredVia(p, via, q, lead, v, v, 0.05);
+  // Joint 1: 0.5 out (triangle, 2 sqrt(0.5)) and 1.0 back (triangle, 2 s); joint 0: 3 s straight.
+  EXPECT_NEAR(tp.duration,
+              std::max({3.0, 2 * std::sqrt(0.5) + 2.0, 2 * std::sqrt(0.2) + 2 * std::sqrt(0.1)}),
+              1e-9);
+  EXPECT_LT((tp.q.back() - q).norm(), 1e-12);
+  double low = 0.0, high = 0.0;
+  for (const Eigen::VectorXd& x : tp.q) low = std::min(low, x[1]), high = std::max(high, x[2]);
+  EXPECT_NEAR(low, -0.5, 1e-12);  // reaches the via where it turns back
+  EXPECT_NEAR(high, 0.2, 1e-12);
+  for (size_t k = 1; k < tp.q.size(); ++k) EXPECT_GE(tp.q[k][0], tp.q[k - 1][0] - 1e-12);
+  const auto peaks = followedPeaks(tp, v, v);
+  EXPECT_LE(peaks.first, 1.0 + kLimitSlack);
+  EXPECT_LE(peaks.second, 1.0 + kLimitSlack);
+}
