@@ -20,6 +20,11 @@ planner:
   # time (the joints moving towards home first; all at once; all late; for both arms each arm
   # first). The first that is free is answered: no path can be faster.
   staggered: true
+  # ... and, when none is free, staggered ways out and back: through a point these shares of the
+  # way from the start, from the middle and from the goal towards home, every joint its own
+  # fastest moves (one that turns back at the point stops there, the others go straight); the
+  # fastest free one competes with the two straight lines below and the sampled path.
+  staggered_via_fractions: [0.15, 0.3]
 collision:
   # Clearance every planned state keeps (m): states are checked with each URDF primitive inflated
   # by it (check_state uses the exact primitives). Segments are checked by conservative

@@ -52,6 +52,9 @@ struct PlannerConfig {
   // A query whose straight line collides first tries a few staggered moves (every joint its own
   // fastest move, some sooner, some later: trajectory.h staggered()); a free one is answered.
   bool staggered = true;
+  // ... and then staggered ways out and back through points these shares of the way from the
+  // start, the middle and the goal towards home (trajectory.h staggeredVia()); the fastest free.
+  std::vector<double> staggered_via_fractions{0.15, 0.3};
   double cartesian_step = 0.01;      // m between IK points of a straight line
   double cartesian_rot_step = 0.05;  // rad between IK points when the tool turns
   double cartesian_max_joint_step =

@@ -491,8 +491,8 @@ bool MotionPlanner::curveFree(const TimedPath& t, int active, TrajectoryResult* 
   const std::vector<Eigen::VectorXd> pts = chordPoints(t, kArcTolerance);
   Vector14 a = base_q_, b = base_q_;
   // A cheap look first: a few of its states (most curves that collide do so at one of them).
-  for (int k = 1; k < 8; ++k) {
-    a.segment(off, dim) = pts[k * (pts.size() - 1) / 8];
+  for (int k = 1; k < 16; ++k) {
+    a.segment(off, dim) = pts[k * (pts.size() - 1) / 16];
     if (!stateValid(a, active, false)) return false;
   }
   for (size_t k = 0; k + 1 < pts.size(); ++k) {
@@ -645,6 +645,27 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
   TrajectoryResult best;
   if (config_.staggered && staggeredMove(start, goal, home, active, t0, &best))
     return remember(best);
+  // Out of the way and back with each joint its own fastest moves (a joint that turns back at
+  // the way point stops there anyway, the others need not slow down for it), through points
+  // towards home from the start, the middle and the goal: the fastest of them that is free.
+  if (config_.staggered) {
+    const Eigen::VectorXd lead = homeFirst(start, goal, home, active).front();
+    std::vector<TimedPath> ways;
+    for (double from : {0.0, 0.5, 1.0}) {
+      for (double f : config_.staggered_via_fractions) {
+        const Vector14 mid = start + from * (goal - start), via = mid + f * (home - mid);
+        ways.push_back(
+            staggeredVia(start.segment(off, dim), via.segment(off, dim), goal.segment(off, dim),
+                         lead, config_.max_velocity.segment(off, dim),
+                         config_.max_acceleration.segment(off, dim), config_.resample_step));
+      }
+    }
+    std::stable_sort(ways.begin(), ways.end(), [](const TimedPath& x, const TimedPath& y) {
+      return x.duration < y.duration;
+    });
+    for (const TimedPath& t : ways)
+      if (curveFree(t, active, &best, t0)) break;
+  }
   // Out of the way and back: two straight lines through a point on the way from the start (or
   // the goal) towards home, the corner rounded, often faster than a sampled path around.
   for (const Vector14* base : {&start, &goal}) {
@@ -655,14 +676,6 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
         continue;
       TrajectoryResult r = finish({start, via, goal}, active, t0, false, config_.blend_deviation);
       if (!best.success || r.duration < best.duration) best = r;
-      if (!config_.staggered) continue;
-      // The same way out and back with each joint its own fastest moves: a joint that turns
-      // back at the via stops there anyway, the others need not slow down for it.
-      const TimedPath t = staggeredVia(
-          start.segment(off, dim), via.segment(off, dim), goal.segment(off, dim),
-          homeFirst(start, goal, home, active).front(), config_.max_velocity.segment(off, dim),
-          config_.max_acceleration.segment(off, dim), config_.resample_step);
-      if ((!best.success || t.duration < best.duration) && curveFree(t, active, &r, t0)) best = r;
     }
   }
 

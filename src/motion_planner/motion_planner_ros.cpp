@@ -147,6 +147,16 @@ MotionPlannerServices::MotionPlannerServices(ros::NodeHandle nh, ros::NodeHandle
         throw std::runtime_error("parameter " + pnh.resolveName(vp) + ": each share in (0, 1)");
   }
   cfg.staggered = need<bool>(pnh, "planner/staggered");
+  {
+    XmlRpc::XmlRpcValue via;
+    const std::string vp = "planner/staggered_via_fractions";
+    if (!pnh.getParam(vp, via))
+      throw std::runtime_error("missing parameter " + pnh.resolveName(vp));
+    cfg.staggered_via_fractions = toList(via, pnh.resolveName(vp));
+    for (double f : cfg.staggered_via_fractions)
+      if (!(f > 0 && f < 1))
+        throw std::runtime_error("parameter " + pnh.resolveName(vp) + ": each share in (0, 1)");
+  }
   cfg.clearance = positive(pnh, "collision/clearance");
   XmlRpc::XmlRpcValue pairs;
   if (!pnh.getParam("collision/allowed_pairs", pairs) ||
