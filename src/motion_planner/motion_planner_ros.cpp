@@ -37,6 +37,17 @@ T need(const ros::NodeHandle& nh, const std::string& name) {
   return v;
 }
 
+// A list of shares of the way, each in (0, 1).
+std::vector<double> shares(const ros::NodeHandle& nh, const std::string& name) {
+  XmlRpc::XmlRpcValue v;
+  if (!nh.getParam(name, v)) throw std::runtime_error("missing parameter " + nh.resolveName(name));
+  const std::vector<double> out = toList(v, nh.resolveName(name));
+  for (double f : out)
+    if (!(f > 0 && f < 1))
+      throw std::runtime_error("parameter " + nh.resolveName(name) + ": each share in (0, 1)");
+  return out;
+}
+
 double number(const ros::NodeHandle& nh, const std::string& name) {
   XmlRpc::XmlRpcValue v;
   if (!nh.getParam(name, v)) throw std::runtime_error("missing parameter " + nh.resolveName(name));
@@ -136,27 +147,9 @@ MotionPlannerServices::MotionPlannerServices(ros::NodeHandle nh, ros::NodeHandle
   const int seed = need<int>(pnh, "planner/seed");
   if (seed < 0) throw std::runtime_error("parameter planner/seed must be >= 0");
   cfg.seed = static_cast<unsigned>(seed);
-  {
-    XmlRpc::XmlRpcValue via;
-    const std::string vp = "planner/via_fractions";
-    if (!pnh.getParam(vp, via))
-      throw std::runtime_error("missing parameter " + pnh.resolveName(vp));
-    cfg.via_fractions = toList(via, pnh.resolveName(vp));
-    for (double f : cfg.via_fractions)
-      if (!(f > 0 && f < 1))
-        throw std::runtime_error("parameter " + pnh.resolveName(vp) + ": each share in (0, 1)");
-  }
+  cfg.via_fractions = shares(pnh, "planner/via_fractions");
   cfg.staggered = need<bool>(pnh, "planner/staggered");
-  {
-    XmlRpc::XmlRpcValue via;
-    const std::string vp = "planner/staggered_via_fractions";
-    if (!pnh.getParam(vp, via))
-      throw std::runtime_error("missing parameter " + pnh.resolveName(vp));
-    cfg.staggered_via_fractions = toList(via, pnh.resolveName(vp));
-    for (double f : cfg.staggered_via_fractions)
-      if (!(f > 0 && f < 1))
-        throw std::runtime_error("parameter " + pnh.resolveName(vp) + ": each share in (0, 1)");
-  }
+  cfg.staggered_via_fractions = shares(pnh, "planner/staggered_via_fractions");
   cfg.clearance = positive(pnh, "collision/clearance");
   XmlRpc::XmlRpcValue pairs;
   if (!pnh.getParam("collision/allowed_pairs", pairs) ||
