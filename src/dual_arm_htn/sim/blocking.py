@@ -1,25 +1,35 @@
 """The world's blocking calls, for the tests, the benchmarks and the world demo: each runs the
-physics until it is done (:class:`~dual_arm_htn.sim.world.World` has them). The driver does not use
-them: it steps the world itself (:meth:`World.tick <dual_arm_htn.sim.world.World.tick>`), one
-physics step at a time between its ROS work.
+physics until it is done (a component of :class:`~dual_arm_htn.sim.world.World`, whose ``dwell``,
+``execute`` and ``gripper`` are these). The driver does not use them: it steps the world itself
+(:meth:`World.tick <dual_arm_htn.sim.world.World.tick>`), one physics step at a time between its
+ROS work.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Callable, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Callable, Optional, Sequence, Tuple
 
 from dual_arm_htn.sim import trajectory
 from dual_arm_htn.sim.gripper import GripperResult
 from dual_arm_htn.sim.params import SimError
 
+if TYPE_CHECKING:  # the world holds this component: a type only, no import cycle at run time
+    from dual_arm_htn.sim.world import World
+
 
 class BlockingCalls:
-    """Dwell, execute a trajectory, work the gripper: each until it is done. A mixin of
-    :class:`~dual_arm_htn.sim.world.World`, whose stepping (``busy``, ``tick``, ``_advance``,
-    ``_add_motion``, ``cancel``, ``start_gripper``) it drives."""
+    """Dwell, execute a trajectory, work the gripper: each until it is done, through the world's
+    stepping (``busy``, ``tick``, ``advance``, ``add_motion``, ``cancel``, ``start_gripper``).
 
-    def _busy_error(self) -> str:
+    :param world: the world they step.
+    """
+
+    def __init__(self, world: "World"):
+        self.world = world
+
+    @staticmethod
+    def _busy_error() -> str:
         return "the robot is busy (a trajectory or a gripper command is under way)"
 
     def dwell(self, seconds: float, on_tick: Optional[Callable[[float], None]] = None) -> float:
@@ -30,15 +40,16 @@ class BlockingCalls:
         """
         if not (math.isfinite(seconds) and 0.0 <= seconds <= 60.0):
             raise SimError(f"dwell seconds must be in [0, 60], got {seconds}")
-        if self.busy():
+        w = self.world
+        if w.busy():
             raise SimError(self._busy_error())
-        t0 = self.sim_time
-        self.robot.hold_still()
-        for _ in range(int(round(seconds / self.dt))):
-            self._advance()
+        t0 = w.sim_time
+        w.robot.hold_still()
+        for _ in range(int(round(seconds / w.dt))):
+            w.advance()
             if on_tick:
-                on_tick(self.sim_time)
-        return self.sim_time - t0
+                on_tick(w.sim_time)
+        return w.sim_time - t0
 
     def execute(
         self,
@@ -62,32 +73,34 @@ class BlockingCalls:
             where they are).
         :returns: (success, error, duration in simulated seconds).
         """
-        if self.busy():
+        w = self.world
+        if w.busy():
             return False, self._busy_error(), 0.0
+        control = w.params["control"]
         try:
             checked = trajectory.check_trajectory(
-                self.robot, joint_names, points, float(self._control["start_tolerance"]), self.dt
+                w.robot, joint_names, points, float(control["start_tolerance"]), w.dt
             )
         except SimError as e:
             return False, str(e), 0.0
-        t0 = self.sim_time
+        t0 = w.sim_time
         for arm in trajectory.arms_of(checked[0]):
-            self._add_motion(arm, checked, t0)
-        error, k, poll = "", 0, int(self._control["cancel_check_every"])
-        while self.motions:
+            w.add_motion(arm, checked, t0)
+        error, k, poll = "", 0, int(control["cancel_check_every"])
+        while w.motions:
             k += 1
-            for out in self.tick():
+            for out in w.tick():
                 if out.status != trajectory.SUCCEEDED and not error:
                     error = out.error
-                    for arm in list(self.motions):
-                        self.cancel(arm)
+                    for arm in list(w.motions):
+                        w.cancel(arm)
             if on_tick:
-                on_tick(self.sim_time)
-            if should_stop and self.motions and k % poll == 0 and should_stop():
-                for arm in list(self.motions):
-                    self.cancel(arm)
+                on_tick(w.sim_time)
+            if should_stop and w.motions and k % poll == 0 and should_stop():
+                for arm in list(w.motions):
+                    w.cancel(arm)
                 error = error or "cancelled"
-        return not error, error, self.sim_time - t0
+        return not error, error, w.sim_time - t0
 
     def gripper(
         self, command: str, on_tick: Optional[Callable[[float], None]] = None
@@ -101,16 +114,17 @@ class BlockingCalls:
         not fit elsewhere near the sphere (back, success False); over the table put down under the
         TCP, upright with its yaw kept.
         """
-        if self.busy():
-            return GripperResult(False, self._busy_error(), self.held, "", False, 0.0)
+        w = self.world
+        if w.busy():
+            return GripperResult(False, self._busy_error(), w.held, "", False, 0.0)
         try:
-            self.start_gripper(command)
+            w.start_gripper(command)
         except SimError as e:
-            return GripperResult(False, str(e), self.held, "", False, 0.0)
-        self.robot.hold_still()
+            return GripperResult(False, str(e), w.held, "", False, 0.0)
+        w.robot.hold_still()
         while True:
-            ended = self.tick()
+            ended = w.tick()
             if on_tick:
-                on_tick(self.sim_time)
+                on_tick(w.sim_time)
             if ended:
                 return ended[0]

@@ -19,7 +19,7 @@ import contextlib
 import os
 import tempfile
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple, Union
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import pybullet as pb
@@ -39,7 +39,7 @@ from dual_arm_htn.sim.trajectory import RUNNING, SETTLING, WAITING
 URDF_PATH = share_dir() / "urdf" / "dual_arm_setup.urdf"
 
 
-class World(BlockingCalls):
+class World:
     """The PyBullet world of the set-up.
 
     :param scenario: a scenario name of ``config/scenarios``, a file path or ``"random[-N][-clutter]"``.
@@ -98,6 +98,7 @@ class World(BlockingCalls):
         self._half_dt = self.dt / 2
         self.sim_time = 0.0
         self.scenario_name = ""
+        self._blocking = BlockingCalls(self)
         self.reset(scenario, seed)
 
     @property
@@ -233,7 +234,7 @@ class World(BlockingCalls):
     # ----------------------------------------------------------------------------------------------
     # Stepping: the arms' motions and the gripper, step by step
     # ----------------------------------------------------------------------------------------------
-    def _advance(self) -> None:
+    def advance(self) -> None:
         """One physics step of simulated time; every ``freeze_check_every`` steps the pieces
         are tended (frozen or thawed)."""
         self.robot.pb_step()
@@ -286,10 +287,10 @@ class World(BlockingCalls):
             self.robot, joint_names, points, float(self._control["start_tolerance"]), self.dt
         )
         old = self.cancel(arm, "preempted by a new trajectory")
-        self._add_motion(arm, checked, self.sim_time if start is None else float(start), tolerances)
+        self.add_motion(arm, checked, self.sim_time if start is None else float(start), tolerances)
         return old
 
-    def _add_motion(self, arm: str, checked, start: float, tolerances=None) -> None:
+    def add_motion(self, arm: str, checked, start: float, tolerances=None) -> None:
         """The arm's part of a checked trajectory (:func:`~dual_arm_htn.sim.trajectory.
         check_trajectory`) as its motion from ``start``."""
         names, times, qs, vs = checked
@@ -324,7 +325,7 @@ class World(BlockingCalls):
         """
         motions, ended = self.motions, []
         if not motions:
-            self._advance()
+            self.advance()
         else:
             self._step_motions(motions, ended)
         if self.hand.busy:
@@ -357,7 +358,7 @@ class World(BlockingCalls):
             self._motor[None](
                 targetPositions=a.ql[a.k] + b.ql[b.k], targetVelocities=a.qdl[a.k] + b.qdl[b.k]
             )
-        self._advance()
+        self.advance()
         if not moving:
             return
         now = self.sim_time
@@ -383,6 +384,24 @@ class World(BlockingCalls):
             if out is not None:
                 del motions[arm]
                 ended.append(out)
+
+    # ----------------------------------------------------------------------------------------------
+    # Blocking calls (tests, benchmarks, the world demo): each steps until it is done
+    # ----------------------------------------------------------------------------------------------
+    def dwell(self, seconds: float, on_tick: Optional[Callable[[float], None]] = None) -> float:
+        """Let simulated time pass with the robot holding still: :meth:`BlockingCalls.dwell
+        <dual_arm_htn.sim.blocking.BlockingCalls.dwell>`."""
+        return self._blocking.dwell(seconds, on_tick)
+
+    def execute(self, joint_names, points, on_tick=None, should_stop=None):
+        """Follow a joint trajectory now, until it ends: :meth:`BlockingCalls.execute
+        <dual_arm_htn.sim.blocking.BlockingCalls.execute>`."""
+        return self._blocking.execute(joint_names, points, on_tick, should_stop)
+
+    def gripper(self, command: str, on_tick=None) -> GripperResult:
+        """Open or close the picker's gripper now and wait: :meth:`BlockingCalls.gripper
+        <dual_arm_htn.sim.blocking.BlockingCalls.gripper>`."""
+        return self._blocking.gripper(command, on_tick)
 
     # ----------------------------------------------------------------------------------------------
     # Camera
