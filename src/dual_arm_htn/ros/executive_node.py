@@ -22,7 +22,7 @@ import os
 import threading
 import time
 from pathlib import Path
-from typing import List
+from typing import Callable, List
 
 import rospy
 
@@ -128,12 +128,12 @@ def _positive(name: str, value) -> float:
     return v
 
 
-def observers(out: Path) -> List[RunObserver]:
+def observers(out: Path, now: Callable[[], float]) -> List[RunObserver]:
     """The run's observers (each hears every event of the run; see executive/observer.py): the
-    step log times every step on the robot's clock (``<out>/steps.jsonl``); the RViz markers
-    (viz/markers; what they cost in ``<out>/markers.json``)."""
+    step log times every step on the robot's clock ``now`` (``<out>/steps.jsonl``); the RViz
+    markers (viz/markers; what they cost in ``<out>/markers.json``)."""
     return [
-        StepLog(rospy.get_time, out / "steps.jsonl"),
+        StepLog(now, out / "steps.jsonl"),
         MarkerPublisher(costs=out / "markers.json"),
     ]
 
@@ -249,9 +249,10 @@ def main() -> int:
     out, timeouts = params["out"], params["timeouts"]
     out.mkdir(parents=True, exist_ok=True)
     record = RunRecord(out)
-    # The observers first: the RViz markers show the sphere while the node waits for the others.
-    run_observers = observers(out)
+    # The observers first: the RViz markers show the sphere while the node waits for the others
+    # (the robot's clients only subscribe here; the step log reads the robot's clock).
     robot = RosRobot(params)
+    run_observers = observers(out, robot.now)
     perception = RosPerception(timeouts)
     record.perception = perception
     try:
