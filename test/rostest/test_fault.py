@@ -10,8 +10,8 @@ it, the executive gone with an error status.
 
 Private params: ``victim`` (node name), ``when`` (``planning``: right after the first observation,
 while the executive computes its first plan; ``execution``: while an arm runs a trajectory),
-``delay`` (wall s after the first observation a ``planning`` kill waits: into the plan's motion
-queries), ``expect`` (``finish`` or ``end``), ``out`` (the run's folder), ``timeout`` (wall s). The measured
+``delay`` (wall s a ``planning`` victim is held stopped, from the first observation, before it is
+killed), ``expect`` (``finish`` or ``end``), ``out`` (the run's folder), ``timeout`` (wall s). The measured
 times are written to ``<out>/fault.json`` and printed.
 """
 
@@ -134,10 +134,18 @@ class Fault(unittest.TestCase):
     @classmethod
     def _kill(cls, timeout: float):
         """Kill the victim at the moment ``when`` says; the goals under way then (None: no kill)."""
-        if not _poll(lambda: cls._phase_seen("observe"), timeout):
-            return None
+        victim = None
         if cls.when == "planning":
-            time.sleep(float(rospy.get_param("~delay", 0.1)))  # into the first plan's queries
+            # A first plan takes a few tens of ms: a kill some time after the observation could
+            # come after it. So the victim is stopped (SIGSTOP) the moment the observation is
+            # seen, which holds the plan's queries wherever they are, and killed ``delay`` later.
+            victim = _poll(lambda: node_pid(f"/{cls.victim}"), 10.0)
+            if victim is None or not _poll(lambda: cls._phase_seen("observe"), timeout, 0.001):
+                return None
+            os.kill(victim, signal.SIGSTOP)
+            time.sleep(float(rospy.get_param("~delay", 0.1)))
+        elif not _poll(lambda: cls._phase_seen("observe"), timeout):
+            return None
         if cls.when == "execution":
             if not _poll(lambda: cls._phase_seen("plan"), timeout):
                 return None
@@ -148,7 +156,8 @@ class Fault(unittest.TestCase):
 
             if not _poll(moving, timeout, 0.005):
                 return None
-        pid = _poll(lambda: node_pid(f"/{cls.victim}"), 10.0)
+        # (A stopped victim cannot answer for its PID: a planning kill's is the one it stopped.)
+        pid = victim if cls.when == "planning" else _poll(lambda: node_pid(f"/{cls.victim}"), 10.0)
         cls.executive_pid = node_pid("/executive")
         if pid is None:
             return None
