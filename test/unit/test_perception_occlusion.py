@@ -12,7 +12,7 @@ from dual_arm_htn.kinematics import WamKinematics
 from dual_arm_htn.perception.camera import Camera
 from dual_arm_htn.perception.occlusion import Occlusion, RobotBodies
 
-World = pytest.importorskip("dual_arm_htn.sim.world").World
+pytest.importorskip("dual_arm_htn.sim.world")  # the conftest world needs PyBullet
 
 URDF = (share_dir() / "urdf" / "dual_arm_setup.urdf").read_text()
 #: A piece's footprint radius (m) as the executive asks about it.
@@ -21,13 +21,6 @@ RADIUS = 0.03
 CHANGED = 0.02
 #: Depths (m) beyond this see the table top or the floor (the camera is 1.6 m above the table).
 TABLE_DEPTH = 1.45
-
-
-@pytest.fixture(scope="module")
-def world():
-    w = World("s1_five_pieces", 0)
-    yield w
-    w.close()
 
 
 @pytest.fixture(scope="module")

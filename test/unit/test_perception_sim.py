@@ -13,18 +13,11 @@ from dual_arm_htn.perception.camera import Camera
 from dual_arm_htn.perception.perceiver import Perceiver, load_params
 from dual_arm_htn.transforms import wrap_symmetric, yaw_of_quat
 
-World = pytest.importorskip("dual_arm_htn.sim.world").World
+pytest.importorskip("dual_arm_htn.sim.world")  # the conftest world needs PyBullet
 hold_at_close_look = pytest.importorskip("dual_arm_htn.sim.reference").hold_at_close_look
 
 POSITION_TOLERANCE = 0.005  # 5 mm: a grasp tolerates it (the fingers open 9 cm apart)
 YAW_TOLERANCE_DEG = 6.0  # the cavities tolerate 15 deg (config/sim.yaml insertion); ~4 seen
-
-
-@pytest.fixture(scope="module")
-def world():
-    w = World("s1_five_pieces", 0)
-    yield w
-    w.close()
 
 
 def _observe(world, perceiver):

@@ -10,7 +10,7 @@ from dual_arm_htn.perception.perceiver import Perceiver, load_params
 from dual_arm_htn.perception.segmentation import Component
 from dual_arm_htn.perception.split import looks_merged, split_by_depth
 
-World = pytest.importorskip("dual_arm_htn.sim.world").World
+pytest.importorskip("dual_arm_htn.sim.world")  # the conftest world needs PyBullet
 scenarios = pytest.importorskip("dual_arm_htn.sim.scenarios")
 
 GRASP_TOLERANCE = 0.005  # 5 mm: the fingers open 9 cm apart around a ~5 cm piece
@@ -18,13 +18,6 @@ GRASP_TOLERANCE = 0.005  # 5 mm: the fingers open 9 cm apart around a ~5 cm piec
 # that the colour image alone sees as one blob: hexagon + octagram 4.9 mm, square + cross 10.7 mm,
 # ellipse + circle 6.1 mm, sector + pentagon 5.1 mm.
 MERGING_SEEDS = (1031, 1044, 1017, 1032)
-
-
-@pytest.fixture(scope="module")
-def world():
-    w = World("s2_ten_pieces", 0)
-    yield w
-    w.close()
 
 
 def _observe(world, scenario):

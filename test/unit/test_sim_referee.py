@@ -3,11 +3,9 @@
 import json
 
 import cv2
-import pytest
 
 from dual_arm_htn.sim import referee
 from dual_arm_htn.sim import trajectory as tr
-from dual_arm_htn.sim.world import World
 
 RUN = {"scenario": "s1_five_pieces", "strategy": "F", "seed": 0, "inserted": 2, "pieces": 5}
 
@@ -68,13 +66,6 @@ def test_the_record_is_replaced_atomically(tmp_path):
     assert referee.read_metrics(tmp_path / "missing.json") is None
     (tmp_path / "bad.json").write_text("[1, 2")
     assert referee.read_metrics(tmp_path / "bad.json") is None
-
-
-@pytest.fixture(scope="module")
-def world():
-    w = World("s1_five_pieces", seed=0)
-    yield w
-    w.close()
 
 
 def test_the_pictures_are_of_the_world_itself(world, tmp_path):
