@@ -119,3 +119,13 @@ def test_the_geometry_client_gives_a_new_motion_planner_the_last_scene(monkeypat
     g._connected("rosrpc://h:2")  # the planner was respawned
     assert len(sent) == 2 and sent[1][1] == sent[0][1]
     assert sent[1][1]["held"] == "4" and g.scenes_resent == 1
+
+
+def test_connect_on_a_rospy_without_the_proxys_internals_leaves_the_connection_to_the_first_call(
+    cell,
+):
+    # connect() uses rospy 1.15-1.16's ServiceProxy internals (rospy has no public call for it); the
+    # fake proxy has none of them: no warm-up and no error, and the first call still connects.
+    s = Service("motion/plan", object, persistent=True, reconnect=0.0)
+    assert s.connect() is False
+    assert s(x=1) == ("rosrpc://h:1", {"x": 1})

@@ -105,16 +105,20 @@ class Service:
         if not self.persistent:
             return False
         proxy = self._get()
-        if proxy.transport is not None:
+        if getattr(proxy, "transport", None) is not None:
             return True
         try:
-            # rospy connects a persistent proxy in its first call only; these are the same steps.
+            # rospy has no public call for this: it connects a persistent proxy in its first call
+            # only, and these are the same steps (rospy 1.15-1.16's ServiceProxy). A rospy whose
+            # proxy differs gets no warm-up, not an error: the first call connects as usual.
             uri = proxy._get_service_uri(proxy.request_class())
             host, port = rospy.core.parse_rosrpc_uri(uri)
             transport = TCPROSTransport(proxy.protocol, proxy.resolved_name)
             transport.buff_size = proxy.buff_size
             transport.connect(host, port, uri)
         except (rospy.ServiceException, rospy.exceptions.TransportException, OSError):
+            return False
+        except (AttributeError, TypeError):  # another rospy's proxy
             return False
         proxy.transport = transport
         return True
