@@ -20,7 +20,7 @@ def test_each_arm_goes_only_as_far_as_uncovers_its_spots():
 
     goal = clearing_goal(now, HOME, SPOTS, hidden_by)
     np.testing.assert_allclose(goal["picker"], 0.25)  # 3/4 of its way
-    np.testing.assert_allclose(goal["catcher"], 0.0)  # all the way: 0.5 would still hide
+    np.testing.assert_allclose(goal["catcher"], 0.0)  # all the way: 0.75 would still hide
 
 
 def test_an_arm_that_hides_nothing_stays():
@@ -32,7 +32,8 @@ def test_an_arm_that_hides_nothing_stays():
         lambda j, s: {"picker": [0] if j["picker"][0] > 0.8 else [], "catcher": []},
     )
     np.testing.assert_allclose(goal["catcher"], 2.0)
-    np.testing.assert_allclose(goal["picker"], 0.75)
+    # A fifth of its way uncovers: no further (a quarter was the nearest point once).
+    np.testing.assert_allclose(goal["picker"], 0.8)
 
 
 def test_nothing_predicted_means_no_partial_clearing():

@@ -26,8 +26,9 @@ import numpy as np
 
 from dual_arm_htn.config import ARMS
 
-#: Points of an arm's way home tried in turn (fractions of the way).
-FRACTIONS = (0.25, 0.5, 0.75, 1.0)
+#: Points of an arm's way home tried in turn (fractions of the way): a tenth apart at first, as a
+#: move's time grows with the square root of its length, the first tenths cost the most per metre.
+FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.75, 1.0)
 
 HiddenBy = Callable[[Mapping[str, Sequence[float]], Sequence[Sequence[float]]], Optional[dict]]
 

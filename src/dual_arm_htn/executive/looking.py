@@ -6,7 +6,7 @@ them (:mod:`~dual_arm_htn.executive.clearing`) before looking again.
 
 :class:`Looking` is a part of :class:`~dual_arm_htn.executive.runner.Executive`: it uses the
 executive's ``robot``, ``perception``, ``planner``, ``_progress``, ``_notify``, ``_replanned``,
-``_watch``, ``_inserted``, ``_seen``/``_remember`` and ``_home``/``_home_by_arm``.
+``_watch``, ``_inserted``, ``_seen``/``_remember``, ``_pushed`` and ``_home``/``_home_by_arm``.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ class Looking:
         home, and the camera looks again.
         """
         obs = self.perception.observe()
+        self._forget_pushed(obs)
         self._settle(obs, m, book)
         obs = self._fill_hidden(obs, m)
         # First only the arms predicted to hide where the missing pieces were, only as far as
@@ -50,9 +51,10 @@ class Looking:
             moved = self._clear_view(m, obs, book, strategy, spots)
             if moved:
                 obs = self.perception.observe()
+                self._forget_pushed(obs)
                 # The latest view of what the clearing uncovered (a pushed piece where the push
-                # left it): the next view the arms hide is completed from it.
-                self._seen.saw(obs)
+                # left it) is remembered; the pieces the arms still hide are completed as before.
+                obs = self._fill_hidden(obs, m)
             if moved or self._at_home():
                 self._settle(obs, m, book, in_view=self._at_home())
         self._note_vanished(obs, m, book)
@@ -62,6 +64,26 @@ class Looking:
         m.pieces = max(m.pieces, m.inserted + len(m.vanished) + self._pieces_in_view(obs, book))
         self._watch.saw((blob_id(b), _position(b)) for b in obs.blobs)
         return obs
+
+    def _forget_pushed(self, obs: Observation) -> None:
+        """A pushed piece that moved further than the tracker follows a blob is seen under a new
+        id, and its old id is missing from every view since: when a view lacks a pushed blob and
+        shows exactly one blob of its colour never seen before, that blob is the pushed piece,
+        and the old id's spot is forgotten (else it would count as a piece the arms hide, and
+        every later view short of it would clear the arms for a piece that is not there)."""
+        rows = set(obs.rows)
+        new = [b for b in obs.blobs if blob_id(b) in rows and blob_id(b) not in self._watch.seen_at]
+        for old in sorted(self._pushed):
+            if old in rows or old in self._inserted or old not in self._watch.seen_at:
+                self._pushed.discard(old)  # seen again, or settled: nothing to forget
+                continue
+            same = [b for b in new if _colour(b) == self._colour_of(old)]
+            if len(same) != 1:
+                continue  # still hidden, or which one it is cannot be told: keep it
+            new.remove(same[0])
+            self._pushed.discard(old)
+            del self._watch.seen_at[old]
+            self._seen.renamed(old, same[0])
 
     def _fill_hidden(self, obs: Observation, m: Metrics) -> Observation:
         """The view with the pieces the arms hide added as last seen, when the last plan ended as
@@ -73,17 +95,17 @@ class Looking:
             for b in self._missing_spots(obs, m, blobs=True)
             if b not in watch.provisional and b not in watch.pending
         ]
+        # A pushed piece is not where it was last seen: it is looked for, never remembered.
+        fill = [b for b in missing if b not in self._pushed]
         full = self._seen.complete(
             obs,
-            missing if self._remember and short > 0 and len(missing) == short else [],
-            [watch.seen_at[b] for b in missing],
+            fill if self._remember and short > 0 and len(missing) == short else [],
+            [watch.seen_at[b] for b in fill],
             self.robot.joints(),
             getattr(self.perception, "hidden_by", None),
         )
         if full is not obs:
-            self._progress(
-                "observe", "", f"{', '.join(missing)} hidden by the arms: as last seen", m
-            )
+            self._progress("observe", "", f"{', '.join(fill)} hidden by the arms: as last seen", m)
         return full
 
     def _note_vanished(self, obs: Observation, m: Metrics, book: BeliefBook) -> None:

@@ -94,6 +94,13 @@ class SeenBlobs:
                 self.rows[r] = {c: float(S[i, j]) for j, c in enumerate(obs.cols)}
                 self.gaps[r] = _gap(by_id[r], [b for k, b in by_id.items() if k != r])
 
+    def renamed(self, blob: str, now) -> None:
+        """``blob``'s piece is seen as the blob ``now`` (a Blob or dict) of another id: forget the
+        old id, and know the new one (its row comes with the next :meth:`saw`)."""
+        for d in (self.blobs, self.rows, self.gaps):
+            d.pop(blob, None)
+        self.blobs[blob_id(now)] = now
+
     def complete(self, obs: Observation, missing, spots, joints, hidden_by) -> Observation:
         """Remember ``obs``; then ``obs`` with the ``missing`` blobs added as last seen
         (:meth:`fill`) when that is sound: every one of them was seen before, so was every blob of

@@ -84,6 +84,8 @@ class Executive(Looking):
         #: The robot's clock when the current run started (s), and the run's metrics so far.
         self.start_time: Optional[float] = None
         self.metrics: Optional[Metrics] = None
+        #: Blobs pushed and not seen since under their id (Looking._forget_pushed).
+        self._pushed: set = set()
         self.segments = SegmentHandlers(
             robot, perception, planner, self._progress, self._notify, self._symmetry
         )
@@ -130,6 +132,7 @@ class Executive(Looking):
         #: The last view of every blob, and whether the pieces the arms hide may be taken from it
         #: (the last plan ended as planned: nothing seen went astray).
         self._seen, self._remember = SeenBlobs(), False
+        self._pushed = set()
         rng = random.Random(seed)
         result = RunResult(m, False, "")
         obs = self.perception.observe()
@@ -218,7 +221,10 @@ class Executive(Looking):
             )
             outcome = self._execute(plan, state, book, m)
             holding = outcome.holding
-            self._remember = outcome.kind == "done"
+            # After a push only the pushed piece went elsewhere (the push sweeps past the others).
+            self._remember = outcome.kind == "done" or (
+                outcome.kind == "look" and bool(self._pushed)
+            )
             if outcome.kind == "error":
                 result.reason = outcome.message
                 self._progress("failed", piece, outcome.message, m)
@@ -286,6 +292,8 @@ class Executive(Looking):
             if self._watch.provisional:
                 self._peek(ctx)
             if step.op == "push":
+                self._pushed.add(step.piece)
+                self._expect_pushed(ctx.state, step.piece)
                 self._notify("piece", step.piece, "pushed")
                 # The plan predicted where the push leaves the piece; the world decides. Look again
                 # before grasping (a planned observation, not a re-plan).
@@ -325,6 +333,21 @@ class Executive(Looking):
                     self._grasped_nothing(ctx, step.piece)
                 return out
         return None
+
+    def _expect_pushed(self, state: State, blob: str) -> None:
+        """Where the push the plan made of ``blob`` from ``state`` leaves it (its direction and
+        distance, the planner's ``push_plan``) is where the next views look for it: the arm that
+        hides that spot moves out of the view as far as uncovers it."""
+        poses = getattr(self.planner, "poses", None)
+        obj = state.objects.get(blob)
+        if poses is None or obj is None or blob not in self._watch.seen_at:
+            return
+        try:
+            _, direction, dist = poses.push_plan(state, blob)
+        except (KeyError, ValueError):
+            return  # no push of it from this state: where it was seen is all there is
+        x, y, z = self._watch.seen_at[blob]
+        self._watch.seen_at[blob] = (x + direction[0] * dist, y + direction[1] * dist, z)
 
     def _grasped_nothing(self, ctx: PlanContext, blob: str) -> None:
         """A grasp of ``blob`` closed on nothing: book where (the next plans change something
