@@ -114,6 +114,40 @@ class FakeWorld:
         return {s: (0.95 if s == self.truth[blob] else 0.2) for s in SHAPES}
 
 
+class TippedWorld(FakeWorld):
+    """``tipped`` lies on its side until it is put down: held so, its close view fits no shape
+    (every similarity 0.05) or, with ``looks_like``, sees it best as that shape (0.9, the others
+    0.3), and it fits no cavity; put down on the table, it lies flat and is seen and held as the
+    others. Every release at the sphere is recorded in ``releases`` (blob, cavity)."""
+
+    def __init__(self, tipped="0", looks_like="", **kw):
+        super().__init__(**kw)
+        self.tipped = {tipped}
+        self.looks_like = looks_like
+        self.releases: List[tuple] = []
+
+    def examine(self, blob):
+        if blob not in self.tipped:
+            return super().examine(blob)
+        if not self.looks_like:
+            return {s: 0.05 for s in self.truth.values()}
+        return {s: (0.9 if s == self.looks_like else 0.3) for s in self.truth.values()}
+
+    def gripper(self, command):
+        if command == "open" and self.held and self.cavity is not None:
+            self.releases.append((self.held, self.cavity))
+            if self.held in self.tipped:
+                self.t += 0.5
+                blob, self.held = self.held, ""
+                self.on_table.append(blob)  # does not go in, falls back
+                return super().gripper("open")  # (nothing held now: an empty opening)
+        return super().gripper(command)
+
+    def put_down(self, blob):
+        super().put_down(blob)
+        self.tipped.discard(blob)
+
+
 def blob_at(blob):
     """Where a blob lies on the table (and falls back to)."""
     return (0.5, 0.1 * int(blob), 0.7)

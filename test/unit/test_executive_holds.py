@@ -3,7 +3,7 @@ shape is looked at before it is inserted; a piece seen as two blobs is counted o
 is gone only when its colour lacks a piece; a hold that proved wrong is put down and made again."""
 
 import numpy as np
-from _executive_fixtures import FakeGeometry, FakePlanner, FakeWorld, run_executive
+from _executive_fixtures import FakeGeometry, FakePlanner, FakeWorld, TippedWorld, run_executive
 
 from dual_arm_htn.executive.memory import SeenBlobs
 from dual_arm_htn.executive.metrics import Metrics
@@ -100,32 +100,6 @@ def test_a_missing_blob_is_gone_only_when_its_colour_lacks_a_piece():
     # Both are missing and far from every blob; only the blue one can be gone (the view shows as
     # many green pieces as there are green shapes).
     assert m.vanished == ["3"]
-
-
-class TippedWorld(FakeWorld):
-    """Blob 0 lies on its side: held so, its close look fits no shape and it fits no cavity; put
-    down on the table, it lies flat and is seen and held as the others."""
-
-    def __init__(self, **kw):
-        super().__init__(**kw)
-        self.tipped = {"0"}
-
-    def examine(self, blob):
-        if blob in self.tipped:
-            return {s: 0.05 for s in self.truth.values()}
-        return super().examine(blob)
-
-    def gripper(self, command):
-        if command == "open" and self.held in self.tipped and self.cavity is not None:
-            self.t += 0.5
-            self.held = ""
-            self.on_table.append("0")  # does not go in, falls back
-            return super().gripper("open")  # (nothing held now: an empty opening)
-        return super().gripper(command)
-
-    def put_down(self, blob):
-        super().put_down(blob)
-        self.tipped.discard(blob)
 
 
 def test_a_piece_whose_hold_proved_wrong_is_put_down_and_grasped_again():

@@ -208,6 +208,7 @@ class Looking:
         for blob, shape, verdict in self._watch.settle(obs.rows, sees):
             if verdict == "confirmed":
                 self._inserted.add(blob)
+                book.settled(blob)
             if verdict in ("out", "back"):
                 if verdict == "back":
                     m.inserted -= 1
@@ -218,9 +219,10 @@ class Looking:
                     m, blob, f"piece {blob} is on the table again: it did not go in as {shape}"
                 )
             elif verdict in ("in", "in?"):
+                book.went_in(blob, shape)
                 if verdict == "in":
                     self._inserted.add(blob)
-                book.went_in(blob, shape)
+                    book.settled(blob)
                 m.inserted += 1
                 # More in than counted: the count was of a view that saw two pieces as one blob.
                 m.pieces = max(m.pieces, m.inserted + len(m.vanished))

@@ -23,6 +23,7 @@ Counting, as §VI defines it:
 
 from __future__ import annotations
 
+import math
 import random
 import time
 from dataclasses import replace
@@ -248,16 +249,16 @@ class Executive(Looking):
         (:mod:`~dual_arm_htn.executive.regrasp`; if that cannot be planned, the planner's)."""
         held = state.holding
         if held is not None and book.hold_in_doubt(held):
+            seen = book.close_best(held)
+            why = (
+                f"its close look saw it best as {seen}, no longer in play"
+                if book.look_fits_no_shape(held)
+                else "it fitted no cavity as its close look saw it and that look confirms no shape"
+            )
             book.put_down(held)
             plan = regrasp.put_down_plan(self.planner, state, strategy)
             if plan.success:
-                self._progress(
-                    "plan",
-                    held,
-                    f"{held} fitted no cavity as its close look saw it and that look confirms no "
-                    "shape: putting it down to grasp it again",
-                    m,
-                )
+                self._progress("plan", held, f"{held}: {why}: putting it down to grasp it again", m)
                 return plan
             self._progress("plan", held, plan.error, m)
         return self.planner.plan_next(state, strategy, pieces=pieces, rng=rng)
@@ -370,6 +371,9 @@ class Executive(Looking):
             return None  # the plan looks again; its own examination corrects
         shape = plan.shapes.get(held, "")
         look, view_yaw = ctx.book.in_hand[held]
+        if ctx.book.look_fits_no_shape(held):
+            # The view's yaw was measured for a shape no longer in play, not for the one inserted.
+            view_yaw = math.nan
         corr, turn = inhand.correct_held_plan(
             plan, look, view_yaw, self.robot.joints()["picker"], self._symmetry(shape)
         )

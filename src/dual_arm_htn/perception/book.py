@@ -16,9 +16,10 @@ observation into the blobs and S to plan with (:meth:`BeliefBook.similarity`):
   a close look however certain it seems (a close look made after the release is believed as is);
 - how a held blob sits in the hand after a close look that did not confirm its shape;
 - where a grasp of a blob closed on nothing (two pieces seen as one blob, grasped between them);
-- which blobs did not go in although they were inserted as a close look saw them: their hold itself
-  is wrong (a piece held on its side), so the next grasp of theirs is put down and made again
-  (:meth:`BeliefBook.hold_in_doubt`);
+- which blobs did not go in although they were inserted as a close look saw them, and which held
+  blobs a close look saw best as a shape no longer in play (inserted already, or not in the kit):
+  their hold itself is wrong (a piece held on its side), so the held piece is put down and grasped
+  again (:meth:`BeliefBook.hold_in_doubt`);
 - that a held blob after a decisive close look is what that look saw best (:func:`_held_as_seen`).
 
 The executive keeps one book per run; the htn_planner node keeps one for the kit in play.
@@ -91,6 +92,9 @@ class BeliefBook:
     :ivar looked_misfits: blob -> releases that did not put it in although a close look of it
         preceded them (the insertion followed that look's shape and in-hand yaw).
     :ivar put_downs: blob -> times it was put down to be grasped again.
+    :ivar spent_looks: blob -> the close view of a blob booked as in (:meth:`went_in`) until a view
+        settles it: an insertion taken as in while its spot was hidden may yet prove a misfit, and
+        that misfit followed a look (:meth:`did_not_go_in`).
     """
 
     in_play: Optional[List[str]] = None
@@ -102,7 +106,27 @@ class BeliefBook:
     empty_grasps: Dict[str, List[Tuple[float, float]]] = field(default_factory=dict)
     looked_misfits: Dict[str, int] = field(default_factory=dict)
     put_downs: Dict[str, int] = field(default_factory=dict)
+    spent_looks: Dict[str, Dict[str, float]] = field(default_factory=dict)
     doubt: float = DOUBT
+
+    def in_play_now(self, shape: str) -> bool:
+        """Whether ``shape`` may still be a piece on the table or in the hand: in the kit (each
+        shape once) and not inserted yet."""
+        return (self.in_play is None or shape in self.in_play) and shape not in self.inserted_shapes
+
+    def close_best(self, blob: str) -> str:
+        """The shape the close view of ``blob`` saw best over every shape it compared, in play or
+        not ("" without a close view)."""
+        row = self.examined.get(blob)
+        return max(row, key=row.get) if row else ""
+
+    def look_fits_no_shape(self, blob: str) -> bool:
+        """Whether the close view of ``blob`` saw it best as a shape no longer in play (inserted
+        already, or not in the kit): the kit has each shape once, so the piece in the hand is not
+        that shape; the view saw something else than a piece lying flat in the fingers (a piece
+        on its side), and its yaw, measured for that shape, says nothing of how the piece sits."""
+        best = self.close_best(blob)
+        return bool(best) and not self.in_play_now(best)
 
     def grasped_nothing(self, blob: str, spot: Sequence[float]) -> None:
         """A grasp of ``blob`` where it lay (``spot``, world x y [z], m) closed on nothing."""
@@ -115,10 +139,17 @@ class BeliefBook:
         return sum(math.hypot(x - a, y - b) <= radius for a, b in self.empty_grasps.get(blob, ()))
 
     def went_in(self, blob: str, shape: str) -> None:
-        """``blob`` was inserted as ``shape``: its column leaves S, its close view is spent."""
+        """``blob`` was inserted as ``shape``: its column leaves S, its close view is spent (kept
+        aside in :attr:`spent_looks` until :meth:`settled`: a view may yet find it on the table)."""
         if shape and shape not in self.inserted_shapes:
             self.inserted_shapes.append(shape)
-        self.examined.pop(blob, None)
+        row = self.examined.pop(blob, None)
+        if row is not None:
+            self.spent_looks[blob] = row
+
+    def settled(self, blob: str) -> None:
+        """A view confirmed ``blob`` in: its spent close view can no longer precede a misfit."""
+        self.spent_looks.pop(blob, None)
 
     def took_out(self, shape: str) -> None:
         """A shape booked as inserted was not after all: its column comes back."""
@@ -130,21 +161,25 @@ class BeliefBook:
         closely next time (the close view that led there, if any, is spent)."""
         per = self.doubted.setdefault(blob, {})
         per[shape] = per.get(shape, 0) + 1
-        if self.examined.pop(blob, None) is not None:
+        # The look that led there is still booked, or was spent by a provisional "went in" (its
+        # spot was hidden) that this view undoes: either way the insertion followed a look.
+        looked = self.examined.pop(blob, None) is not None
+        if self.spent_looks.pop(blob, None) is not None or looked:
             self.looked_misfits[blob] = self.looked_misfits.get(blob, 0) + 1
         if blob not in self.misfits:
             self.misfits.append(blob)
 
     def hold_in_doubt(self, held: str) -> bool:
         """Whether the held blob is to be put down and grasped again rather than inserted: its close
-        look did not confirm a shape (:attr:`in_hand`) and an insertion that followed such a look
-        already did not go in. The same insertion again would fail again whatever the look's shape
-        and yaw (how it sits in the hand is what is wrong: a piece held on its side looks like no
-        shape); on the table, a new grasp holds it anew. At most :data:`MAX_PUT_DOWNS` times a
-        blob."""
+        look did not confirm a shape (:attr:`in_hand`) and either an insertion that followed such a
+        look already did not go in, or that look saw it best as a shape no longer in play
+        (:meth:`look_fits_no_shape`). The same insertion again would fail again whatever the
+        look's shape and yaw (how it sits in the hand is what is wrong: a piece held on its side
+        looks like no shape, or like another); on the table, a new grasp holds it anew. At most
+        :data:`MAX_PUT_DOWNS` times a blob."""
         return (
             held in self.in_hand
-            and self.looked_misfits.get(held, 0) > 0
+            and (self.looked_misfits.get(held, 0) > 0 or self.look_fits_no_shape(held))
             and self.put_downs.get(held, 0) < MAX_PUT_DOWNS
         )
 
