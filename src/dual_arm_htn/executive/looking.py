@@ -15,7 +15,7 @@ import math
 import time
 from collections import Counter
 
-from dual_arm_htn.executive.clearing import clearing_goal
+from dual_arm_htn.executive.clearing import NUDGES, clearing_goal
 from dual_arm_htn.executive.metrics import Metrics
 from dual_arm_htn.executive.segments import PlanContext
 from dual_arm_htn.htn.state import HOME_TOLERANCE, State
@@ -181,9 +181,12 @@ class Looking:
         spots = [
             self._watch.seen_at[b] for b in self._watch.provisional if b in self._watch.seen_at
         ]
-        # Only as far as uncovers their spots, if that can be predicted; else home.
+        # Only as far as uncovers their spots, if that can be predicted; else home. No plan
+        # follows if the spots are empty, so the cheapest move that uncovers them is the best one
+        # (a turn of one joint, NUDGES); mid-run the way home is kept: a pose just off a spot
+        # views the pieces beside the arm worse, and the next plan starts from it.
         for where in (spots, ()):
-            if self._clear_view(m, obs, book, strategy, where):
+            if self._clear_view(m, obs, book, strategy, where, nudges=NUDGES if where else ()):
                 obs = self.perception.observe()
             if self._at_home():
                 break
@@ -247,12 +250,14 @@ class Looking:
         return max(abs(a - b) for a, b in zip(start, self._home)) < HOME_TOLERANCE
 
     def _clear_view(
-        self, m: Metrics, obs: Observation, book: BeliefBook, strategy: str, spots=()
+        self, m: Metrics, obs: Observation, book: BeliefBook, strategy: str, spots=(), nudges=()
     ) -> bool:
         """Move the arms out of the ceiling camera's view; True when they moved. With ``spots``
         (where missing pieces were last seen) and a prediction of what each arm hides
         (``perception.hidden_by``), only the arms that hide one, only as far as uncovers them
-        (:func:`~dual_arm_htn.executive.clearing.clearing_goal`); otherwise both arms home."""
+        (:func:`~dual_arm_htn.executive.clearing.clearing_goal`; with ``nudges``, by a turn of one
+        joint where that is cheaper than part of the way home, else part of the way home if the
+        motion planner finds no way to the turned joints); otherwise both arms home."""
         if getattr(self.planner, "geometry", None) is None:
             return False
         # The planning scene may still hold what the last plan predicted (a piece in the gripper):
@@ -273,15 +278,21 @@ class Looking:
         q = self.robot.joints()
         start = tuple(q["picker"]) + tuple(q["catcher"])
         hidden_by = getattr(self.perception, "hidden_by", None)
-        part = clearing_goal(q, self._home_by_arm, spots, hidden_by) if hidden_by else None
         what, res = "arms home to clear the camera's view", None
         t0 = time.perf_counter()
-        if part is not None:
+        # The cheapest point that uncovers the spots; if the motion planner finds no way to a
+        # turned joint, part of the way home alone.
+        for turns in ((nudges, ()) if nudges else ((),)) if hidden_by else ():
+            part = clearing_goal(q, self._home_by_arm, spots, hidden_by, nudges=turns)
+            if part is None:
+                break
             moving = [a for a in part if part[a] != tuple(q[a])]
             res = self.planner.geometry.plan(
                 "both", start, goal=tuple(part["picker"]) + tuple(part["catcher"])
             )
             what = f"{' and '.join(moving)} out of the camera's view of {len(spots)} hidden spot(s)"
+            if res.success:
+                break
         if res is None or not res.success:  # no prediction, or its point is out of reach: home
             what = "arms home to clear the camera's view"
             res = self.planner.geometry.plan("both", start, goal=self._home)
