@@ -66,14 +66,19 @@ class WorldChange(unittest.TestCase):
         candidates = [p.id for p in truth.pieces if not p.inserted and not p.held]
         self.assertTrue(candidates, "no piece left on the table to change")
         perturb = rospy.ServiceProxy("sim/perturb", PerturbSim)
+        # The robot goes on meanwhile: a piece on the table at the look may be in the gripper by
+        # the change (refused, the world unchanged), so the next one is tried.
         for piece in candidates:
             if action == "remove":
-                return piece, perturb(piece=piece, action="remove", dx=0.0, dy=0.0, dyaw=0.0)
+                res = perturb(piece=piece, action="remove", dx=0.0, dy=0.0, dyaw=0.0)
+                if res.success:
+                    return piece, res
+                continue
             for dx, dy in SHIFTS:
                 res = perturb(piece=piece, action="move", dx=dx, dy=dy, dyaw=0.0)
                 if res.success:
                     return piece, res
-        self.fail(f"no piece could be moved: {res.error}")
+        self.fail(f"no piece could be changed: {res.error}")
 
     def test_the_run_completes_after_the_change(self):
         action = rospy.get_param("~action")
