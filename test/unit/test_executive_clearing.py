@@ -64,6 +64,27 @@ def test_a_turn_of_one_joint_clears_when_it_is_cheaper_than_the_way_home():
     np.testing.assert_allclose(old["picker"], 0.0)  # 0.75 of the way still hides: home
 
 
+def test_a_turn_that_would_hide_a_piece_in_view_is_not_taken():
+    """As before, the base joint turned 0.15 rad uncovers spot 0, but turned +0.15 the picker
+    would hide spot 1, a piece in view now (``keep``): the turn the other way is taken."""
+    now = {"picker": (0.0, 0.0, 0.0, 1.2, 0.0, 0.0, 0.0), "catcher": (0.0,) * 7}
+
+    def hidden_by(joints, spots):
+        q = joints["picker"]
+        out = []
+        for i, s in enumerate(spots):
+            if np.allclose(s, SPOTS[0]) and abs(q[0]) < 0.14 and q[3] > 0.2:
+                out.append(i)
+            if np.allclose(s, SPOTS[1]) and q[0] > 0.12:
+                out.append(i)
+        return {"picker": out, "catcher": []}
+
+    goal = clearing_goal(now, HOME, SPOTS[:1], hidden_by, nudges=(0.15,), keep=SPOTS[1:])
+    np.testing.assert_allclose(goal["picker"], (-0.15, 0.0, 0.0, 1.2, 0.0, 0.0, 0.0))
+    free = clearing_goal(now, HOME, SPOTS[:1], hidden_by, nudges=(0.15,))
+    np.testing.assert_allclose(free["picker"][0], 0.15)
+
+
 def test_the_candidates_are_ordered_by_their_largest_joint_change_and_stay_within_limits():
     q0 = (2.55, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)  # the base joint 0.05 rad from its limit (2.6)
     cands = candidates(q0, (0.0,) * 7, fractions=(0.1, 0.5), nudges=(0.1, 0.3))

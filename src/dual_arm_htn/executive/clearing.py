@@ -72,6 +72,7 @@ def clearing_goal(
     hidden_by: HiddenBy,
     fractions: Sequence[float] = FRACTIONS,
     nudges: Sequence[float] = (),
+    keep: Sequence[Sequence[float]] = (),
 ) -> Optional[Dict[str, Tuple[float, ...]]]:
     """The configuration (arm -> 7 joints) to move to so that no arm hides any of ``spots``: an
     arm that hides none stays where it is, one that hides some goes to the cheapest of its
@@ -80,6 +81,8 @@ def clearing_goal(
     :param spots: where the pieces not seen now were last seen (world xyz, m).
     :param hidden_by: (joints, spots) -> arm -> indices of the spots it hides, or None.
     :param nudges: one-joint turns (rad) tried besides the way home (none: the way home only).
+    :param keep: spots of pieces in view now (world xyz, m): a turn that would hide one of them
+        is not taken (the way home is, as ever).
     :returns: None when nothing is predicted (no spots, no prediction) or no arm is predicted to
         hide a spot: the pieces are not where they were, and only a look from home can tell.
     """
@@ -94,8 +97,10 @@ def clearing_goal(
     goal = {a: tuple(float(v) for v in joints[a]) for a in ARMS}
     for arm in movers:
         q = tuple(float(v) for v in home[arm])
+        way = {tuple(float(v) for v in c) for _, c in candidates(joints[arm], home[arm], fractions)}
+        everything = list(spots) + list(keep)
         for _, cand in candidates(joints[arm], home[arm], fractions, nudges):
-            seen = hidden_by({**goal, arm: cand}, spots)
+            seen = hidden_by({**goal, arm: cand}, everything if cand not in way else spots)
             if seen is not None and not seen.get(arm):
                 q = cand
                 break

@@ -44,11 +44,13 @@ class Looking:
         self._settle(obs, m, book)
         obs = self._fill_hidden(obs, m)
         # First only the arms predicted to hide where the missing pieces were, only as far as
-        # uncovers them; then, if pieces are still missing, both arms home.
+        # uncovers them (by the cheapest move that hides no piece in view: a turn of one joint
+        # that hid one would have the next view complete it from memory, or miss it); then, if
+        # pieces are still missing, both arms home.
         for spots in (self._missing_spots(obs, m), ()):
             if len(obs.rows) >= m.pieces - m.inserted - len(m.vanished):
                 break
-            moved = self._clear_view(m, obs, book, strategy, spots)
+            moved = self._clear_view(m, obs, book, strategy, spots, nudges=NUDGES if spots else ())
             if moved:
                 obs = self.perception.observe()
                 self._forget_pushed(obs)
@@ -181,10 +183,8 @@ class Looking:
         spots = [
             self._watch.seen_at[b] for b in self._watch.provisional if b in self._watch.seen_at
         ]
-        # Only as far as uncovers their spots, if that can be predicted; else home. No plan
-        # follows if the spots are empty, so the cheapest move that uncovers them is the best one
-        # (a turn of one joint, NUDGES); mid-run the way home is kept: a pose just off a spot
-        # views the pieces beside the arm worse, and the next plan starts from it.
+        # Only as far as uncovers their spots (the cheapest move that does, a turn of one joint
+        # among them), if that can be predicted; else home.
         for where in (spots, ()):
             if self._clear_view(m, obs, book, strategy, where, nudges=NUDGES if where else ()):
                 obs = self.perception.observe()
@@ -278,12 +278,13 @@ class Looking:
         q = self.robot.joints()
         start = tuple(q["picker"]) + tuple(q["catcher"])
         hidden_by = getattr(self.perception, "hidden_by", None)
+        keep = [_position(b) for b in obs.blobs]
         what, res = "arms home to clear the camera's view", None
         t0 = time.perf_counter()
         # The cheapest point that uncovers the spots; if the motion planner finds no way to a
         # turned joint, part of the way home alone.
         for turns in ((nudges, ()) if nudges else ((),)) if hidden_by else ():
-            part = clearing_goal(q, self._home_by_arm, spots, hidden_by, nudges=turns)
+            part = clearing_goal(q, self._home_by_arm, spots, hidden_by, nudges=turns, keep=keep)
             if part is None:
                 break
             moving = [a for a in part if part[a] != tuple(q[a])]
