@@ -21,10 +21,13 @@ planner:
   # first). The first that is free is answered: no path can be faster.
   staggered: true
   # ... and, when none is free, staggered ways out and back: through a point these shares of the
-  # way from the start, from the middle and from the goal towards home, every joint its own
-  # fastest moves (one that turns back at the point stops there, the others go straight); the
-  # fastest free one competes with the two straight lines below and the sampled path.
-  staggered_via_fractions: [0.15, 0.3]
+  # way towards home from a point of the straight line (its start, a quarter, the middle, three
+  # quarters, its goal), all joints moving towards home, or one arm's, or an arm's J1-J4 or J2 and
+  # J4 alone; every joint its own fastest moves (one that turns back at the point stops there, the
+  # others go straight). The fastest free one (at most 200 looked at, fastest first) is answered
+  # when within 1 % of the least time any path can take, else it competes with the two straight
+  # lines below and the sampled path.
+  staggered_via_fractions: [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7]
 collision:
   # Clearance every planned state keeps (m): states are checked with each URDF primitive inflated
   # by it (check_state uses the exact primitives). Segments are checked by conservative

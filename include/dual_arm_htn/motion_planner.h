@@ -26,6 +26,19 @@ namespace dual_arm_htn {
  */
 constexpr double kArcTolerance = 2.5e-4;
 
+/**
+ * Where along the straight line start -> goal (shares of it) the staggered ways out and back turn
+ * towards home.
+ */
+constexpr std::array<double, 5> kStaggeredViaFrom{{0.0, 0.25, 0.5, 0.75, 1.0}};
+/** The most staggered ways out and back one query checks (the fastest first). */
+constexpr size_t kMaxStaggeredWays = 200;
+/**
+ * A staggered way this share over the rest-to-rest bound is answered without trying slower kinds
+ * of path (straight lines through a via, the sampled path): none can gain more than that.
+ */
+constexpr double kNearBound = 0.01;
+
 /** Everything the planner is configured with (the node fills it from its parameters). */
 struct PlannerConfig {
   std::array<std::string, 2> base_link{{"world", "world"}};
@@ -52,9 +65,9 @@ struct PlannerConfig {
   // A query whose straight line collides first tries a few staggered moves (every joint its own
   // fastest move, some sooner, some later: trajectory.h staggered()); a free one is answered.
   bool staggered = true;
-  // ... and then staggered ways out and back through points these shares of the way from the
-  // start, the middle and the goal towards home (trajectory.h staggeredVia()); the fastest free.
-  std::vector<double> staggered_via_fractions{0.15, 0.3};
+  // ... and then staggered ways out and back through points these shares of the way towards home
+  // from points along the line (staggeredWay()); the fastest free.
+  std::vector<double> staggered_via_fractions{0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7};
   double cartesian_step = 0.01;      // m between IK points of a straight line
   double cartesian_rot_step = 0.05;  // rad between IK points when the tool turns
   double cartesian_max_joint_step =
@@ -166,6 +179,16 @@ class MotionPlanner {
   // first, all at once, all late, one arm first), in *out; false if none is free.
   bool staggeredMove(const Vector14& start, const Vector14& goal, const Vector14& home, int active,
                      double t0, TrajectoryResult* out);
+  // The least time (s) any path start -> goal of the active joints can take: the slowest joint's
+  // rest-to-rest time.
+  double restToRestBound(const Vector14& start, const Vector14& goal, int active) const;
+  // The fastest collision-free staggered way out and back start -> via -> goal (trajectory.h
+  // staggeredVia()) of many: vias these shares (staggered_via_fractions) of the way towards `home`
+  // from points along the straight line (kStaggeredViaFrom), moving all joints, one arm's or an
+  // arm's shoulder and elbow, with every lead of homeFirst(); tried fastest first, at most
+  // kMaxStaggeredWays of them. In *out; false if none is free.
+  bool staggeredWay(const Vector14& start, const Vector14& goal, const Vector14& home, int active,
+                    double t0, TrajectoryResult* out);
   // The cache of answers (keyed on the request and the scene version): a hit, stamped with this
   // query's planning time, or false; and storing an answer (the cache is emptied when full).
   bool cacheLookup(const std::string& key, double t0, TrajectoryResult* out) const;

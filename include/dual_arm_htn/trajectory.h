@@ -123,6 +123,16 @@ TimedPath staggeredVia(const Eigen::VectorXd& start, const Eigen::VectorXd& via,
                        const Eigen::VectorXd& vmax, const Eigen::VectorXd& amax, double step);
 
 /**
+ * The duration (s) of staggeredVia(start, via, goal, ...) without making it: the slowest joint's
+ * moves (two for a joint that turns back at `via`, one for the others), whatever the lead. Cheap:
+ * the ways out and back can be ordered by it before any is made.
+ * @throws std::invalid_argument on mismatched sizes.
+ */
+double staggeredViaTime(const Eigen::VectorXd& start, const Eigen::VectorXd& via,
+                        const Eigen::VectorXd& goal, const Eigen::VectorXd& vmax,
+                        const Eigen::VectorXd& amax);
+
+/**
  * Points along a timed path whose joint accelerations are constant between its points (as
  * staggered() makes them), its points included, such that the chords between them stay within
  * `tol` (rad, joint-space norm) of the motion: a collision check of the chords checks the motion.

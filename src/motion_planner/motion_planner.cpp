@@ -524,6 +524,71 @@ bool MotionPlanner::staggeredMove(const Vector14& start, const Vector14& goal, c
   return false;
 }
 
+double MotionPlanner::restToRestBound(const Vector14& start, const Vector14& goal,
+                                      int active) const {
+  double t = 0.0;
+  for (int j = offsetOf(active); j < offsetOf(active) + dimOf(active); ++j)
+    t = std::max(t, restToRestTime(goal[j] - start[j], config_.max_velocity[j],
+                                   config_.max_acceleration[j]));
+  return t;
+}
+
+bool MotionPlanner::staggeredWay(const Vector14& start, const Vector14& goal, const Vector14& home,
+                                 int active, double t0, TrajectoryResult* out) {
+  const int off = offsetOf(active), dim = dimOf(active);
+  const Eigen::VectorXd vmax = config_.max_velocity.segment(off, dim),
+                        amax = config_.max_acceleration.segment(off, dim);
+  // Which joints leave the line towards home: all of them; for both arms, one arm alone (the
+  // other goes its own way); and of each arm, its shoulder and elbow (J1-J4) or only the two that
+  // lift the forearm (J2, J4): the obstacle in the way is mostly the other arm or the sphere it
+  // holds, which a higher or drawn-in arm passes.
+  std::vector<Vector14> masks{Vector14::Ones()};
+  for (int a = 0; a < 2; ++a) {
+    if (!(active & (1 << a))) continue;
+    Vector14 m = Vector14::Zero();
+    if (active == kActiveBoth) {
+      m.segment(a * kArmJoints, kArmJoints).setOnes();
+      masks.push_back(m);
+      m.setZero();
+    }
+    m.segment(a * kArmJoints, 4).setOnes();
+    masks.push_back(m);
+    m.setZero();
+    m[a * kArmJoints + 1] = m[a * kArmJoints + 3] = 1.0;
+    masks.push_back(m);
+  }
+  struct Way {
+    double duration;
+    size_t lead;
+    Vector14 via;
+  };
+  const std::vector<Eigen::VectorXd> leads = homeFirst(start, goal, home, active);
+  std::vector<Way> ways;
+  for (size_t l = 0; l < leads.size(); ++l)
+    for (const Vector14& m : masks)
+      for (double from : kStaggeredViaFrom)
+        for (double f : config_.staggered_via_fractions) {
+          const Vector14 mid = start + from * (goal - start);
+          const Vector14 via = mid + f * m.cwiseProduct(home - mid);
+          if ((via - mid).norm() < 1e-9) continue;  // the mask's joints are home already
+          ways.push_back({staggeredViaTime(start.segment(off, dim), via.segment(off, dim),
+                                           goal.segment(off, dim), vmax, amax),
+                          l, via});
+        }
+  // The fastest first; of equal ones, the earlier made (deterministic).
+  std::stable_sort(ways.begin(), ways.end(),
+                   [](const Way& x, const Way& y) { return x.duration < y.duration; });
+  const size_t tries = std::min(ways.size(), kMaxStaggeredWays);
+  for (size_t k = 0; k < tries; ++k) {
+    const Way& w = ways[k];
+    const TimedPath t =
+        staggeredVia(start.segment(off, dim), w.via.segment(off, dim), goal.segment(off, dim),
+                     leads[w.lead], vmax, amax, config_.resample_step);
+    if (curveFree(t, active, out, t0)) return true;
+  }
+  return false;
+}
+
 bool MotionPlanner::cacheLookup(const std::string& key, double t0, TrajectoryResult* out) const {
   auto hit = cache_.find(key);
   if (hit == cache_.end()) return false;
@@ -646,25 +711,13 @@ TrajectoryResult MotionPlanner::plan(const PlanRequest& req) {
   if (config_.staggered && staggeredMove(start, goal, home, active, t0, &best))
     return remember(best);
   // Out of the way and back with each joint its own fastest moves (a joint that turns back at
-  // the way point stops there anyway, the others need not slow down for it), through points
-  // towards home from the start, the middle and the goal: the fastest of them that is free.
-  if (config_.staggered) {
-    const Eigen::VectorXd lead = homeFirst(start, goal, home, active).front();
-    std::vector<TimedPath> ways;
-    for (double from : {0.0, 0.5, 1.0}) {
-      for (double f : config_.staggered_via_fractions) {
-        const Vector14 mid = start + from * (goal - start), via = mid + f * (home - mid);
-        ways.push_back(
-            staggeredVia(start.segment(off, dim), via.segment(off, dim), goal.segment(off, dim),
-                         lead, config_.max_velocity.segment(off, dim),
-                         config_.max_acceleration.segment(off, dim), config_.resample_step));
-      }
-    }
-    std::stable_sort(ways.begin(), ways.end(), [](const TimedPath& x, const TimedPath& y) {
-      return x.duration < y.duration;
-    });
-    for (const TimedPath& t : ways)
-      if (curveFree(t, active, &best, t0)) break;
+  // the way point stops there anyway, the others need not slow down for it): the fastest free one
+  // of many ways, ordered by their duration before any is made.
+  if (config_.staggered && staggeredWay(start, goal, home, active, t0, &best) &&
+      best.duration <= (1.0 + kNearBound) * restToRestBound(start, goal, active)) {
+    // Within a hair of the least time any path can take: no straight lines through a via nor
+    // sampled path can be worth their planning time.
+    return remember(best);
   }
   // Out of the way and back: two straight lines through a point on the way from the start (or
   // the goal) towards home, the corner rounded, often faster than a sampled path around.

@@ -448,6 +448,33 @@ TimedPath staggered(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
   return timeLegs(legs, start, goal, vmax, amax, step, total);
 }
 
+namespace {
+
+// Whether joint j turns back at the via point (it stops there), so it makes two moves.
+bool turnsAt(const Eigen::VectorXd& start, const Eigen::VectorXd& via, const Eigen::VectorXd& goal,
+             int j) {
+  return (via[j] - start[j]) * (goal[j] - via[j]) < 0.0;
+}
+
+}  // namespace
+
+double staggeredViaTime(const Eigen::VectorXd& start, const Eigen::VectorXd& via,
+                        const Eigen::VectorXd& goal, const Eigen::VectorXd& vmax,
+                        const Eigen::VectorXd& amax) {
+  const int dim = static_cast<int>(start.size());
+  if (via.size() != dim || goal.size() != dim || vmax.size() != dim || amax.size() != dim)
+    throw std::invalid_argument("staggeredViaTime: sizes differ");
+  double total = 0.0;
+  for (int j = 0; j < dim; ++j) {
+    const double t = turnsAt(start, via, goal, j)
+                         ? restToRestTime(via[j] - start[j], vmax[j], amax[j]) +
+                               restToRestTime(goal[j] - via[j], vmax[j], amax[j])
+                         : restToRestTime(goal[j] - start[j], vmax[j], amax[j]);
+    total = std::max(total, t);
+  }
+  return total;
+}
+
 TimedPath staggeredVia(const Eigen::VectorXd& start, const Eigen::VectorXd& via,
                        const Eigen::VectorXd& goal, const Eigen::VectorXd& lead,
                        const Eigen::VectorXd& vmax, const Eigen::VectorXd& amax, double step) {
@@ -458,8 +485,7 @@ TimedPath staggeredVia(const Eigen::VectorXd& start, const Eigen::VectorXd& via,
   double total = 0.0;
   for (int j = 0; j < dim; ++j) {
     // A joint for which the via is on its way goes straight; one that turns back there stops.
-    const bool turns = (via[j] - start[j]) * (goal[j] - via[j]) < 0.0;
-    if (turns)
+    if (turnsAt(start, via, goal, j))
       legs[j] = {legOf(start[j], via[j], vmax[j], amax[j]),
                  legOf(via[j], goal[j], vmax[j], amax[j])};
     else

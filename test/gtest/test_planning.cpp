@@ -362,6 +362,46 @@ TEST_F(Planning, MovesWhoseStraightLineCollidesOftenTakeTheLeastTimePossible) {
   EXPECT_GE(at_bound, n / 2);
 }
 
+TEST_F(Planning, TwoArmMovesPastTheSphereTakeTheLeastTimePossible) {
+  // Moves of the puzzle (from the picker over the table to a pre-grasp while the catcher turns
+  // the sphere to a cavity) whose straight line, and every staggered move within the box between
+  // start and goal, takes the picker's hand through the sphere: a staggered way out and back (the
+  // picker's shoulder and elbow, or one arm alone, away towards home) passes it within 1 % of the
+  // least time any path can take.
+  const std::vector<std::pair<std::vector<double>, std::vector<double>>> moves{
+      {{0, 0.865043, 0, 0.767158, 0, 1.50937, 1.5708, -0.534082, 1.33883, 1.07734, 1.94016,
+        -0.0680999, -1.36629, 2.75025},
+       {0.187286, 1.0938, 0, 2.14675, 0, -0.0989566, 1.31761, -0.48655, 1.65553, 1.07734, 1.5832,
+        -0.901748, -1.59356, 2.20899}},
+      {{0, 0.865043, 0, 0.767158, 0, 1.50937, 1.5708, -0.488109, 1.65844, 1.08281, 1.58323,
+        -0.904977, -1.58906, -0.307858},
+       {-0.215934, 1.14858, 0, 1.70448, 0, 0.288539, 0.559187, -0.535796, 1.34196, 1.08281, 1.94016,
+        -0.0685572, -1.36589, 1.48766}},
+      {{0, 0.865043, 0, 0.767158, 0, 1.50937, 1.5708, -0.432883, 1.20486, 0.812108, 1.94016,
+        -3.19524, 1.38341, -0.107701},
+       {0.187964, 1.09151, 0, 2.14229, 0, -0.0922009, 1.27922, -0.48577, 1.65409, 1.07461, 1.5832,
+        -4.0417, 1.59577, -0.930847}},
+      {{0, 0.865043, 0, 0.767158, 0, 1.50937, 1.5708, -0.489642, 1.66134, 1.08828, 1.58323,
+        -0.908238, -1.58461, -1.56798},
+       {-0.233407, 1.11479, 0, 1.89392, 0, 0.132878, 0.984859, -0.489632, 1.66132, 1.08828, 1.5832,
+        -0.908286, -1.58468, -2.82453}},
+  };
+  Vector14 home;
+  home << planner_->config().home[0], planner_->config().home[1];
+  for (size_t i = 0; i < moves.size(); ++i) {
+    const Vector14 s = Eigen::Map<const Vector14>(moves[i].first.data());
+    const Vector14 g = Eigen::Map<const Vector14>(moves[i].second.data());
+    ASSERT_FALSE(planner_->segmentFree(s, g, kActiveBoth, false)) << i;
+    const TrajectoryResult res = planner_->plan(bothRequest(s, g));
+    ASSERT_TRUE(res.success) << i << " " << res.error;
+    const double bound = restToRestBound(s, g, planner_->config());
+    EXPECT_LE(res.duration, (1.0 + kNearBound) * bound + 1e-9) << i << " bound " << bound;
+    std::string where;
+    EXPECT_TRUE(denseFree(res.trajectory.q, 0, home, &where)) << i << " points: " << where;
+    EXPECT_LT((res.trajectory.q.back() - g).norm(), 1e-12);
+  }
+}
+
 TEST_F(Planning, RepeatedQueriesComeFromTheCacheUntilTheSceneChanges) {
   PlanRequest r;
   r.arm = "catcher";

@@ -358,3 +358,24 @@ TEST(Staggered, ByWayOfAViaOnlyTheJointsThatTurnBackStop) {
   EXPECT_LE(peaks.first, 1.0 + kLimitSlack);
   EXPECT_LE(peaks.second, 1.0 + kLimitSlack);
 }
+
+TEST(Staggered, AWayOutAndBacksDurationIsKnownBeforeItIsMade) {
+  // The planner orders its ways out and back by staggeredViaTime() before making any: it must be
+  // the duration of the way made, whatever the lead and the limits.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-2.0, 2.0), lim(0.5, 1.5), share(0.0, 1.0);
+  for (int i = 0; i < 200; ++i) {
+    Eigen::VectorXd p(7), via(7), q(7), lead(7), v(7), a(7);
+    for (int j = 0; j < 7; ++j) {
+      p[j] = u(rng), via[j] = u(rng), q[j] = u(rng), lead[j] = share(rng);
+      v[j] = lim(rng), a[j] = lim(rng);
+    }
+    EXPECT_NEAR(staggeredViaTime(p, via, q, v, a),
+                staggeredVia(p, via, q, lead, v, a, 0.05).duration, 1e-12)
+        << i;
+  }
+  EXPECT_THROW(
+      staggeredViaTime(Eigen::VectorXd::Zero(2), Eigen::VectorXd::Zero(3), Eigen::VectorXd::Zero(2),
+                       Eigen::VectorXd::Ones(2), Eigen::VectorXd::Ones(2)),
+      std::invalid_argument);
+}
