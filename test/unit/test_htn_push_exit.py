@@ -11,7 +11,8 @@ import pytest
 from _htn_fixtures import HOME, PUZZLE, WORLD, three_pieces
 
 from dual_arm_htn.htn import HtnConfig, Planner
-from dual_arm_htn.htn.cover import Cover
+from dual_arm_htn.htn.cover import SPOT_RADIUS, Cover
+from dual_arm_htn.htn.geometry import IkResult
 from dual_arm_htn.htn.local_geometry import LocalGeometry
 from dual_arm_htn.htn.poses import PUSH_CORNER, PUSH_EXITS, PUSH_GAP, PUSH_RELEASE, Poses
 from dual_arm_htn.kinematics import WamKinematics
@@ -133,3 +134,76 @@ def test_the_cover_sees_a_hand_over_a_spot_and_not_the_folded_arm():
     assert cover.hides({"picker": q, "catcher": HOME["catcher"]}, [spot]) is True
     far = (0.50, -0.30, spot[2])
     assert cover.hides({"picker": q, "catcher": HOME["catcher"]}, [far]) is False
+
+
+class CountingGeometry(LocalGeometry):
+    """LocalGeometry that keeps the waypoints of every Cartesian path it is asked to plan."""
+
+    def __init__(self):
+        super().__init__(WORLD)
+        self.paths = []
+
+    def plan_cartesian(self, arm, start, waypoints, other_joints=None, check_collisions=True):
+        self.paths.append([np.array(w.position) for w in waypoints])
+        return super().plan_cartesian(arm, start, waypoints, other_joints, check_collisions)
+
+
+@pytest.mark.parametrize("hiding", [1, 3])
+def test_only_the_chosen_exits_path_is_planned(hiding):
+    # Each exit is judged at its end (IK and the cover); the push's path is planned for the first
+    # whose end hides no piece, not for every exit before it.
+    geometry = CountingGeometry()
+    planner = Planner(HtnConfig.load(), geometry)
+    ways = exits(planner)
+    assert np.allclose(push_end(planner, ways[:hiding]), ways[hiding])
+    stages, _, _ = planner.poses.push_plan(crowded(), "2")
+    stroke_end = np.array(stages[2].position)
+    pushes = [p for p in geometry.paths if any(np.allclose(w, stroke_end) for w in p)]
+    assert len(pushes) == 1
+    assert np.allclose(pushes[0][-1], ways[hiding])
+
+
+def test_an_exit_out_of_reach_is_passed_over_without_planning_its_path():
+    class Unreachable(CountingGeometry):
+        def __init__(self, far):
+            super().__init__()
+            self.far = far
+
+        def ik(self, arm, pose, seed=None, other_joints=None, **kw):
+            if np.allclose(pose.position, self.far):
+                return IkResult(False, "out of reach")
+            return super().ik(arm, pose, seed, other_joints, **kw)
+
+    planner = Planner(HtnConfig.load(), LocalGeometry())
+    ways = exits(planner)
+    geometry = Unreachable(ways[0])
+    planner = Planner(HtnConfig.load(), geometry)
+    assert np.allclose(push_end(planner, []), ways[1])
+    assert not any(np.allclose(p[-1], ways[0]) for p in geometry.paths)
+
+
+def test_the_cover_answers_as_the_occlusion_model_does():
+    # Cover remembers the spots' discs and stops at the first hidden one: the answer must be
+    # Occlusion.hidden's for the arm.
+    cover = Cover(WORLD)
+    occ = cover._model()
+    kin = WamKinematics(WORLD)
+    rng = np.random.default_rng(3)
+    spots = [
+        (round(x, 4), round(y, 4), WORLD["table"]["top_z"])
+        for x, y in rng.uniform([0.3, 0.05], [0.7, 0.4], size=(6, 2))
+    ]
+    answers = []
+    for _ in range(12):
+        x, y = rng.uniform([0.3, 0.05], [0.7, 0.4])
+        T = np.eye(4)
+        T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+        T[:3, 3] = (x, y, WORLD["table"]["top_z"] + rng.uniform(0.05, 0.25))
+        q = kin.ik("picker", T, HOME["picker"])
+        if q is None:
+            continue
+        joints = {"picker": q, "catcher": HOME["catcher"]}
+        expected = bool(occ.hidden(joints, spots, SPOT_RADIUS, arms=("picker",))["picker"])
+        assert cover.hides(joints, spots) is expected
+        answers.append(expected)
+    assert True in answers and False in answers

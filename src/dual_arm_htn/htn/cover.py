@@ -37,6 +37,9 @@ class Cover:
         self._lock = threading.Lock()
         # The planner asks the same question again for every method that tries the same push.
         self._answers: Dict[tuple, bool] = {}
+        # The pixels of a spot's disc: the same pieces' spots come back for every exit and every
+        # candidate the planner weighs, and drawing a disc costs as much as an arm's whole cover.
+        self._discs: Dict[tuple, tuple] = {}
 
     def _model(self):
         with self._lock:
@@ -75,9 +78,27 @@ class Cover:
         with self._lock:
             if key in self._answers:
                 return self._answers[key]
-        hidden = bool(occ.hidden(joints, [tuple(s) for s in spots], SPOT_RADIUS, arms=(arm,))[arm])
+        hidden = self._hidden(occ, joints, key[2], arm)
         with self._lock:
             if len(self._answers) >= CACHE_SIZE:
                 self._answers.clear()
             self._answers[key] = hidden
         return hidden
+
+    def _hidden(self, occ, joints, spots: Sequence[tuple], arm: str) -> bool:
+        """:meth:`Occlusion.hidden` for one arm, its discs remembered and stopping at the first
+        spot under the arm's cover."""
+        cover = occ.cover(arm, joints)
+        for spot in spots:
+            with self._lock:
+                disc = self._discs.get(spot)
+            if disc is None:
+                disc = occ.spot_pixels(spot, SPOT_RADIUS)
+                with self._lock:
+                    if len(self._discs) >= CACHE_SIZE:
+                        self._discs.clear()
+                    self._discs[spot] = disc
+            rows, cols = disc
+            if rows.size and cover[rows, cols].any():
+                return True
+        return False

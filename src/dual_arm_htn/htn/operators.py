@@ -128,15 +128,12 @@ class Operators:
         stages, direction, dist = self.poses.push_plan(state, blob)
         if dist <= 0.0:
             return "no push of it sweeps past the other pieces"
+        shift = (direction[0] * dist, direction[1] * dist)
 
         def effect(s: State):
             obj = s.objects[blob]
             est_old = {b: _est_isolation(s, b) for b in s.objects}
-            new_pos = (
-                obj.position[0] + direction[0] * dist,
-                obj.position[1] + direction[1] * dist,
-                obj.position[2],
-            )
+            new_pos = (obj.position[0] + shift[0], obj.position[1] + shift[1], obj.position[2])
             s.objects[blob] = moved(obj, position=new_pos)
             for b, o in list(s.objects.items()):
                 if b == s.holding:
@@ -148,24 +145,50 @@ class Operators:
                 s.objects[b] = moved(s.objects[b], isolation=o.isolation + iso_new - est_old[b])
             s.at["picker"] = ("push-stage", blob, 3)
 
-        # The first exit after which the picker hides no piece from the camera (after a push the
-        # executive fills in no hidden piece as last seen: it moves the arm away to look), else
-        # the shortest.
-        exits = self.poses.push_exits(stages[2], direction)
-        if not self.options.geometric:
-            exits = exits[:1]
-        res, hiding = "no exit", None
-        for k, out in enumerate(exits):
+        def push(out):
             path = self.poses.push_path(stages, out)
             spec = {"kind": "sequence", "arm": "picker", "items": [("cart", path, False)]}
-            res = self._apply(state, "push", (blob,), "picker", spec, effect)
-            if isinstance(res, str):
+            return self._apply(state, "push", (blob,), "picker", spec, effect)
+
+        exits = self.poses.push_exits(stages[2], direction)
+        if not self.options.geometric:
+            return push(exits[0])
+        # The first exit after which the picker hides no piece from the camera (after a push the
+        # executive fills in no hidden piece as last seen: it moves the arm away to look), judged
+        # at the exit's end (IK, no path: planning every exit's path cost more than the rest of
+        # the push's planning), else the shortest, straight up, else the first that can be made.
+        spots = [
+            (
+                (o.position[0] + shift[0], o.position[1] + shift[1], o.position[2])
+                if b == blob
+                else o.position
+            )
+            for b, o in state.objects.items()
+            if b != state.holding
+        ]
+        self.sync_scene(state)
+        res, passed = "no exit", []
+        for out in exits[:-1]:
+            if self._exit_hides(state, out, spots):
+                passed.append(out)
                 continue
-            spots = [o.position for b, o in res[0].objects.items() if b != res[0].holding]
-            if k == len(exits) - 1 or self.poses.cover.hides(res[0].joints, spots) is not True:
+            res = push(out)
+            if not isinstance(res, str):
                 return res
-            hiding = hiding or res
-        return hiding or res
+        for out in exits[-1:] + passed:
+            res = push(out)
+            if not isinstance(res, str):
+                return res
+        return res
+
+    def _exit_hides(self, state: State, out: Pose, spots) -> bool:
+        """Whether the picker with its tool at ``out`` (IK from where it is) would hide one of
+        ``spots`` from the camera; True when no IK reaches ``out`` (it is not tried first)."""
+        ik = self.geometry.ik("picker", out, state.joints["picker"], state.joints["catcher"])
+        if not ik.success:
+            return True
+        joints = {"picker": tuple(ik.joints), "catcher": state.joints["catcher"]}
+        return self.poses.cover.hides(joints, spots) is True
 
     def op_pick(self, state: State, blob: str):
         """Grasp a piece from the table (down, close, up). Pre: holding = none, gripper open,

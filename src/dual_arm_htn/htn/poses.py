@@ -236,17 +236,11 @@ class Poses:
         """The exits of :data:`PUSH_EXITS` from the stroke's ``end``, then the straight lift by
         ``table_approach`` (the shortest, which hides the piece)."""
         out = []
-        for turn, back, rise in PUSH_EXITS:
-            a = math.radians(turn)
-            u = -np.array(
-                [
-                    direction[0] * math.cos(a) - direction[1] * math.sin(a),
-                    direction[1] * math.cos(a) + direction[0] * math.sin(a),
-                ]
-            )
-            x, y, z = end.position
-            out.append(Pose((x + back * u[0], y + back * u[1], z + rise), end.orientation))
         x, y, z = end.position
+        back_along = -np.array([direction[0], direction[1], 0.0])
+        for turn, back, rise in PUSH_EXITS:
+            u = rot_z(math.radians(turn)) @ back_along
+            out.append(Pose((x + back * u[0], y + back * u[1], z + rise), end.orientation))
         return out + [Pose((x, y, z + self.table_approach), end.orientation)]
 
     def push_path(self, stages: Sequence[Pose], exit: Optional[Pose] = None) -> List[Pose]:
