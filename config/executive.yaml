@@ -7,8 +7,11 @@ gripper:
   action: picker/gripper_controller/gripper_cmd   # the picker's control_msgs/GripperCommand
   open_position: 0.08   # m between the fingers when open (the gripper's open gap)
   max_effort: 40.0      # N the fingers press a held piece with
-start_delay: 0.05    # s: a two-arm motion's two goals share the stamp now + this (the controllers
-                     # start them together; long enough for both goals to arrive)
+start_delay: 0.0     # s: a two-arm motion's two goals share the stamp now + this. 0: the robot's
+                     # time now; a goal that arrives a few ms after its stamp starts where it
+                     # should be by then (joint_trajectory_controller; the simulated driver starts
+                     # it with its partner, driver/sync_window), so both arms move in step from
+                     # the stamp and no motion waits for it
 timeouts:            # wall seconds
   startup: 90.0      # waiting for the other nodes at start-up
   gripper: 20.0      # a gripper command

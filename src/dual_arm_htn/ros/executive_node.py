@@ -99,7 +99,9 @@ def read_params() -> dict:
     p["gripper"] = {"action": str(gripper["action"])}
     for k in ("open_position", "max_effort"):
         p["gripper"][k] = _positive(f"gripper/{k}", gripper[k])
-    p["start_delay"] = _positive("start_delay", get("start_delay"))
+    # 0 is valid: both goals stamped with the robot's time now (the controllers start them in
+    # step from it); only a negative lead is an error.
+    p["start_delay"] = _positive("start_delay", get("start_delay"), zero=True)
     return p
 
 
@@ -118,13 +120,13 @@ def parse_order(value) -> List[str]:
     return ids
 
 
-def _positive(name: str, value) -> float:
+def _positive(name: str, value, zero: bool = False) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise ParamError(f"~{name} must be a number, not {value!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise ParamError(f"~{name} must be > 0, not {v}")
+    if not (math.isfinite(v) and (v > 0 or (zero and v == 0))):
+        raise ParamError(f"~{name} must be {'>=' if zero else '>'} 0, not {v}")
     return v
 
 
