@@ -18,7 +18,7 @@ from __future__ import annotations
 import threading
 import time
 from pathlib import Path
-from typing import Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import cv2
 import numpy as np
@@ -53,6 +53,11 @@ from dual_arm_htn.wam import joint_names
 DEPTH_WAIT_S = 2.0
 #: Wall seconds to wait after a result for the joint states stamped at or after it.
 JOINT_STATE_WAIT_S = 2.0
+#: A view stamped this much (s of the robot's clock) before its request is older than the request:
+#: half a physics step (the simulator's frames and joint states are stamped with its steps' times).
+VIEW_STAMP_TOLERANCE_S = 0.002
+#: Wall seconds between two requests of a view that came older than its request.
+VIEW_RETRY_S = 0.02
 #: An arm whose joints move less than this (rad) in a two-arm trajectory needs no goal.
 STILL_RAD = 1e-6
 
@@ -352,7 +357,15 @@ class RosPerception:
     """perception/observe and perception/examine, and the Kinect's depth image with its
     camera_info (whether a view shows the table at a spot)."""
 
-    def __init__(self, timeouts: Dict[str, float]):
+    def __init__(self, timeouts: Dict[str, float], now: Optional[Callable[[], float]] = None):
+        """:param now: the robot's clock (s; :meth:`RosRobot.now`): a view the perception node
+        returns stamped before the moment it was asked for is asked for again (the node waits for
+        an image stamped at or after its own ``/clock``, and that subscription may lag behind the
+        robot's: an older image may show a piece where it lay before it was picked). None: any
+        view is taken."""
+        self._now = now
+        self._view_timeout = float(timeouts["perception"])
+
         # A respawned perception node is waited for as long as at start-up, then given the run's
         # blob tracks (_connected) before the call that found the old one gone is made again.
         def service(name, srv_type):
@@ -434,10 +447,23 @@ class RosPerception:
             self._tracks.update((int(b.id), b) for b in blobs)
 
     def observe(self) -> Observation:
-        """perception/observe; :raises CallError: when it fails."""
-        r = self.observe_srv()
-        if not r.success:
-            raise CallError(f"perception/observe: {r.error}")
+        """perception/observe, of the world at or after this moment of the robot's clock (see
+        ``now``); :raises CallError: when it fails, or no view that recent comes within the
+        perception timeout (wall s)."""
+        since = self._now() if self._now is not None else None
+        deadline = time.monotonic() + self._view_timeout
+        while True:
+            r = self.observe_srv()
+            if not r.success:
+                raise CallError(f"perception/observe: {r.error}")
+            if since is None or r.stamp >= since - VIEW_STAMP_TOLERANCE_S:
+                break
+            if time.monotonic() > deadline:
+                raise CallError(
+                    f"perception/observe: no view of the table at or after {since:.3f} s within "
+                    f"{self._view_timeout:.0f} s (the newest is of {r.stamp:.3f} s)"
+                )
+            time.sleep(VIEW_RETRY_S)
         self._remember(r.blobs)
         n, m = len(r.S.rows), len(r.S.cols)
         S = np.array(r.S.data, dtype=float).reshape(n, m) if n and m else np.zeros((n, m))

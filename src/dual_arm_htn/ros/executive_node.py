@@ -255,7 +255,7 @@ def main() -> int:
     # (the robot's clients only subscribe here; the step log reads the robot's clock).
     robot = RosRobot(params)
     run_observers = observers(out, robot.now)
-    perception = RosPerception(timeouts)
+    perception = RosPerception(timeouts, now=robot.now)
     record.perception = perception
     try:
         robot.wait_ready(timeouts["startup"])
