@@ -282,11 +282,14 @@ class Looking:
         what, res = "arms home to clear the camera's view", None
         t0 = time.perf_counter()
         # The cheapest point that uncovers the spots; if the motion planner finds no way to a
-        # turned joint, part of the way home alone.
-        for turns in ((nudges, ()) if nudges else ((),)) if hidden_by else ():
+        # turned joint, part of the way home alone (unless that is the same point).
+        tries = ([nudges, ()] if nudges else [()]) if hidden_by else []
+        tried = None
+        for turns in tries:
             part = clearing_goal(q, self._home_by_arm, spots, hidden_by, nudges=turns, keep=keep)
-            if part is None:
+            if part is None or part == tried:
                 break
+            tried = part
             moving = [a for a in part if part[a] != tuple(q[a])]
             res = self.planner.geometry.plan(
                 "both", start, goal=tuple(part["picker"]) + tuple(part["catcher"])

@@ -210,11 +210,7 @@ class BeliefBook:
         doubted pairs are scaled down. A held blob (not on the table, so not observed) keeps a row
         from its examination, reduced to the shape that examination saw best.
         """
-        cols = [
-            c
-            for c in obs.cols
-            if c not in self.inserted_shapes and (self.in_play is None or c in self.in_play)
-        ]
+        cols = [c for c in obs.cols if self.in_play_now(c)]
         keep = [obs.cols.index(c) for c in cols]
         rows = list(obs.rows)
         S = np.array(obs.S, dtype=float).reshape(len(obs.rows), len(obs.cols))[:, keep]
