@@ -1,5 +1,5 @@
 """The domain of paper §V: the operators (§V-B, :mod:`.operators`) and the methods m1..m18 of
-Fig. 3 plus m19..m24 (:mod:`.methods`), bound here to one strategy's options.
+Fig. 3 plus m19..m26 (:mod:`.methods`), bound here to one strategy's options.
 
 Task hierarchy for one piece (methods tried in order, cheapest first)::
 
@@ -7,7 +7,15 @@ Task hierarchy for one piece (methods tried in order, cheapest first)::
                              (show-cavity, s)), pick(b), move_j_one(picker,      catcher presents
                              (pre-ungrasp, insert-pose, s)), insert(b, s)        while the picker
                              with s = argmax P[b,:], when m14 holds now          picks)
+                         m25 isolated(b), tool_ready(), approached(b, s),    (extra: the
+                             pick(b), move_j_both((pre-ungrasp, insert-pose,     catcher makes
+                             s), (show-cavity, s)), insert(b, s), when m14       most of its way
+                             holds now and m23 fails                             while the picker
+                                                                                 picks)
                          m1  grasped(b), inserted(b, argmax P[b,:])
+    approached(b, s)     m26/p move_j_both((pre-grasp, b), (towards-cavity, s, p)) for p = 80, 70,
+                             60 %, the first whose part of the catcher's way is no longer than the
+                             picker's approach (refused otherwise: never slower than m1)
     grasped(b)           m2  (empty: holding b)
                          m3  isolated(b), tool_ready(), robot_at(picker, (pre-grasp, b)), pick(b)
     isolated(b)          m4  (empty: isolation >= isolation_min)
@@ -40,11 +48,12 @@ and are realised at execution time.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import Optional
 
 from dual_arm_htn.htn.engine import Domain
 from dual_arm_htn.htn.geometry import Geometry
-from dual_arm_htn.htn.methods import Methods
+from dual_arm_htn.htn.methods import PRESENT_PERCENTS, Methods
 from dual_arm_htn.htn.operators import Operators
 from dual_arm_htn.htn.poses import Poses
 
@@ -92,7 +101,10 @@ class HtnDomain(Operators, Methods):
         ):
             d.operator(name, getattr(self, "op_" + name))
         d.method("piece_handled", "m23", self.m23)
+        d.method("piece_handled", "m25", self.m25)
         d.method("piece_handled", "m1", self.m1)
+        for pct in PRESENT_PERCENTS:
+            d.method("approached", f"m26/{pct}", partial(self.m26, percent=pct))
         d.method("grasped", "m2", self.m2)
         d.method("grasped", "m3", self.m3)
         d.method("isolated", "m4", self.m4)

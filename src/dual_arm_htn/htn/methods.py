@@ -1,4 +1,4 @@
-"""The methods of paper Fig. 3 (m1..m20) and the four this set-up adds (m21..m24), as the HTN
+"""The methods of paper Fig. 3 (m1..m20) and the six this set-up adds (m21..m26), as the HTN
 domain tries them: each returns its subtasks for a task, or a string saying why it does not apply.
 Methods never change the state.
 """
@@ -9,6 +9,12 @@ from dual_arm_htn.htn.state import CLOSE_LOOK, HOME, PoseId, State, examination_
 
 #: Where m24 sends the arm in the way: half its way home.
 ASIDE: PoseId = ("aside", 50)
+#: How much of the catcher's straight joint way to the cavity m26 tries during the picker's
+#: approach, in this order (%): the larger first (less of it left after the grasp), each refused
+#: where it outlasts the picker's approach or meets the picker. In s1-s3's runs 80 % was taken
+#: most often (s1's first piece: the rest of the way 2.0 s after the grasp instead of 4.55 s), 70
+#: and 60 % where the picker's approach was shorter; 50 % never.
+PRESENT_PERCENTS = (80, 70, 60)
 
 
 class Methods:
@@ -34,6 +40,17 @@ class Methods:
         Only for a piece whose shape needs no look (m14 holds now: a close look could change the
         shape, and with it the cavity), with both arms planned together (the framework), and with
         these two motions direct: where either fails, m1 plans the piece as Fig. 3 does."""
+        return self._presenting(
+            state,
+            blob,
+            lambda s: ("move_j_both", ("pre-grasp", blob), ("show-cavity", s)),
+            lambda s: ("move_j_one", "picker", ("pre-ungrasp", "insert-pose", s)),
+        )
+
+    def _presenting(self, state: State, blob: str, approach, to_cavity):
+        """isolated(b), tool_ready(), approach(s), pick(b), to_cavity(s), insert(b, s) with s =
+        argmax P[b,:] (m23, m25: the catcher on its way to the cavity while the picker picks), or
+        why not: only for a piece whose shape needs no look, with both arms planned together."""
         if not (self.options.dual_arm and self.options.geometric):
             return "strategy moves one arm at a time"
         if state.holding is not None:
@@ -49,11 +66,37 @@ class Methods:
         return [
             ("isolated", blob),
             ("tool_ready",),
-            ("move_j_both", ("pre-grasp", blob), ("show-cavity", shape)),
+            approach(shape),
             ("pick", blob),
-            ("move_j_one", "picker", ("pre-ungrasp", "insert-pose", shape)),
+            to_cavity(shape),
             ("insert", blob, shape),
         ]
+
+    def m25(self, state: State, blob: str):
+        """piece_handled(b) -> isolated(b), tool_ready(), approached(b, s), pick(b),
+        move_j_both((pre-ungrasp, insert-pose, s), (show-cavity, s)), insert(b, s) with s =
+        argmax P[b,:] (extra, tried after m23 and before m1): where the presented cavity would be
+        in the picker's way to the piece (m23 fails), the catcher makes most of its way to the
+        cavity during the picker's approach (m26), so that after the grasp the insertion move is
+        set by the picker's way again, not by the catcher's whole way from where it was.
+
+        Under m23's conditions (a shape that needs no look, the framework); where it fails, m1."""
+        return self._presenting(
+            state,
+            blob,
+            lambda s: ("approached", blob, s),
+            lambda s: ("move_j_both", ("pre-ungrasp", "insert-pose", s), ("show-cavity", s)),
+        )
+
+    def m26(self, state: State, blob: str, shape: str, percent: int):
+        """approached(b, s) -> move_j_both((pre-grasp, b), (towards-cavity, s, percent)): the
+        picker to the piece while the catcher makes ``percent`` of its straight joint-space way to
+        the cavity (bound once per percent of :data:`PRESENT_PERCENTS`, the largest first: the
+        larger, the less of the catcher's way is left for the insertion move). The move refuses a
+        part of the way that would outlast the picker's approach (so never slower than m1)."""
+        if state.at.get("picker") == ("pre-grasp", blob):
+            return "picker already at the piece"
+        return [("move_j_both", ("pre-grasp", blob), ("towards-cavity", shape, percent))]
 
     def m2(self, state: State, blob: str):
         """grasped(b): empty when holding b."""

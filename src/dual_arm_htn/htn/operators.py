@@ -19,6 +19,7 @@ from dual_arm_htn.htn.plan import Step
 from dual_arm_htn.htn.realise import run_spec
 from dual_arm_htn.htn.state import CLOSE_LOOK, PoseId, State, moved, pose_text
 from dual_arm_htn.perception.belief import ScalingError
+from dual_arm_htn.profiles import joint_move_time
 from dual_arm_htn.transforms import yaw_quat
 
 
@@ -106,6 +107,10 @@ class Operators:
             }
         except KeyError as e:
             return f"pose: {e}"
+        if p2[0] == "towards-cavity" and self.options.geometric:
+            why = self._outlasts_approach(state, targets, p2)
+            if why:
+                return why
 
         def effect(s: State):
             s.at["picker"], s.at["catcher"] = p1, p2
@@ -118,6 +123,31 @@ class Operators:
             {"kind": "move", "targets": targets},
             effect,
         )
+
+    def _outlasts_approach(self, state: State, targets: dict, p2: PoseId) -> str:
+        """Why the catcher's part of its way to a cavity would make the two-arm move longer than
+        the picker's move alone (so that handling the piece so would be slower than m1), or "".
+
+        Judged on the rest-to-rest times of the straight joint lines, before any motion is planned
+        (the picker's goal by the same IK the move then uses, memoised)."""
+        kind, pose = targets["picker"]
+        cat_goal = targets["catcher"][1]
+        if kind == "joints":
+            pick_goal = pose
+        else:
+            self.sync_scene(state)
+            ik = self.geometry.ik("picker", pose, state.joints["picker"], cat_goal)
+            if not ik.success:
+                return ik.error
+            pick_goal = ik.joints
+        approach = joint_move_time(state.joints["picker"], pick_goal)
+        part = joint_move_time(state.joints["catcher"], cat_goal)
+        if part > approach + 1e-3:
+            return (
+                f"the catcher's {p2[2]} % of its way ({part:.2f} s) outlasts the picker's"
+                f" approach ({approach:.2f} s)"
+            )
+        return ""
 
     def op_push(self, state: State, blob: str):
         """Push a piece away from its nearest neighbour. Pre: at[picker] = (push-stage, blob, 0)."""

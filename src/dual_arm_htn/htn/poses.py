@@ -17,7 +17,10 @@ Pose ids (tuples):
 - ``("post-insert", shape)``: the same pose, after the insertion;
 - ``("above-location", x_mm, y_mm)``: ``approach`` above a free spot of the table (put-down);
 - ``("aside", percent)``: ``percent`` of the arm's straight joint-space way from where it is (in
-  the state) to home: out of the other arm's way without going all the way home.
+  the state) to home: out of the other arm's way without going all the way home;
+- ``("towards-cavity", shape, percent)``: ``percent`` of the catcher's straight joint-space way from
+  where it is to its joints presenting ``shape`` (:meth:`Poses.show_cavity_joints`): most of the
+  way to the cavity while the full presentation would be in the picker's way.
 """
 
 from __future__ import annotations
@@ -95,6 +98,12 @@ def tool_down(p: Sequence[float], yaw: float) -> Pose:
 def tool_up(p: Sequence[float], yaw: float) -> Pose:
     """Tool z pointing up, tool x at ``yaw``."""
     return Pose(tuple(float(v) for v in p), quat_tuple(rot_z(yaw)))
+
+
+def part_way(q: Sequence[float], goal: Sequence[float], percent) -> Tuple[float, ...]:
+    """``percent`` of the straight joint-space way from ``q`` to ``goal``."""
+    f = int(percent) / 100.0
+    return tuple(float(a + f * (g - a)) for a, g in zip(q, goal))
 
 
 def yaw_options(base: float, symmetry: int, n_any: int = 4) -> List[float]:
@@ -395,6 +404,19 @@ class Poses:
             self._insert[shape] = yaw
         return yaw
 
+    def show_cavity_joints(self, shape: str, seed: Sequence[float]) -> Tuple[float, ...]:
+        """The catcher's joints presenting ``shape``'s cavity, by IK from ``seed`` with the picker
+        home (the presentation itself is checked where the picker inserts).
+
+        :raises KeyError: no geometry, or no IK solution (the message says which).
+        """
+        if self.geometry is None:
+            raise KeyError("the catcher's cavity joints need the geometry")
+        ik = self.geometry.ik("catcher", self.show_cavity(shape)[0], seed, self.home["picker"])
+        if not ik.success:
+            raise KeyError(f"no catcher joints present the {shape} cavity: {ik.error}")
+        return tuple(float(v) for v in ik.joints)
+
     # ---- dispatch ------------------------------------------------------------------------------
     def target(self, arm: str, pose_id: PoseId, state: State) -> Tuple[str, object]:
         """``("joints", q)`` or ``("pose", Pose)`` for an arm and a pose id.
@@ -408,8 +430,12 @@ class Poses:
             q = state.joints.get(arm)
             if q is None:
                 raise KeyError(f"{arm}'s joints unknown for {pose_id}")
-            f = int(pose_id[1]) / 100.0
-            return "joints", tuple(a + f * (h - a) for a, h in zip(q, self.home[arm]))
+            return "joints", part_way(q, self.home[arm], pose_id[1])
+        if kind == "towards-cavity":
+            q = state.joints.get(arm)
+            if arm != "catcher" or q is None:
+                raise KeyError(f"{pose_id} is the catcher's, from known joints")
+            return "joints", part_way(q, self.show_cavity_joints(pose_id[1], q), pose_id[2])
         if arm == "catcher":
             if kind == "show-cavity":
                 return "pose", self.show_cavity(pose_id[1])[0]

@@ -93,18 +93,18 @@ def _move(targets: Mapping, q: Dict[str, Joints], geometry: Geometry) -> Outcome
         q = dict(q)
         q[arm] = tuple(r.end)
         return Outcome(True, "", _segments(arm, [r]), q, r.duration)
-    # Both arms: joint goals; a pose goal is solved by IK next to the other arm's goal.
-    goals: Dict[str, Optional[Joints]] = {}
-    for arm in arms:
-        kind, value = targets[arm]
-        goals[arm] = tuple(value) if kind == "joints" else None
-    for arm in arms:
-        if goals[arm] is None:
-            other = "catcher" if arm == "picker" else "picker"
-            ik = geometry.ik(arm, targets[arm][1], q[arm], goals[other] or q[other])
-            if not ik.success:
-                return Outcome(False, ik.error)
-            goals[arm] = tuple(ik.joints)
+    # Both arms: joint goals; a pose goal is solved by IK next to the other arm's goal (or, for the
+    # first of two pose goals, next to where the other arm is).
+    goals = _goal_joints(targets, q, geometry, arms)
+    if isinstance(goals, str) and len(arms) == 2 and all(targets[a][0] == "pose" for a in arms):
+        # Where the other arm is can be in the way of the first arm's goal (the catcher part of the
+        # way to a cavity, under the picker's insertion pose): solve the other arm's goal first,
+        # checked against the first arm's home (neither is where it is now at the end; the plan
+        # checks the goals together).
+        again = _goal_joints(targets, q, geometry, arms[::-1], first_free=True)
+        goals = goals if isinstance(again, str) else again
+    if isinstance(goals, str):
+        return Outcome(False, goals)
     r = geometry.plan("both", q["picker"] + q["catcher"], goal=goals["picker"] + goals["catcher"])
     if not r.success:
         return Outcome(False, r.error)
@@ -112,6 +112,30 @@ def _move(targets: Mapping, q: Dict[str, Joints], geometry: Geometry) -> Outcome
     return Outcome(
         True, "", _segments("both", [r]), {"picker": end[:7], "catcher": end[7:]}, r.duration
     )
+
+
+def _goal_joints(
+    targets: Mapping,
+    q: Dict[str, Joints],
+    geometry: Geometry,
+    order: Sequence[str],
+    first_free: bool = False,
+):
+    """Each arm's goal joints (IK for a pose goal, in ``order``, next to the other's goal or else
+    where it is, or its home with ``first_free``), or the failing IK's error."""
+    goals: Dict[str, Optional[Joints]] = {}
+    for arm in order:
+        kind, value = targets[arm]
+        goals[arm] = tuple(value) if kind == "joints" else None
+    for arm in order:
+        if goals[arm] is None:
+            other = "catcher" if arm == "picker" else "picker"
+            near = goals[other] or (None if first_free else q[other])
+            ik = geometry.ik(arm, targets[arm][1], q[arm], near)
+            if not ik.success:
+                return ik.error
+            goals[arm] = tuple(ik.joints)
+    return goals
 
 
 def _segments(arms: str, moves: Sequence) -> List[Segment]:
