@@ -51,14 +51,19 @@ def joint_move_time(
 
 
 def _samples(
-    dist: float, vmax: float, amax: float, dt: float, min_steps: int
+    dist: float, vmax: float, amax: float, dt: float, min_steps: int, knots: bool = False
 ) -> Tuple[float, List[Tuple[float, float, float]]]:
     t_acc, v_peak, total = _shape(dist, vmax, amax)
     n = max(min_steps, int(math.ceil(total / dt)))
+    times = [total * i / n for i in range(n + 1)]
+    if knots:  # the ends of the acceleration and deceleration phases too, instead of a sample
+        # closer to them than a millisecond (a segment that short magnifies rounding)
+        ks = sorted({t for t in (t_acc, total - t_acc) if 1e-3 < t < total - 1e-3})
+        ks = [t for k, t in enumerate(ks) if k == 0 or t - ks[k - 1] > 1e-6]
+        times = sorted([t for t in times if all(abs(t - k) > 1e-3 for k in ks)] + ks)
     samples = []
-    for i in range(n + 1):
-        t = total * i / n
-        if i == n:
+    for i, t in enumerate(times):
+        if i == len(times) - 1:
             s, v = dist, 0.0
         elif t < t_acc:
             s, v = 0.5 * amax * t * t, amax * t
@@ -72,7 +77,7 @@ def _samples(
 
 
 def trapezoidal_profile(
-    dist: float, vmax: float, amax: float, dt: float
+    dist: float, vmax: float, amax: float, dt: float, knots: bool = False
 ) -> Tuple[float, List[Tuple[float, float, float]]]:
     """Samples of a trapezoidal (or, when full speed is never reached, triangular) velocity profile
     of a path parameter going from 0 to ``dist`` >= 0, starting and ending at rest.
@@ -80,10 +85,15 @@ def trapezoidal_profile(
     :param vmax: speed limit of the parameter (> 0).
     :param amax: acceleration limit of the parameter (> 0).
     :param dt: wanted sampling period (s); the duration is split into at least 2 equal steps.
+    :param knots: also sample where the acceleration changes (the ends of the speed-up and the
+        start of the slow-down), so that the cubic Hermite through the samples, which a trajectory
+        controller follows, is the profile itself; between two samples that straddle such a change
+        that cubic reaches up to 1.5 times ``amax``.
     :returns: ``(total, samples)``: the duration and the samples ``(t, s, v)`` at
-        ``t = total * i / n`` for ``i = 0..n``; the last is exactly ``s = dist, v = 0``.
+        ``t = total * i / n`` for ``i = 0..n`` (and the knots); the last is exactly
+        ``s = dist, v = 0``.
     """
-    return _samples(dist, vmax, amax, dt, 2)
+    return _samples(dist, vmax, amax, dt, 2, knots)
 
 
 def time_path(

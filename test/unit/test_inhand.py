@@ -10,6 +10,7 @@ from dual_arm_htn.executive import inhand
 from dual_arm_htn.htn.geometry import Pose
 from dual_arm_htn.htn.plan import Plan, Segment, Step, Trajectory, TrajectoryPoint
 from dual_arm_htn.perception.close_view import close_view_yaw, wrap_period
+from dual_arm_htn.profiles import trapezoid_time
 
 PICKER = tuple(f"picker_joint_{i}" for i in range(1, 8))
 BOTH = PICKER + tuple(f"catcher_joint_{i}" for i in range(1, 8))
@@ -39,6 +40,18 @@ def test_wrist_turn_respects_the_joint_limits_and_moves_only_joint_7():
     assert np.abs(v).max() <= 1.0 + 1e-9 and v[-1] == 0.0
     times = np.array([p.time_from_start for p in t.points])
     assert np.all(np.diff(times) > 0) and np.abs(np.diff(v) / np.diff(times)).max() <= 1.0 + 1e-6
+
+
+@pytest.mark.parametrize("delta", [0.37, 0.9214, -1.2345, 2.71])
+def test_the_driver_follows_a_wrist_turn_within_the_acceleration_limit(delta):
+    """Sampled every 50 ms alone, a turn whose speed-up ends between two samples is followed by the
+    driver's cubic at up to 1.5 rad/s^2 (0.9214 rad); sampled at its knots too, at 1."""
+    t = inhand.wrist_turn(PICKER, [0.0] * 7, delta)
+    _, qd, qdd = _driver_motion(t, 6)
+    assert np.abs(qd).max() <= 1.0 + 1e-6 and np.abs(qdd).max() <= 1.0 + 1e-3
+    assert t.end[6] == pytest.approx(delta) and t.duration == pytest.approx(
+        trapezoid_time(delta), abs=1e-9
+    )
 
 
 def _traj(names, q7s):
@@ -99,25 +112,7 @@ def test_a_held_plan_is_corrected_by_the_view_of_a_look_that_saw_another_shape()
     """Examined as an octagram, seen as a hexagon: the re-plan inserts the hexagon with no look of
     its own, so the view's in-hand yaw corrects every picker trajectory of it."""
     look = Pose((0.5, 0.3, 1.85), (0.0, 0.0, 0.0, 1.0))
-    move = Step(
-        "move_j_both",
-        (),
-        "both",
-        4.0,
-        segments=[Segment("trajectory", "both", _traj(BOTH, [1.0, 1.2]))],
-    )
-    insert = Step(
-        "insert",
-        ("2", "hexagon"),
-        "picker",
-        3.0,
-        piece="2",
-        segments=[
-            Segment("trajectory", "picker", _traj(PICKER, [1.2, 1.25])),
-            Segment("gripper", "picker", command="open"),
-        ],
-    )
-    plan = Plan(True, steps=[move, insert])
+    plan = _held_plan(_traj(BOTH, [1.0, 1.2]))  # too short to take the turn: one of its own
     corr, turn = inhand.correct_held_plan(plan, look, math.radians(20), [0.0] * 6 + [1.0], 6)
     assert corr.applied and corr.delta == pytest.approx(math.radians(-20))
     assert turn.start[6] == pytest.approx(1.0) and turn.end[6] == pytest.approx(1.0 + corr.delta)
@@ -177,9 +172,11 @@ def _points(traj):
     return [(p.time_from_start, p.positions, p.velocities) for p in traj.points]
 
 
-def _grasp_off_examine_insert(w, perceiver, pid, off_deg, correct):
+def _grasp_off_examine_insert(w, perceiver, pid, off_deg, correct, blend=False):
     """Grasp ``pid`` with the tool yaw ``off_deg`` away from the piece's true yaw, examine it at the
-    close look, (optionally) correct, insert into its own cavity: the gripper's outcome."""
+    close look, (optionally) correct, insert into its own cavity: the gripper's outcome. With
+    ``blend`` the correction is blended into the move home (its joint states checked by the
+    referee's safety monitor: no limit passed) instead of a turn of its own."""
     from dual_arm_htn.sim import reference as ref
     from dual_arm_htn.transforms import quat_to_matrix
 
@@ -218,10 +215,36 @@ def _grasp_off_examine_insert(w, perceiver, pid, off_deg, correct):
     # The close view measures the in-hand error the grasp really made (-off: tool ahead of piece).
     assert math.degrees(wrap_period(measured, math.radians(60))) == pytest.approx(-off_deg, abs=3.0)
     d = corr.delta if correct else 0.0
-    if d:
-        ok, err, _ = w.execute(J, _points(inhand.wrist_turn(J, w.joint_positions("picker"), d)))
+    if blend:
+        from dual_arm_htn.executive import wrist_blend
+        from dual_arm_htn.sim.safety import SafetyMonitor, load_limits
+
+        line = ref.joint_move(w.joint_positions("picker"), home)
+        base = Trajectory(
+            tuple(J), tuple(TrajectoryPoint(tuple(q), tuple(v), t) for t, q, v in line)
+        )
+        p = inhand.InHandParams()
+        turned, how = wrist_blend.blend_turn(
+            base, 6, d, p.joint_limit, p.max_velocity, p.max_acceleration
+        )
+        assert turned is not None, how
+        monitor = SafetyMonitor(load_limits())
+        ok, err, took = w.execute(
+            J,
+            _points(turned),
+            on_tick=lambda t: monitor.sample(
+                t, J, w.joint_positions("picker"), w.joint_velocities("picker")
+            ),
+        )
         assert ok, err
-    move(w.joint_positions("picker"), home)
+        assert took == pytest.approx(base.duration, abs=0.02)  # no time of its own
+        assert monitor.counts() == (0, 0), monitor.details
+        assert w.joint_positions("picker")[6] == pytest.approx(home[6] + d, abs=2e-3)
+    else:
+        if d:
+            ok, err, _ = w.execute(J, _points(inhand.wrist_turn(J, w.joint_positions("picker"), d)))
+            assert ok, err
+        move(w.joint_positions("picker"), home)
     qc = ref.show_cavity_config(w, shape)
     ok, err, _ = w.execute(
         w.arm_joints["catcher"], ref.joint_move(w.joint_positions("catcher"), qc)
@@ -246,6 +269,12 @@ def test_hexagon_grasped_off_fits_only_with_the_correction(sim, pid, off_deg):
     assert out.success and out.inserted == pid and not out.mistake, out
 
 
+def test_a_correction_blended_into_the_move_home_fits_within_the_limits(sim):
+    w, perceiver = sim
+    out, corr = _grasp_off_examine_insert(w, perceiver, "0", 20.0, correct=True, blend=True)
+    assert corr.applied and out.success and out.inserted == "0" and not out.mistake, out
+
+
 def test_a_large_in_hand_error_of_a_shape_of_low_symmetry_is_corrected_whole():
     """The ceiling saw a trapezoid 145 deg off (one period is a whole turn for it); the close view
     measures the grasp's error: the whole of it is turned away, within joint 7's limits."""
@@ -257,3 +286,169 @@ def test_a_large_in_hand_error_of_a_shape_of_low_symmetry_is_corrected_whole():
     assert other.applied and other.delta == pytest.approx(math.radians(-215.0))
     stuck = inhand.correction(0.0, math.radians(145.0), 1, wrist=[1.0, -1.0])
     assert not stuck.applied and "no wrist turn" in stuck.note
+
+
+# ---- the turn folded into the next picker motion -------------------------------------------------
+
+
+def _line(q0, q1, dt=0.05):
+    """A straight joint line of both arms timed as the motion planner times one (every joint scaled
+    to the slowest's rest-to-rest trapezoid; its knots fall on the 0.05 s points here)."""
+    from dual_arm_htn.profiles import time_path
+
+    pts = tuple(
+        TrajectoryPoint(tuple(map(float, q)), tuple(map(float, v)), float(t))
+        for t, q, v in time_path([q0, q1], 1.0, 1.0, dt)
+    )
+    return Trajectory(BOTH, pts)
+
+
+def _driver_motion(traj, column):
+    """What the driver makes of ``column``: its reference sampled every ms (sim/trajectory.py, the
+    cubic Hermite through the points), with accelerations by differences: an oracle apart from
+    wrist_blend's own bounds."""
+    from dual_arm_htn.sim.trajectory import sample_reference
+
+    times = np.array([p.time_from_start for p in traj.points])
+    qs = [np.array(p.positions) for p in traj.points]
+    vs = [np.array(p.velocities) for p in traj.points]
+    dt = 1e-3
+    q, qd = sample_reference(times, qs, vs, dt)
+    return q[:, column], qd[:, column], np.diff(qd[:, column]) / dt
+
+
+def _held_plan(move):
+    """A plan that moves both arms with ``move``, then inserts the held piece 2 as a hexagon."""
+    insert = Step(
+        "insert",
+        ("2", "hexagon"),
+        "picker",
+        3.0,
+        piece="2",
+        segments=[
+            Segment("trajectory", "picker", _traj(PICKER, [1.2, 1.25])),
+            Segment("gripper", "picker", command="open"),
+        ],
+    )
+    return Plan(
+        True,
+        steps=[
+            Step(
+                "move_j_both",
+                (),
+                "both",
+                move.duration,
+                segments=[Segment("trajectory", "both", move)],
+            ),
+            insert,
+        ],
+    )
+
+
+LOOK = Pose((0.5, 0.3, 1.85), (0.0, 0.0, 0.0, 1.0))  # tool up, yaw 0
+
+
+def test_the_turn_is_blended_into_the_next_picker_motion_within_the_limits():
+    """Seen 28 deg off at the close look: no turn of its own; the next motion's joint 7 runs from
+    its start to its end turned by the correction (positions and velocities, times unchanged), the
+    driver's interpolation of it within 1 rad/s and 1 rad/s^2, the later motions turned whole."""
+    q0 = [0.0, 0.3, 0.0, 1.5, 0.0, 0.2, 0.5] + [0.1] * 7
+    q1 = [2.0, 0.5, 0.2, 1.2, 0.1, 0.4, 0.8] + [0.4] * 7
+    move = _line(q0, q1)
+    plan = _held_plan(move)
+    corr, turn = inhand.correct_held_plan(plan, LOOK, math.radians(-28.0), q0[:7], 6)
+    assert corr.applied and corr.delta == pytest.approx(math.radians(28.0))
+    assert turn is None and "blended" in corr.note and "move_j_both" in corr.note
+    got = plan.steps[0].segments[0].trajectory
+    assert [p.time_from_start for p in got.points] == [p.time_from_start for p in move.points]
+    assert got.start == pytest.approx(tuple(q0))  # starts where the arm is
+    assert got.end[6] == pytest.approx(q1[6] + corr.delta) and got.points[-1].velocities[6] == 0.0
+    others = [k for k in range(14) if k != 6]
+    for a, b in zip(got.points, move.points):
+        assert [a.positions[k] for k in others] == [b.positions[k] for k in others]
+        assert [a.velocities[k] for k in others] == [b.velocities[k] for k in others]
+        # Every point turned by a share of the correction, none beyond it.
+        assert -1e-9 <= (a.positions[6] - b.positions[6]) / corr.delta <= 1.0 + 1e-9
+    q, qd, qdd = _driver_motion(got, 6)
+    assert np.abs(qd).max() <= 1.0 + 1e-6 and np.abs(qdd).max() <= 1.0 + 1e-3
+    assert q[-1] == pytest.approx(q1[6] + corr.delta)
+    insert = plan.steps[1].segments[0].trajectory
+    assert [p.positions[6] for p in insert.points] == pytest.approx(
+        [1.2 + corr.delta, 1.25 + corr.delta]
+    )
+
+
+def test_a_turn_that_would_pass_a_limit_is_run_on_its_own():
+    """Joint 7 itself is the motion's slowest joint (at 1 rad/s and 1 rad/s^2): a turn with its
+    motion would pass the limits, so the wrist turns on its own first and the motion is turned
+    whole; a turn against its motion is blended."""
+    q0 = [0.0, 0.3, 0.0, 1.5, 0.0, 0.2, -1.0] + [0.1] * 7
+    q1 = [0.5, 0.5, 0.2, 1.2, 0.1, 0.4, 1.0] + [0.4] * 7
+    move = _line(q0, q1)
+    with_it = _held_plan(move)
+    corr, turn = inhand.correct_held_plan(with_it, LOOK, math.radians(-28.0), q0[:7], 6)
+    assert corr.delta > 0 and turn is not None and "on its own" in corr.note
+    assert "rad/s" in corr.note  # which limit it would pass
+    assert turn.start[6] == pytest.approx(q0[6]) and turn.end[6] == pytest.approx(
+        q0[6] + corr.delta
+    )
+    got = with_it.steps[0].segments[0].trajectory
+    assert [p.positions[6] for p in got.points] == pytest.approx(
+        [p.positions[6] + corr.delta for p in move.points]
+    )
+    against = _held_plan(move)
+    corr, turn = inhand.correct_held_plan(against, LOOK, math.radians(28.0), q0[:7], 6)
+    assert corr.delta < 0 and turn is None and "blended" in corr.note
+    _, qd, qdd = _driver_motion(against.steps[0].segments[0].trajectory, 6)
+    assert np.abs(qd).max() <= 1.0 + 1e-6 and np.abs(qdd).max() <= 1.0 + 1e-3
+
+
+def test_a_blend_that_would_pass_joint_7s_position_limit_is_refused():
+    from dual_arm_htn.executive import wrist_blend
+
+    q0 = [0.0, 0.3, 0.0, 1.5, 0.0, 0.2, 2.6] + [0.1] * 7
+    q1 = [2.0, 0.5, 0.2, 1.2, 0.1, 0.4, 2.7] + [0.4] * 7
+    move = _line(q0, q1)
+    ok, _ = wrist_blend.blend_turn(move, 6, 0.2, 3.0, 1.0, 1.0)
+    assert ok is not None
+    none, why = wrist_blend.blend_turn(move, 6, 0.4, 3.0, 1.0, 1.0)
+    assert none is None and "3.1" in why and "rad" in why
+
+
+def test_a_symbolic_or_non_picker_step_next_gets_the_turn_of_its_own():
+    q0 = [0.0, 0.3, 0.0, 1.5, 0.0, 0.2, 0.5] + [0.1] * 7
+    move = _line(q0, [2.0, 0.5, 0.2, 1.2, 0.1, 0.4, 0.8] + [0.4] * 7)
+    plan = _held_plan(move)
+    plan.steps.insert(0, Step("move_j_one", (), "catcher", 1.0, symbolic=True))
+    corr, turn = inhand.correct_held_plan(plan, LOOK, math.radians(-28.0), q0[:7], 6)
+    assert corr.applied and turn is not None and "no picker motion next" in corr.note
+
+
+def test_hermite_bounds_agree_with_a_dense_sampling():
+    from dual_arm_htn.executive.wrist_blend import hermite_bounds
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        t = np.cumsum(rng.uniform(0.05, 0.5, 6))
+        t -= t[0]
+        q, v = rng.normal(0, 1, 6), rng.normal(0, 1, 6)
+        b = hermite_bounds(t, q, v)
+        qs, vs, acc = [], [], []
+        for i in range(5):
+            h = t[i + 1] - t[i]
+            s = np.linspace(0.0, 1.0, 2001)
+            h00, h10, h01, h11 = (
+                2 * s**3 - 3 * s**2 + 1,
+                s**3 - 2 * s**2 + s,
+                -2 * s**3 + 3 * s**2,
+                s**3 - s**2,
+            )
+            x = h00 * q[i] + h10 * h * v[i] + h01 * q[i + 1] + h11 * h * v[i + 1]
+            qs.append(x)
+            vs.append(np.gradient(x, s * h))
+            acc.append(np.gradient(vs[-1], s * h))
+        qs, vs = np.concatenate(qs), np.concatenate(vs)
+        assert b.lowest == pytest.approx(qs.min(), abs=1e-6)
+        assert b.highest == pytest.approx(qs.max(), abs=1e-6)
+        assert b.speed == pytest.approx(np.abs(vs).max(), rel=1e-3)
+        assert b.acceleration == pytest.approx(max(np.abs(a[2:-2]).max() for a in acc), rel=1e-2)

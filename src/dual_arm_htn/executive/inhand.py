@@ -4,7 +4,9 @@ The picker grasps a piece with the tool yaw chosen from the ceiling view's yaw o
 From the ceiling a blurred 20-pixel piece's yaw can be 20-30 deg off, more than the 15 deg the
 insertion tolerates; the close look sees the piece large and measures how it really sits in the hand.
 The executive then turns the picker's wrist (joint 7, whose axis is the tool z axis through the TCP)
-by the difference for the rest of the plan, so the piece arrives aligned with its cavity.
+by the difference for the rest of the plan, so the piece arrives aligned with its cavity: during
+the plan's next picker motion when the turn blended into it keeps joint 7 within its limits
+(:mod:`~dual_arm_htn.executive.wrist_blend`), else as a motion of its own before it.
 
 Derivation (rotations about world z are ``Rz``; ``F = diag(1, -1, -1)`` is a half turn about x):
 
@@ -38,6 +40,7 @@ from typing import Callable, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from dual_arm_htn.executive import wrist_blend
 from dual_arm_htn.htn.plan import Trajectory, TrajectoryPoint
 from dual_arm_htn.perception.close_view import wrap_period
 from dual_arm_htn.perception.xor import symmetry_period
@@ -181,14 +184,18 @@ def wrist_turn(
     dt: float = 0.05,
 ) -> Trajectory:
     """A trajectory that turns only picker_joint_7 of the current joints ``q`` by ``delta`` (trapezoidal
-    or triangular velocity profile under the joint limits, sampled every ``dt`` s).
+    or triangular velocity profile under the joint limits, sampled every ``dt`` s and where its
+    acceleration changes).
 
     :param joint_names: the picker's 7 joint names, in the order of ``q``.
     """
     names = tuple(joint_names)
     j = names.index(WRIST_JOINT)
     q0 = np.asarray(q, dtype=float)
-    _, samples = trapezoidal_profile(abs(delta), params.max_velocity, params.max_acceleration, dt)
+    # Sampled at the profile's knots too: the driver's cubic through the samples is the profile.
+    _, samples = trapezoidal_profile(
+        abs(delta), params.max_velocity, params.max_acceleration, dt, knots=True
+    )
     sign = 1.0 if delta >= 0 else -1.0
     pts = []
     for t, s, v in samples:
@@ -214,16 +221,19 @@ def correct_plan(
     the piece as the examined shape); otherwise 0, which is what the insertion pose assumes (tool x
     along the piece x, modulo the symmetry). The close-look tool yaw is the examine step's
     ``look_pose``. When a correction is made, every picker trajectory of the plan after ``segment``
-    gets ``delta`` on picker_joint_7 (in place: the plan's later segments are replaced), and the
-    returned trajectory turns the wrist there from ``joints`` (run it first). Steps still symbolic
-    (strategies A-C compute their motions later) are not corrected.
+    gets ``delta`` on picker_joint_7 (in place: the plan's later segments are replaced), the next
+    one blended from 0 to ``delta`` when it is the plan's next segment and the blend keeps the
+    joint's limits (:func:`_offset_later`); otherwise the returned trajectory turns the wrist
+    there from ``joints`` (run it first). Steps still symbolic (strategies A-C compute their
+    motions later) are not corrected.
 
     :param plan: the :class:`~dual_arm_htn.htn.plan.Plan` being executed.
     :param step: its examine step (holds ``segment``); :param segment: the examine segment.
     :param view_yaw: the close view's yaw (srv/Examine.srv ``yaw``; NaN: no correction).
     :param joints: the picker's current 7 joints (picker_joint_1..7).
     :param symmetry: symmetry order of the examined shape.
-    :returns: the decision and the wrist turn to run (None when nothing is to be done).
+    :returns: the decision and the wrist turn to run (None when nothing is to be done, or when
+        the turn is blended into the next motion).
     """
     look = step.spec.get("look_pose") if isinstance(step.spec, dict) else None
     if look is None or not math.isfinite(view_yaw):
@@ -243,11 +253,8 @@ def correct_plan(
             assumed = assumed_inhand_yaw(float(sp["piece_yaw"]), float(sp["grasp_yaw"]))
     measured = measured_inhand_yaw(yaw_of_quat(look.orientation), view_yaw)
     # The remaining picker trajectories: after the examine segment in its step, then later steps.
-    later = []
     j = next((i for i, g in enumerate(step.segments) if g is segment), len(step.segments))
-    later += [(step, i) for i in range(j + 1, len(step.segments))]
-    for s in steps[k + 1 :]:
-        later += [(s, i) for i in range(len(s.segments))]
+    later = [(step, i) for i in range(j + 1, len(step.segments))] + _slots(steps[k + 1 :])
     return _offset_later(later, assumed, measured, symmetry, joints, params)
 
 
@@ -264,7 +271,8 @@ def correct_held_plan(
     saw, with no examination of its own, so :func:`correct_plan` never runs for it. The same close
     view measured how the piece sits in the hand; the plan's insertion assumes in-hand yaw 0 (tool
     x along the piece x) modulo ``symmetry``, the shape it now inserts. Every picker trajectory of
-    the plan gets the correction; the returned turn runs first.
+    the plan gets the correction, its first blended in when that is the plan's first motion and
+    the blend keeps the joint's limits; otherwise the returned turn runs first.
 
     :param look: the close-look tool pose of that examination (its step's ``look_pose``).
     :param view_yaw: its close view's yaw for the shape it saw (NaN: no correction).
@@ -272,8 +280,7 @@ def correct_held_plan(
     if look is None or not math.isfinite(view_yaw):
         return Correction(0.0, 0.0, False, "in-hand yaw unknown: no correction"), None
     measured = measured_inhand_yaw(yaw_of_quat(look.orientation), view_yaw)
-    later = [(s, i) for s in plan.steps for i in range(len(s.segments))]
-    return _offset_later(later, 0.0, measured, symmetry, joints, params)
+    return _offset_later(_slots(plan.steps), 0.0, measured, symmetry, joints, params)
 
 
 def realise_turned(
@@ -321,6 +328,25 @@ def realise_turned(
     return replace(out, segments=segs), ""
 
 
+def _slots(steps) -> list:
+    """(step, segment index) of every segment of ``steps`` in order; a symbolic step (its motions
+    computed when it runs) is one slot (step, None)."""
+    out = []
+    for s in steps:
+        out += [(s, None)] if s.symbolic else [(s, i) for i in range(len(s.segments))]
+    return out
+
+
+def _picker_trajectory(slot) -> bool:
+    s, i = slot
+    return (
+        i is not None
+        and s.segments[i].kind == "trajectory"
+        and s.segments[i].trajectory is not None
+        and wrist_column(s.segments[i].trajectory) is not None
+    )
+
+
 def _offset_later(
     later,
     assumed: float,
@@ -329,15 +355,14 @@ def _offset_later(
     joints: Sequence[float],
     params: InHandParams,
 ) -> Tuple[Correction, Optional[Trajectory]]:
-    """Decide the correction over the picker wrist points of ``later`` ((step, segment index)
-    pairs) and apply it to them; the wrist turn to run first, or None."""
-    later = [
-        (s, i)
-        for s, i in later
-        if s.segments[i].kind == "trajectory"
-        and s.segments[i].trajectory is not None
-        and wrist_column(s.segments[i].trajectory) is not None
-    ]
+    """Decide the correction over the picker wrist points of ``later`` (the plan's (step, segment
+    index) slots still to run, :func:`_slots`) and apply it to them. When the first slot is a
+    picker trajectory, the turn is blended into it (:func:`~dual_arm_htn.executive.wrist_blend.
+    blend_turn`: picker_joint_7 turned from 0 at its start to the correction at its end, within
+    the joint's limits along the driver's cubic) and there is no turn of its own to run;
+    otherwise, or when no blend keeps those limits, the wrist turn to run first is returned."""
+    first = later[0] if later and _picker_trajectory(later[0]) else None
+    later = [slot for slot in later if _picker_trajectory(slot)]
     wrist = [float(joints[6])]
     for s, i in later:
         t = s.segments[i].trajectory
@@ -345,8 +370,25 @@ def _offset_later(
     corr = correction(assumed, measured, symmetry, wrist, params)
     if not corr.applied:
         return corr, None
+    blended, how = None, "no picker motion next"
+    if first is not None:
+        g = first[0].segments[first[1]]
+        blended, how = wrist_blend.blend_turn(
+            g.trajectory,
+            wrist_column(g.trajectory),
+            corr.delta,
+            params.joint_limit,
+            params.max_velocity,
+            params.max_acceleration,
+        )
     for s, i in later:
         g = s.segments[i]
-        s.segments[i] = replace(g, trajectory=offset_wrist(g.trajectory, corr.delta))
+        if blended is not None and s is first[0] and i == first[1]:
+            s.segments[i] = replace(g, trajectory=blended)
+        else:
+            s.segments[i] = replace(g, trajectory=offset_wrist(g.trajectory, corr.delta))
+    if blended is not None:
+        return replace(corr, note=f"{corr.note} during {first[0].text()}, {how}"), None
     names = tuple(f"picker_joint_{n}" for n in range(1, 8))
-    return corr, wrist_turn(names, joints, corr.delta, params)
+    note = f"{corr.note} on its own ({how})"
+    return replace(corr, note=note), wrist_turn(names, joints, corr.delta, params)
