@@ -380,14 +380,17 @@ def test_the_turn_is_blended_into_the_next_picker_motion_within_the_limits():
 
 def test_a_turn_that_would_pass_a_limit_is_run_on_its_own():
     """Joint 7 itself is the motion's slowest joint (at 1 rad/s and 1 rad/s^2): a turn with its
-    motion would pass the limits, so the wrist turns on its own first and the motion is turned
-    whole; a turn against its motion is blended."""
+    motion would pass the limits. A piece of symmetry 1 (a trapezoid's: no other turn aligns it)
+    is turned on its own first and the motion turned whole; a hexagon is turned the other way
+    round (-32 deg for +28 deg, the same to it), against the motion, within it; a turn against
+    the motion is blended as it is."""
     q0 = [0.0, 0.3, 0.0, 1.5, 0.0, 0.2, -1.0] + [0.1] * 7
     q1 = [0.5, 0.5, 0.2, 1.2, 0.1, 0.4, 1.0] + [0.4] * 7
     move = _line(q0, q1)
     with_it = _held_plan(move)
-    corr, turn = inhand.correct_held_plan(with_it, LOOK, math.radians(-28.0), q0[:7], 6)
-    assert corr.delta > 0 and turn is not None and "on its own" in corr.note
+    corr, turn = inhand.correct_held_plan(with_it, LOOK, math.radians(-28.0), q0[:7], 1)
+    assert corr.delta == pytest.approx(math.radians(28.0))
+    assert turn is not None and "on its own" in corr.note
     assert "rad/s" in corr.note  # which limit it would pass
     assert turn.start[6] == pytest.approx(q0[6]) and turn.end[6] == pytest.approx(
         q0[6] + corr.delta
@@ -396,11 +399,51 @@ def test_a_turn_that_would_pass_a_limit_is_run_on_its_own():
     assert [p.positions[6] for p in got.points] == pytest.approx(
         [p.positions[6] + corr.delta for p in move.points]
     )
+    hexagon = _held_plan(move)
+    corr, turn = inhand.correct_held_plan(hexagon, LOOK, math.radians(-28.0), q0[:7], 6)
+    assert corr.delta == pytest.approx(math.radians(-32.0)) and turn is None
+    assert "as -32.0 deg" in corr.note and "blended" in corr.note
+    _, qd, qdd = _driver_motion(hexagon.steps[0].segments[0].trajectory, 6)
+    assert np.abs(qd).max() <= 1.0 + 1e-6 and np.abs(qdd).max() <= 1.0 + 1e-3
+    assert hexagon.steps[0].segments[0].trajectory.end[6] == pytest.approx(q1[6] + corr.delta)
+    assert hexagon.steps[1].segments[0].trajectory.start[6] == pytest.approx(1.2 + corr.delta)
     against = _held_plan(move)
     corr, turn = inhand.correct_held_plan(against, LOOK, math.radians(28.0), q0[:7], 6)
-    assert corr.delta < 0 and turn is None and "blended" in corr.note
+    assert corr.delta == pytest.approx(math.radians(-28.0)) and turn is None
     _, qd, qdd = _driver_motion(against.steps[0].segments[0].trajectory, 6)
     assert np.abs(qd).max() <= 1.0 + 1e-6 and np.abs(qdd).max() <= 1.0 + 1e-3
+
+
+def test_a_turn_blended_where_the_motion_leaves_joint_7_room():
+    """A staggered move: joint 7 makes its own fastest move (0.25 rad in 1 s, at 1 rad/s^2) at the
+    start of a 4 s motion and then holds. Every whole-motion ramp adds to that acceleration; a
+    smoothstep over its slow-down and after it (where the turn's acceleration opposes joint 7's)
+    takes the turn."""
+    from dual_arm_htn.executive import wrist_blend
+
+    q0 = [0.0, 0.3, 0.0, 1.5, 0.0, 0.2, 0.0] + [0.1] * 7
+    q1 = [3.0, 0.5, 0.2, 1.2, 0.1, 0.4, 0.0] + [0.4] * 7
+    pts = []
+    for p in _line(q0, q1).points:
+        t = p.time_from_start
+        q7, v7 = (
+            (0.5 * t * t, t)
+            if t <= 0.5
+            else ((0.25 - 0.5 * (1 - t) ** 2, 1 - t) if t < 1 else (0.25, 0.0))
+        )
+        q, v = list(p.positions), list(p.velocities)
+        q[6], v[6] = q7, v7
+        pts.append(TrajectoryPoint(tuple(q), tuple(v), t))
+    move = Trajectory(BOTH, tuple(pts))
+    _, _, base_acc = _driver_motion(move, 6)
+    assert np.abs(base_acc).max() == pytest.approx(1.0, abs=1e-3)  # at its limit
+    turned, how = wrist_blend.blend_turn(move, 6, 0.3, 3.0, 1.0, 1.0)
+    assert turned is not None and "smoothstep 0.80-4.00 s" in how, how
+    _, qd, qdd = _driver_motion(turned, 6)
+    assert np.abs(qd).max() <= 1.0 + 1e-6 and np.abs(qdd).max() <= 1.0 + 1e-3
+    assert turned.end[6] == pytest.approx(0.25 + 0.3)
+    # Untouched before the window: the turn waits for joint 7's own move to end.
+    assert [p.positions[6] for p in turned.points[:17]] == [p.positions[6] for p in pts[:17]]
 
 
 def test_a_blend_that_would_pass_joint_7s_position_limit_is_refused():

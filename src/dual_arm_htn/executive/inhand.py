@@ -328,6 +328,19 @@ def realise_turned(
     return replace(out, segments=segs), ""
 
 
+def _equivalents(delta: float, symmetry: int, wrist: Sequence[float], params: InHandParams):
+    """``delta``, then the turns a whole symmetry period away from it, smallest first, that stay
+    within the cap and keep every ``wrist`` point within picker_joint_7's limits."""
+    yield delta
+    period = symmetry_period(symmetry)
+    q = np.asarray(list(wrist), dtype=float)
+    cap = math.radians(params.max_deg) + 1e-9
+    others = (delta + k * period for k in range(-symmetry, symmetry + 1) if k)
+    for d in sorted(others, key=abs):
+        if abs(d) <= cap and np.all(np.abs(q + d) <= params.joint_limit):
+            yield d
+
+
 def _slots(steps) -> list:
     """(step, segment index) of every segment of ``steps`` in order; a symbolic step (its motions
     computed when it runs) is one slot (step, None)."""
@@ -370,25 +383,35 @@ def _offset_later(
     corr = correction(assumed, measured, symmetry, wrist, params)
     if not corr.applied:
         return corr, None
-    blended, how = None, "no picker motion next"
+    blended, how, delta = None, "no picker motion next", corr.delta
     if first is not None:
         g = first[0].segments[first[1]]
-        blended, how = wrist_blend.blend_turn(
-            g.trajectory,
-            wrist_column(g.trajectory),
-            corr.delta,
-            params.joint_limit,
-            params.max_velocity,
-            params.max_acceleration,
-        )
+        # The turn the other way round (a symmetry period away) aligns the piece as well: it may
+        # fit where the shortest goes with the motion's own joint 7 at its limits.
+        for d in _equivalents(corr.delta, symmetry, wrist, params):
+            blended, why = wrist_blend.blend_turn(
+                g.trajectory,
+                wrist_column(g.trajectory),
+                d,
+                params.joint_limit,
+                params.max_velocity,
+                params.max_acceleration,
+            )
+            how = why if blended is not None or d == corr.delta else how
+            if blended is not None:
+                delta = d
+                break
     for s, i in later:
         g = s.segments[i]
         if blended is not None and s is first[0] and i == first[1]:
             s.segments[i] = replace(g, trajectory=blended)
         else:
-            s.segments[i] = replace(g, trajectory=offset_wrist(g.trajectory, corr.delta))
+            s.segments[i] = replace(g, trajectory=offset_wrist(g.trajectory, delta))
     if blended is not None:
-        return replace(corr, note=f"{corr.note} during {first[0].text()}, {how}"), None
+        note = corr.note
+        if delta != corr.delta:
+            note += f", as {math.degrees(delta):.1f} deg (the same to the piece)"
+        return replace(corr, delta=delta, note=f"{note} during {first[0].text()}, {how}"), None
     names = tuple(f"picker_joint_{n}" for n in range(1, 8))
     note = f"{corr.note} on its own ({how})"
     return replace(corr, note=note), wrist_turn(names, joints, corr.delta, params)

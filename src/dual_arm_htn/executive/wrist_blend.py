@@ -8,8 +8,9 @@ trajectory's times, and so the step's duration, stay as planned.
 
 What the driver follows between two points is the cubic Hermite of their positions and velocities
 (as a joint_trajectory_controller does; the motion planner times its trajectories within the limits
-as that cubic). A ramp that is one cubic over the whole trajectory (the smoothstep) or a multiple of
-another joint's column is reproduced exactly by the cubic of its point values and velocities, so
+as that cubic). A ramp that is one cubic over the whole trajectory (the smoothstep), a smoothstep
+between two of its points, or a multiple of another joint's column is reproduced exactly by the
+cubic of its point values and velocities, so
 the turned joint's motion is the Hermite of the new points: :func:`hermite_bounds` measures that
 motion exactly (positions, velocities and accelerations between the points, not only at them), and
 a ramp is taken only when picker_joint_7 stays within its position, velocity and acceleration
@@ -82,22 +83,45 @@ def hermite_bounds(times: Sequence[float], q: Sequence[float], v: Sequence[float
     )
 
 
+#: Where a ramp over part of a motion may start and end (fractions of its duration, taken at the
+#: nearest point): the turn then runs where joint 7 has room, e.g. while the motion cruises.
+WINDOW_STARTS = (0.0, 0.1, 0.2, 0.3, 0.4)
+WINDOW_ENDS = (1.0, 0.9, 0.8, 0.7, 0.6)
+
+
+def _smoothstep(t: np.ndarray, ta: float, tb: float) -> Tuple[np.ndarray, np.ndarray]:
+    """3 u^2 - 2 u^3 of u = (t - ta) / (tb - ta) clipped to [0, 1], and its rate (1/s)."""
+    u = np.clip((t - ta) / (tb - ta), 0.0, 1.0)
+    return 3.0 * u**2 - 2.0 * u**3, 6.0 * u * (1.0 - u) / (tb - ta)
+
+
 def _ramps(
     t: np.ndarray, cols: np.ndarray, vels: np.ndarray
 ) -> List[Tuple[str, np.ndarray, np.ndarray]]:
     """Candidate ramps (name, fraction at the points, its rate at the points), each from 0 at the
     start to 1 at the end and at rest at both ends: the smoothstep 3 u^2 - 2 u^3 over the whole
-    trajectory (one cubic), then the progress of each joint that moves, largest move first (the
-    turn shares that joint's timing: on a straight joint line, joint 7 then runs the line to the
-    turned end)."""
+    trajectory (one cubic); the progress of each joint that moves, largest move first (the turn
+    shares that joint's timing: on a straight joint line, joint 7 then runs the line to the
+    turned end); the smoothstep over a part of it, longest first (its ends are points, so the
+    cubic through the points is that piecewise cubic exactly)."""
     T = float(t[-1])
-    u = t / T
-    out = [("smoothstep", 3.0 * u**2 - 2.0 * u**3, 6.0 * u * (1.0 - u) / T)]
+    out = [("smoothstep", *_smoothstep(t, 0.0, T))]
     moves = cols[-1] - cols[0]
     for j in np.argsort(-np.abs(moves)):
         if abs(moves[j]) < 1e-3:
             break
         out.append((f"joint {j}", (cols[:, j] - cols[0, j]) / moves[j], vels[:, j] / moves[j]))
+    windows = {
+        (int(np.argmin(np.abs(t - a * T))), int(np.argmin(np.abs(t - b * T))))
+        for a in WINDOW_STARTS
+        for b in WINDOW_ENDS
+    }
+    windows = sorted(
+        ((i, k) for i, k in windows if k > i and (i, k) != (0, len(t) - 1)),
+        key=lambda w: t[w[0]] - t[w[1]],
+    )
+    for i, k in windows:
+        out.append((f"smoothstep {t[i]:.2f}-{t[k]:.2f} s", *_smoothstep(t, t[i], t[k])))
     return out
 
 
