@@ -75,3 +75,13 @@ class ScriptedGeometry(LocalGeometry):
 def at_home(q, arm):
     """True when 7 joints equal the arm's home."""
     return q is not None and np.allclose(q, HOME[arm], atol=1e-6)
+
+
+def presenting(planner, state, shape="square"):
+    """``state`` with the catcher presenting ``shape``'s cavity (its joints by IK from home)."""
+    pose, _ = planner.poses.show_cavity(shape)
+    state.joints["catcher"] = planner.geometry.ik(
+        "catcher", pose, HOME["catcher"], HOME["picker"]
+    ).joints
+    state.at["catcher"] = ("show-cavity", shape)
+    return state

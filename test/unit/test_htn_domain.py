@@ -4,7 +4,15 @@ import dataclasses
 
 import numpy as np
 import pytest
-from _htn_fixtures import HOME, ScriptedGeometry, at_home, blob, observation, three_pieces
+from _htn_fixtures import (
+    HOME,
+    ScriptedGeometry,
+    at_home,
+    blob,
+    observation,
+    presenting,
+    three_pieces,
+)
 
 from dual_arm_htn.htn import HtnConfig, Planner, State
 from dual_arm_htn.htn.local_geometry import LocalGeometry
@@ -48,13 +56,7 @@ def test_m18_via_home_when_the_direct_dual_move_collides():
 
     planner = Planner(HtnConfig.load(), ScriptedGeometry(refuse))
     # The catcher still shows the previous piece's cavity (m18 needs both arms away from home).
-    s = three_pieces()
-    pose, _ = planner.poses.show_cavity("square")
-    s.joints["catcher"] = planner.geometry.ik(
-        "catcher", pose, HOME["catcher"], HOME["picker"]
-    ).joints
-    s.at["catcher"] = ("show-cavity", "square")
-    p = planner.plan_piece(s, "1", "F")
+    p = planner.plan_piece(presenting(planner, three_pieces()), "1", "F")
     assert p.success, p.error
     assert (
         f"m17 rejected: move_j_both(pre-ungrasp insert-pose circle, show-cavity circle): motion/plan both: {COLLISION}"
@@ -221,13 +223,7 @@ def test_m23_only_for_the_framework(planner, strategy):
 
 def _catcher_presenting(planner, shape="square"):
     """three_pieces() with the catcher still showing ``shape``'s cavity."""
-    s = three_pieces()
-    pose, _ = planner.poses.show_cavity(shape)
-    s.joints["catcher"] = planner.geometry.ik(
-        "catcher", pose, HOME["catcher"], HOME["picker"]
-    ).joints
-    s.at["catcher"] = ("show-cavity", shape)
-    return s
+    return presenting(planner, three_pieces(), shape)
 
 
 def _without_m23(planner):

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from _htn_fixtures import HOME, blob, observation, three_pieces
+from _htn_fixtures import HOME, blob, observation, presenting, three_pieces
 
 from dual_arm_htn.htn import HtnConfig, Planner, State
 from dual_arm_htn.htn.local_geometry import LocalGeometry
@@ -122,3 +122,12 @@ def test_a_two_arm_move_solves_the_catcher_first_when_where_it_is_blocks_the_pic
         "catcher": ("show-cavity", "circle"),
     }
     assert step.arms == "both" and step.cost > 0.0
+
+
+def test_m25_not_while_the_catcher_presents_a_cavity():
+    """Every cavity is presented with the sphere at the same spot: from a presented cavity the
+    catcher's part of the way would leave the sphere where m23 found it in the picker's way."""
+    planner = _planner()
+    p = planner.plan_piece(presenting(planner, _circle_near_the_catcher()), "1", "F")
+    assert "m25 rejected: catcher presenting the square cavity" in p.tree
+    assert "towards-cavity" not in " ".join(s.text() for s in p.steps)

@@ -10,7 +10,7 @@ Task hierarchy for one piece (methods tried in order, cheapest first)::
                          m25 isolated(b), tool_ready(), approached(b, s),    (extra: the
                              pick(b), move_j_both((pre-ungrasp, insert-pose,     catcher makes
                              s), (show-cavity, s)), insert(b, s), when m14       most of its way
-                             holds now and m23 fails                             while the picker
+                             holds, m23 fails, the catcher presents no cavity    while the picker
                                                                                  picks)
                          m1  grasped(b), inserted(b, argmax P[b,:])
     approached(b, s)     m26/p move_j_both((pre-grasp, b), (towards-cavity, s, p)) for p = 80, 70,

@@ -80,7 +80,13 @@ class Methods:
         cavity during the picker's approach (m26), so that after the grasp the insertion move is
         set by the picker's way again, not by the catcher's whole way from where it was.
 
-        Under m23's conditions (a shape that needs no look, the framework); where it fails, m1."""
+        Under m23's conditions (a shape that needs no look, the framework), and not while the
+        catcher presents a cavity: every cavity is presented with the sphere at the same spot, so
+        from there the sphere would stay where m23 found it in the picker's way (and the catcher's
+        way to the next cavity is short). Where it fails, m1."""
+        at = state.at.get("catcher", ())
+        if at and at[0] == "show-cavity":
+            return f"catcher presenting the {at[1]} cavity: its sphere is where the next one's is"
         return self._presenting(
             state,
             blob,
