@@ -413,7 +413,9 @@ class RosPerception:
             self._cond.notify_all()
 
     def _on_info(self, msg: CameraInfo) -> None:
-        self._info = msg
+        with self._cond:
+            self._info = msg
+            self._cond.notify_all()
 
     def wait_ready(self, timeout: float) -> None:
         """Wait for both services."""
@@ -474,15 +476,23 @@ class RosPerception:
         """Whether the depth image of the last observation shows the table at ``spot`` (world
         xyz, m; :func:`~dual_arm_htn.executive.view.spot_in_view`). False when that image or the
         camera's calibration is not there: an unseen spot proves nothing."""
+        # The depth image and camera_info come on topics of their own, and either can arrive
+        # after the observation's answer: wait for both (without them nothing is in view).
         with self._cond:
             fresh = self._cond.wait_for(
                 lambda: self._depth is not None
+                and self._info is not None
                 and self._depth.header.stamp.to_sec() >= self._stamp - 1e-6,
                 DEPTH_WAIT_S,
             )
             msg = self._depth
         camera = self._camera(msg) if fresh else None
         if camera is None:
+            rospy.logwarn_throttle(
+                10.0,
+                f"executive: no depth image and camera_info of the view of {self._stamp:.3f} s "
+                f"within {DEPTH_WAIT_S:.0f} s: its spots count as unseen",
+            )
             return False
         return spot_in_view(image_to_depth(msg), camera, spot)
 
@@ -495,10 +505,18 @@ class RosPerception:
         the robot description is not there (nothing is predicted then)."""
         if self._occlusion is None:
             with self._cond:
+                self._cond.wait_for(
+                    lambda: self._depth is not None and self._info is not None, DEPTH_WAIT_S
+                )
                 msg = self._depth
             camera = self._camera(msg) if msg is not None else None
             urdf = rospy.get_param("robot_description", "")
             if camera is None or not urdf:
+                rospy.logwarn_throttle(
+                    10.0,
+                    "executive: no arm cover predicted (no "
+                    f"{'camera image and info' if camera is None else 'robot_description'} yet)",
+                )
                 return None
             try:
                 self._occlusion = Occlusion(urdf, camera)
