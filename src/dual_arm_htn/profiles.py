@@ -50,6 +50,20 @@ def joint_move_time(
     return max((trapezoid_time(b - a, vmax, amax) for a, b in zip(q0, q1)), default=0.0)
 
 
+def hermite_coeffs(t0, t1, q0, q1, v0, v1):
+    """Polynomial coefficients in s = (t - t0) / h of the cubic Hermite segment between two points:
+    (a, b, c, d, t0, h) with q(s) = a + b s + c s^2 + d s^3 (the motion a trajectory controller
+    follows between two points of positions and velocities; numpy arrays give every segment at
+    once)."""
+    h = t1 - t0
+    m0, m1 = v0 * h, v1 * h
+    a = q0
+    b = m0
+    c = -3.0 * q0 - 2.0 * m0 + 3.0 * q1 - m1
+    d = 2.0 * q0 + m0 - 2.0 * q1 + m1
+    return a, b, c, d, t0, h
+
+
 def _samples(
     dist: float, vmax: float, amax: float, dt: float, min_steps: int, knots: bool = False
 ) -> Tuple[float, List[Tuple[float, float, float]]]:

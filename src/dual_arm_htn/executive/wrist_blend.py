@@ -30,6 +30,7 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 
 from dual_arm_htn.htn.plan import Trajectory
+from dual_arm_htn.profiles import hermite_coeffs
 
 #: Relative slack on the limits for the rounding of the planner's own points (a trajectory timed at
 #: a limit has it to the last digits).
@@ -58,11 +59,7 @@ def hermite_bounds(times: Sequence[float], q: Sequence[float], v: Sequence[float
     (2 c + 6 d s) / h^2 at the ends, and its position at the ends or where the velocity is 0.
     """
     t, q, v = (np.asarray(x, dtype=float) for x in (times, q, v))
-    h = np.diff(t)
-    q0, q1, m0, m1 = q[:-1], q[1:], v[:-1] * h, v[1:] * h
-    b = m0
-    c = -3.0 * q0 - 2.0 * m0 + 3.0 * q1 - m1
-    d = 2.0 * q0 + m0 - 2.0 * q1 + m1
+    q0, b, c, d, _, h = hermite_coeffs(t[:-1], t[1:], q[:-1], q[1:], v[:-1], v[1:])
     acc = np.maximum(np.abs(2.0 * c), np.abs(2.0 * c + 6.0 * d)) / h**2
     speeds = [np.abs(v)]
     pos = [q]

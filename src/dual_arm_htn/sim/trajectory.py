@@ -12,6 +12,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from dual_arm_htn.config import ARMS, N_JOINTS
+from dual_arm_htn.profiles import hermite_coeffs
 from dual_arm_htn.sim.params import SimError
 from dual_arm_htn.sim.robot import Robot
 
@@ -102,18 +103,6 @@ def check_trajectory(
 def arms_of(names: Sequence[str]) -> List[str]:
     """The arms whose joints ``names`` lists, in :data:`ARMS` order."""
     return [a for a in ARMS if any(n.startswith(a + "_") for n in names)]
-
-
-def hermite_coeffs(t0, t1, q0, q1, v0, v1):
-    """Polynomial coefficients in s = (t - t0) / h of the cubic Hermite segment between two points:
-    (a, b, c, d, t0, h) with q(s) = a + b s + c s^2 + d s^3."""
-    h = t1 - t0
-    m0, m1 = v0 * h, v1 * h
-    a = q0
-    b = m0
-    c = -3.0 * q0 - 2.0 * m0 + 3.0 * q1 - m1
-    d = 2.0 * q0 + m0 - 2.0 * q1 + m1
-    return a, b, c, d, t0, h
 
 
 #: The gap between where an arm's motors hold it and where its measured joints are (their
